@@ -1,0 +1,151 @@
+//! Panic audit of the core. On the device this image links `panic-never`, whose panic
+//! handler refers to a symbol that does not exist: the image links only if the optimiser
+//! proved that no panic is reachable from the entry points called below, with inputs it
+//! cannot see (they are read through `black_box`). The audit is the link itself; running
+//! the image just exits. On the host it is an ordinary program that feeds stdin through the
+//! same entry points.
+
+#![cfg_attr(target_os = "none", no_std, no_main)]
+
+use core::hint::black_box;
+use drivelm_core::behavior::{parse_behavior_answer, BehaviorChoices};
+use drivelm_core::collision::uniad::{
+    rasterize_forecasts, uniad_collisions, BevOccupancy, UniadEgoBox,
+};
+use drivelm_core::collision::{check_collisions, AgentForecast, EgoFootprint, OrientedBox};
+use drivelm_core::metrics::{PlanningAccumulator, PlanningFrame};
+use drivelm_core::tokenizer::{AxisBins, TrajectoryTokenizer};
+use drivelm_core::workload::{run_workload, NoClock, Scratch};
+use drivelm_core::{Behavior, BehaviorThresholds, Trajectory, Vec2, HORIZON};
+
+/// Every entry point of the core that takes outside data, on `bytes` and numbers derived
+/// from them. Returns a value that depends on every result, so nothing is optimised away.
+fn audit(bytes: &[u8], grids: &mut [BevOccupancy; HORIZON], scratch: &mut Scratch) -> u64 {
+    let mut acc = 0u64;
+    let text = core::str::from_utf8(bytes).unwrap_or("");
+    if let Ok(b) = Behavior::parse_sentence(text) {
+        acc += b.index() as u64;
+    }
+    if let Ok(b) = Behavior::spot_in_text(text) {
+        acc += b.index() as u64;
+    }
+    if let Ok(c) = BehaviorChoices::parse(text) {
+        acc += c.options.len() as u64;
+    }
+    if let Ok(b) = parse_behavior_answer(text, text) {
+        acc += b.index() as u64;
+    }
+
+    let word = |i: usize| -> u32 {
+        let mut w = [0u8; 4];
+        for (k, slot) in w.iter_mut().enumerate() {
+            *slot = bytes.get(i * 4 + k).copied().unwrap_or(0);
+        }
+        u32::from_le_bytes(w)
+    };
+    let float = |i: usize| f32::from_bits(word(i));
+
+    let thresholds = BehaviorThresholds::new(
+        [float(0), float(1), float(2), float(3)],
+        [float(4), float(5), float(6), float(7)],
+    )
+    .unwrap_or_default();
+    let points: [Vec2; HORIZON] =
+        core::array::from_fn(|i| Vec2::new(float(2 * i), float(2 * i + 1)));
+    let Ok(plan) = Trajectory::new(points) else {
+        return acc;
+    };
+    acc += thresholds.classify(&plan).index() as u64;
+
+    let tokenizer = AxisBins::new(float(8), float(9), word(10) as u16)
+        .and_then(|x| AxisBins::new(float(11), float(12), word(13) as u16).map(|y| (x, y)))
+        .ok()
+        .and_then(|(x, y)| TrajectoryTokenizer::new(x, y, word(14)).ok())
+        .unwrap_or_default();
+    let enc = tokenizer.encode(&plan);
+    let mut tokens = [0u32; 14];
+    let _ = enc.write_tokens(&mut tokens);
+    let ids: [u32; 14] = core::array::from_fn(word);
+    let n = (word(15) as usize) % 15;
+    let decoded = tokenizer
+        .decode::<HORIZON>(ids.get(..n).unwrap_or(&[]))
+        .unwrap_or(plan);
+
+    let footprint = EgoFootprint {
+        length: float(16),
+        width: float(17),
+        center_offset: float(18),
+    };
+    let mut agents: [Option<AgentForecast<HORIZON>>; 2] = [None, None];
+    for (k, slot) in agents.iter_mut().enumerate() {
+        *slot = OrientedBox::from_yaw(
+            Vec2::new(float(19 + k), float(20 + k)),
+            float(21 + k),
+            float(22 + k),
+            float(23 + k),
+        )
+        .ok()
+        .and_then(|b| AgentForecast::constant_velocity(&b, Vec2::new(float(24), float(25))).ok());
+    }
+    let agents: heapless::Vec<AgentForecast<HORIZON>, 2> = agents.into_iter().flatten().collect();
+    if let Ok(r) = check_collisions(&decoded, &footprint, agents.as_slice()) {
+        acc += r.first.map(|c| (c.step + c.agent) as u64).unwrap_or(7);
+    }
+    rasterize_forecasts(agents.as_slice(), grids);
+    let ego = UniadEgoBox::from_footprint(&footprint);
+    let u = uniad_collisions(&decoded, &plan, grids, &ego);
+    let mut planning = PlanningAccumulator::new();
+    planning.record(&PlanningFrame {
+        plan: &decoded,
+        truth: &plan,
+        box_collision: u.boxed,
+        uniad: Some(u),
+    });
+    if let Some(r) = planning.report() {
+        acc += r.ade.to_bits();
+    }
+    let s = run_workload(u64::from(word(26)), word(27) % 4, &mut NoClock, scratch);
+    acc + u64::from(s.digest)
+}
+
+#[cfg(target_os = "none")]
+mod device_main {
+    use super::*;
+    use cortex_m_rt::entry;
+    use cortex_m_semihosting::debug;
+    use panic_never as _;
+
+    static INPUT: [u8; 256] = [0; 256];
+    static mut SCRATCH: Scratch = Scratch::new();
+    static mut GRIDS: [BevOccupancy; HORIZON] = [const { BevOccupancy::new() }; HORIZON];
+
+    #[entry]
+    fn main() -> ! {
+        let input = black_box(&INPUT[..]);
+        // SAFETY: the only references to these statics, taken once in main.
+        let (grids, scratch) = unsafe {
+            (
+                &mut *core::ptr::addr_of_mut!(GRIDS),
+                &mut *core::ptr::addr_of_mut!(SCRATCH),
+            )
+        };
+        black_box(audit(input, grids, scratch));
+        debug::exit(debug::EXIT_SUCCESS);
+        loop {}
+    }
+}
+
+#[cfg(not(target_os = "none"))]
+fn main() -> std::io::Result<()> {
+    use std::io::Read;
+    let mut input = Vec::new();
+    std::io::stdin().read_to_end(&mut input)?;
+    let mut grids: Box<[BevOccupancy; HORIZON]> =
+        Box::new(core::array::from_fn(|_| BevOccupancy::new()));
+    let mut scratch = Box::new(Scratch::new());
+    println!(
+        "audit value: {}",
+        black_box(audit(&input, &mut grids, &mut scratch))
+    );
+    Ok(())
+}

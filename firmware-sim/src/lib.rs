@@ -1,0 +1,17 @@
+//! The onboard module of DriveLM-RS.
+//!
+//! The same code runs on two targets:
+//! - Cortex-M4F firmware for QEMU's `mps2-an386` board (`thumbv7em-none-eabihf`), with
+//!   SysTick for instruction counts and semihosting for output and exit status;
+//! - the host-simulated target: the same binaries built for the workstation, with a
+//!   wall clock instead of SysTick.
+//!
+//! Both print the same report lines, so their digests can be compared with `diff`.
+
+#![no_std]
+#![deny(missing_docs)]
+
+pub mod report;
+
+#[cfg(target_os = "none")]
+pub mod device;

@@ -1,0 +1,52 @@
+//! The report lines every self-test prints, identical on the device and the host.
+
+use core::fmt::{self, Write};
+use drivelm_core::workload::{Stage, WorkloadSummary};
+
+/// What the clock of a run counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CountUnit {
+    /// Executed instructions (the device under `qemu -icount shift=0`).
+    Instructions,
+    /// Wall-clock nanoseconds (the host-simulated target).
+    Nanoseconds,
+}
+
+impl CountUnit {
+    /// Name used in report lines.
+    pub const fn name(self) -> &'static str {
+        match self {
+            CountUnit::Instructions => "instructions",
+            CountUnit::Nanoseconds => "ns",
+        }
+    }
+}
+
+/// Writes the foundation workload's lines: the digest line (platform independent) and the
+/// cost line (per trajectory, per stage, in `unit`).
+pub fn write_foundation<W: Write>(
+    w: &mut W,
+    s: &WorkloadSummary,
+    unit: CountUnit,
+    counts_per_unit: u64,
+) -> fmt::Result {
+    writeln!(
+        w,
+        "foundation: cases={} digest={:#010x} collisions={} clamped={} parse_failures={}",
+        s.cases, s.digest, s.collisions, s.clamped, s.parse_failures
+    )?;
+    let cases = u64::from(s.cases.max(1));
+    let per_case = |c: u64| c.saturating_mul(counts_per_unit) / cases;
+    let total: u64 = s.stage_counts.iter().sum();
+    write!(
+        w,
+        "foundation.per_trajectory unit={} total={}",
+        unit.name(),
+        per_case(total)
+    )?;
+    for stage in Stage::ALL {
+        let c = s.stage_counts.get(stage as usize).copied().unwrap_or(0);
+        write!(w, " {}={}", stage.name(), per_case(c))?;
+    }
+    writeln!(w)
+}

@@ -1,0 +1,54 @@
+//! Reading JSON with errors that name the file, the JSON path and the position.
+
+use serde::de::DeserializeOwned;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A JSON file that could not be read or did not match its schema.
+#[derive(Debug)]
+pub struct JsonError {
+    /// The file.
+    pub file: PathBuf,
+    /// JSON path of the offending value (`trajectories[2].plan`), empty at the top.
+    pub path: String,
+    /// What went wrong, with line and column when known.
+    pub message: String,
+}
+
+impl fmt::Display for JsonError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.path.is_empty() || self.path == "." {
+            write!(f, "{}: {}", self.file.display(), self.message)
+        } else {
+            write!(
+                f,
+                "{}: at `{}`: {}",
+                self.file.display(),
+                self.path,
+                self.message
+            )
+        }
+    }
+}
+
+impl std::error::Error for JsonError {}
+
+/// Parses `bytes` as `T`, reporting the JSON path of the first mismatch.
+pub fn from_slice<T: DeserializeOwned>(file: &Path, bytes: &[u8]) -> Result<T, JsonError> {
+    let de = &mut serde_json::Deserializer::from_slice(bytes);
+    serde_path_to_error::deserialize(de).map_err(|e| JsonError {
+        file: file.to_path_buf(),
+        path: e.path().to_string(),
+        message: e.inner().to_string(),
+    })
+}
+
+/// Reads and parses a JSON file.
+pub fn read<T: DeserializeOwned>(file: &Path) -> Result<T, JsonError> {
+    let bytes = std::fs::read(file).map_err(|e| JsonError {
+        file: file.to_path_buf(),
+        path: String::new(),
+        message: format!("cannot read: {e}"),
+    })?;
+    from_slice(file, &bytes)
+}

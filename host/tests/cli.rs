@@ -1,0 +1,105 @@
+//! The `drivelm analyze` command end to end.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn drivelm() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_drivelm"))
+}
+
+fn example() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/trajectories.json")
+}
+
+#[test]
+fn analyzes_the_example_file() {
+    let out = drivelm().arg("analyze").arg(example()).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    for want in [
+        "The ego vehicle is going straight. The ego vehicle is driving fast. (fast_1, straight)",
+        "The ego vehicle is steering to the right. The ego vehicle is driving slowly.",
+        "The ego vehicle is going straight. The ego vehicle is not moving.",
+        "collision  step 3 (2.0 s) with pedestrian",
+        "clamped    2 coordinate(s) outside the tokenizer range",
+        "6 trajectories, 1 colliding, 1 clamped",
+    ] {
+        assert!(text.contains(want), "missing `{want}` in:\n{text}");
+    }
+}
+
+#[test]
+fn json_output_round_trips_tokens() {
+    let out = drivelm()
+        .args(["analyze", "--json"])
+        .arg(example())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let first = &v["trajectories"][0];
+    assert_eq!(first["behavior"]["speed"], "fast_1");
+    let tokens = first["tokens"].as_array().unwrap();
+    assert_eq!(tokens.len(), 14);
+    assert_eq!(tokens[0], 0, "SOT");
+    assert_eq!(tokens[13], 1, "EOT");
+    assert_eq!(v["summary"]["planning"]["frames"], 4);
+}
+
+fn analyze_text(json: &str) -> (bool, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.json");
+    std::fs::write(&path, json).unwrap();
+    let out = drivelm().arg("analyze").arg(&path).output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_input_names_file_and_field() {
+    let (ok, err) = analyze_text(r#"{"trajectories": [{"id": "a", "plan": [[0, 1], [0, 2]]}]}"#);
+    assert!(!ok);
+    assert!(
+        err.contains("bad.json") && err.contains("trajectories[0].plan"),
+        "{err}"
+    );
+
+    let (ok, err) = analyze_text(
+        r#"{"trajectories": [{"id": "a", "plan": [[0,1],[0,2],[0,3],[0,4],[0,5],[0,"x"]]}]}"#,
+    );
+    assert!(!ok);
+    assert!(err.contains("trajectories[0].plan[5]"), "{err}");
+
+    let (ok, err) = analyze_text(
+        r#"{"trajectories": [{"id": "a", "plan": [[0,1],[0,2],[0,3],[0,4],[0,5],[0,6]],
+            "agents": [{"id": "ghost", "length": 4, "width": 2}]}]}"#,
+    );
+    assert!(!ok);
+    assert!(
+        err.contains("agents[0] (ghost)") && err.contains("forecast"),
+        "{err}"
+    );
+
+    let (ok, err) = analyze_text(
+        r#"{"trajectories": [{"id": "a", "plan": [[0,1],[0,2],[0,3],[0,4],[0,5],[0,6]]}], "extra": 1}"#,
+    );
+    assert!(!ok);
+    assert!(err.contains("extra"), "{err}");
+
+    let (ok, err) = analyze_text("{\"trajectories\": [");
+    assert!(!ok);
+    assert!(err.contains("bad.json") && err.contains("EOF"), "{err}");
+
+    let out = drivelm()
+        .args(["analyze", "/nonexistent/t.json"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/t.json"));
+}

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs what DriveLM-RS needs on a Debian machine that has Rust through rustup:
+# the Cortex-M target, rustfmt and clippy, and QEMU for the device tests.
+# Safe to run again: it only installs what is missing. Run as root (or with sudo available).
+set -euo pipefail
+
+need_apt=()
+command -v qemu-system-arm >/dev/null 2>&1 || need_apt+=(qemu-system-arm)
+
+if ((${#need_apt[@]})); then
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  echo "setup: installing ${need_apt[*]} (apt)"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${need_apt[@]}"
+fi
+
+rustup target list --installed | grep -qx thumbv7em-none-eabihf || rustup target add thumbv7em-none-eabihf
+for component in rustfmt clippy; do
+  rustup component list --installed | grep -q "^${component}" || rustup component add "$component"
+done
+
+qemu-system-arm --version | head -n 1

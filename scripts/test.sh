@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Sets up a fresh Debian machine (scripts/setup.sh) and runs every test of the project:
+# formatting, lints, the no_std Cortex-M build of the core, unit, property and CLI tests,
+# and the QEMU tests (digest parity with the host, panic audit).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+bash scripts/setup.sh
+
+step() { printf '\n== %s\n' "$*"; }
+
+step "format"
+cargo fmt --all -- --check
+
+step "lints"
+cargo clippy --workspace --all-targets -- -D warnings
+
+step "core builds for Cortex-M without alloc"
+if grep -rnE 'extern crate (alloc|std)|\balloc::' core/src; then
+  echo "core must not use alloc or std" >&2
+  exit 1
+fi
+cargo build -p drivelm-core --target thumbv7em-none-eabihf --release
+cargo build -p drivelm-core --target thumbv7em-none-eabihf --release --features defmt,serde
+
+step "tests (host, QEMU)"
+cargo test --workspace
+
+step "all tests passed"

@@ -1,0 +1,122 @@
+//! Conformance with the public DriveLM release (files in `../shared/drivelm`, or the folder
+//! named by `DRIVELM_SHARED`). Run by `scripts/conformance.sh`; fails loudly when the files
+//! are missing.
+
+use drivelm_core::behavior::{parse_choice_letter, Behavior, BehaviorChoices};
+use serde_json::Value;
+use std::path::PathBuf;
+
+fn shared() -> PathBuf {
+    let dir = std::env::var_os("DRIVELM_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| drivelm_tests::workspace_root().join("../shared/drivelm"));
+    assert!(
+        dir.join("train_sample.json").is_file(),
+        "conformance data not found in {} (set DRIVELM_SHARED to the folder holding \
+         train_sample.json and test_eval.json)",
+        dir.display()
+    );
+    dir
+}
+
+fn load(name: &str) -> Value {
+    let path = shared().join(name);
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// (scene, frame) -> the behaviour QA's answer, from the v1.1 training sample.
+fn behaviour_answers() -> Vec<(String, String, String)> {
+    let data = load("train_sample.json");
+    let mut out = Vec::new();
+    for (scene, s) in data.as_object().unwrap() {
+        for (frame, f) in s["key_frames"].as_object().unwrap() {
+            for qa in f["QA"]["behavior"].as_array().unwrap() {
+                out.push((
+                    scene.clone(),
+                    frame.clone(),
+                    qa["A"].as_str().unwrap().to_string(),
+                ));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn nine_training_behaviour_answers_parse_and_reformat_exactly() {
+    let answers = behaviour_answers();
+    assert_eq!(answers.len(), 9);
+    for (_, _, a) in &answers {
+        let b = Behavior::parse_sentence(a).unwrap_or_else(|e| panic!("{a:?}: {e}"));
+        assert_eq!(b.sentence().as_str(), a, "formatting is exact");
+    }
+}
+
+#[test]
+fn challenge_multiple_choice_behaviour_questions_resolve_to_the_training_answer() {
+    let eval = load("test_eval.json");
+    let truth: std::collections::HashMap<(String, String), Behavior> = behaviour_answers()
+        .into_iter()
+        .map(|(s, f, a)| ((s, f), Behavior::parse_sentence(&a).unwrap()))
+        .collect();
+    let mut seen = 0;
+    for (scene, s) in eval.as_object().unwrap() {
+        for (frame, f) in s["key_frames"].as_object().unwrap() {
+            for qa in f["QA"]["behavior"].as_array().unwrap() {
+                let q = qa["Q"].as_str().unwrap();
+                let a = qa["A"].as_str().unwrap();
+                let choices = BehaviorChoices::parse(q).unwrap_or_else(|e| panic!("{q:?}: {e}"));
+                // Every option is a behaviour sentence written exactly as we write it.
+                for (i, opt) in choices.options.iter().enumerate() {
+                    let letter = char::from(b'A' + i as u8);
+                    assert!(q.contains(&format!("{letter}. {}", opt.sentence())), "{q}");
+                }
+                let picked = choices.get(parse_choice_letter(a).unwrap()).unwrap();
+                assert_eq!(
+                    picked,
+                    truth[&(scene.clone(), frame.clone())],
+                    "{scene}/{frame}: answer {a} of {q}"
+                );
+                seen += 1;
+            }
+        }
+    }
+    assert_eq!(seen, 9);
+}
+
+/// Behaviour accuracy of the official LLaMA-Adapter baseline's free-text behaviour answers
+/// (`output.json`) against the challenge's ground-truth letters. Expected counts were
+/// computed independently with a Python phrase search over the same files: of 9 answers,
+/// none has both bins right, 1 has the speed right and 1 the steering.
+#[test]
+fn baseline_behaviour_accuracy() {
+    use drivelm_core::behavior::BehaviorAccuracy;
+    let out = load("output.json");
+    let mut acc = BehaviorAccuracy::new();
+    for e in out.as_array().unwrap() {
+        let q = e["question"].as_str().unwrap();
+        if !q.contains("Predict the behavior of the ego vehicle") {
+            continue;
+        }
+        let truth = BehaviorChoices::parse(q)
+            .unwrap()
+            .get(parse_choice_letter(e["gt_answer"].as_str().unwrap()).unwrap())
+            .unwrap();
+        acc.record(
+            Behavior::spot_in_text(e["answer"].as_str().unwrap()).ok(),
+            truth,
+        );
+    }
+    assert_eq!(acc.total, 9);
+    assert_eq!(acc.unreadable, 0);
+    assert_eq!(
+        (acc.both_correct, acc.speed_correct, acc.steer_correct),
+        (0, 1, 1)
+    );
+    let r = acc.report().unwrap();
+    println!(
+        "baseline behaviour accuracy: overall {} speed {} steer {}",
+        r.overall, r.speed, r.steer
+    );
+}
