@@ -4,12 +4,18 @@
 //! computing the metrics, on top of the `no_std` [`drivelm_core`].
 //!
 //! - [`json`]: JSON input with errors that name file and JSON path;
+//! - [`atomic`]: output files that appear whole or not at all;
+//! - [`dataset`]: DriveLM-nuScenes v1.1 files, the challenge's derived files, predictions;
 //! - [`trajectory_file`]: the trajectory file format of `drivelm analyze`;
-//! - [`analyze`]: behaviour sentences, trajectory tokens, collisions and planning metrics.
+//! - [`analyze`]: behaviour sentences, trajectory tokens, collisions and planning metrics;
+//! - [`commands`]: the subcommands of the `drivelm` binary.
 
 #![deny(missing_docs)]
 
 pub mod analyze;
+pub mod atomic;
+pub mod commands;
+pub mod dataset;
 pub mod json;
 pub mod trajectory_file;
 

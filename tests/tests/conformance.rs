@@ -120,3 +120,25 @@ fn baseline_behaviour_accuracy() {
         r.overall, r.speed, r.steer
     );
 }
+
+/// The DriveLM reader and writer lose nothing: reading each release file and writing it back
+/// reproduces the file byte for byte (they are `json.dumps(indent=4)` output).
+#[test]
+fn dataset_files_round_trip_byte_for_byte() {
+    for name in ["train_sample.json", "test.json", "test_eval.json"] {
+        let path = shared().join(name);
+        let data = drivelm::dataset::read_dataset(&path).unwrap_or_else(|e| panic!("{e}"));
+        let dir = std::env::temp_dir().join(format!("drivelm-conformance-{}", std::process::id()));
+        let out = dir.join(name);
+        drivelm::dataset::write_dataset(&out, &data).unwrap();
+        let original = std::fs::read(&path).unwrap();
+        let written = std::fs::read(&out).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert!(
+            written == original,
+            "{name}: rewrite differs from the release file"
+        );
+    }
+    let preds = drivelm::dataset::read_predictions(&shared().join("output.json")).unwrap();
+    assert_eq!(preds.len(), 66);
+}

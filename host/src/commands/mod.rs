@@ -1,0 +1,3 @@
+//! The subcommands of `drivelm`: each module holds its arguments (clap) and its `run`.
+
+pub mod analyze;
