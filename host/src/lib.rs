@@ -16,6 +16,7 @@ pub mod analyze;
 pub mod atomic;
 pub mod commands;
 pub mod dataset;
+pub mod eval;
 pub mod json;
 pub mod trajectory_file;
 

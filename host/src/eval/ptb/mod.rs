@@ -1,0 +1,110 @@
+//! The tokenisation of the COCO caption evaluator: Stanford's PTBTokenizer 3.4.1 run as
+//! `java edu.stanford.nlp.process.PTBTokenizer -preserveLines -lowerCase` over all captions
+//! of one side (one caption per line), then the evaluator's punctuation filter.
+//!
+//! Reimplemented here so that no Java is needed; `tests` and the conformance script check
+//! it against the real jar, token for token.
+
+mod lexer;
+mod patterns;
+
+pub use lexer::{scan, Piece};
+
+/// Tokens the caption evaluator drops after tokenising (compared with the lower-cased
+/// tokens, so the upper-case bracket names never match: `-lrb-` stays).
+/// Source: pycocoevalcap 1.2 `tokenizer/ptbtokenizer.py`.
+pub const PUNCTUATIONS: [&str; 17] = [
+    "''", "'", "``", "`", "-LRB-", "-RRB-", "-LCB-", "-RCB-", ".", "?", "!", ",", ":", "-", "--",
+    "...", ";",
+];
+
+/// Lines printed by the tokenizer for `text`: tokens lower-cased (Java
+/// `toLowerCase(Locale.ENGLISH)`) and joined by single spaces, one line per line break.
+pub fn tokenize_lines(text: &str) -> Vec<String> {
+    let mut lines = vec![String::new()];
+    for piece in scan(text) {
+        match piece {
+            Piece::Newline => lines.push(String::new()),
+            Piece::Word(w) => {
+                let line = lines.last_mut().expect("at least one line");
+                if !line.is_empty() {
+                    line.push(' ');
+                }
+                line.push_str(&w.to_lowercase());
+            }
+        }
+    }
+    lines
+}
+
+/// Python's `str.isspace` (what `split()` and `rstrip()` without arguments use).
+pub fn is_py_space(c: char) -> bool {
+    matches!(
+        c,
+        '\t' | '\n'
+            | '\x0B'
+            | '\x0C'
+            | '\r'
+            | '\x1C'..='\x1F'
+            | ' '
+            | '\u{85}'
+            | '\u{A0}'
+            | '\u{1680}'
+            | '\u{2000}'..='\u{200A}'
+            | '\u{2028}'
+            | '\u{2029}'
+            | '\u{202F}'
+            | '\u{205F}'
+            | '\u{3000}'
+    )
+}
+
+/// Python's `s.split()`: runs of whitespace separate words, no empty words.
+pub fn py_split(s: &str) -> impl Iterator<Item = &str> {
+    s.split(is_py_space).filter(|w| !w.is_empty())
+}
+
+/// The evaluator's filter on one output line: `' '.join(w for w in line.rstrip().split(' ')
+/// if w not in PUNCTUATIONS)`.
+pub fn filter_line(line: &str) -> String {
+    let kept: Vec<&str> = line
+        .trim_end_matches(is_py_space)
+        .split(' ')
+        .filter(|w| !PUNCTUATIONS.contains(w))
+        .collect();
+    kept.join(" ")
+}
+
+/// Tokenises captions as the evaluator does: each caption's own `\n` become spaces, the
+/// captions are joined by `\n`, tokenised in one run, and line `i` of the output is caption
+/// `i` (so a caption holding another line break, such as `\r` or U+2028, shifts the ones
+/// after it, exactly as in the reference). Returns the captions, and how many lines the
+/// run produced (more than the captions when such a break occurred).
+pub fn coco_tokenize<S: AsRef<str>>(captions: &[S]) -> Result<(Vec<String>, usize), String> {
+    let joined = captions
+        .iter()
+        .map(|c| c.as_ref().replace('\n', " "))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let lines = tokenize_lines(&joined);
+    if lines.len() < captions.len() {
+        return Err(format!(
+            "tokenising {} captions gave only {} lines (a caption ends with a carriage \
+             return, which joins it with the next line break; the reference fails here too)",
+            captions.len(),
+            lines.len()
+        ));
+    }
+    let n = lines.len();
+    Ok((
+        lines
+            .iter()
+            .take(captions.len())
+            .map(|l| filter_line(l))
+            .collect(),
+        n,
+    ))
+}
+
+#[cfg(test)]
+mod tests;
