@@ -35,6 +35,13 @@ impl std::error::Error for JsonError {}
 
 /// Parses `bytes` as `T`, reporting the JSON path of the first mismatch.
 pub fn from_slice<T: DeserializeOwned>(file: &Path, bytes: &[u8]) -> Result<T, JsonError> {
+    if bytes.iter().all(u8::is_ascii_whitespace) {
+        return Err(JsonError {
+            file: file.to_path_buf(),
+            path: String::new(),
+            message: "the file is empty (expected JSON)".into(),
+        });
+    }
     let de = &mut serde_json::Deserializer::from_slice(bytes);
     serde_path_to_error::deserialize(de).map_err(|e| JsonError {
         file: file.to_path_buf(),

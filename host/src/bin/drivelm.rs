@@ -17,12 +17,16 @@ enum Command {
     /// Behaviour sentence, trajectory tokens and collisions of each plan in a trajectory
     /// file, and planning metrics against ground truth where it is given.
     Analyze(commands::analyze::AnalyzeArgs),
+    /// The DriveLM challenge evaluation (accuracy, ChatGPT score, BLEU / ROUGE_L / CIDEr,
+    /// match, final score) and the paper's metrics.
+    Eval(commands::eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Analyze(args) => commands::analyze::run(args),
+        Command::Eval(args) => commands::eval::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

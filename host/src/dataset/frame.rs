@@ -205,6 +205,57 @@ impl Qa {
     }
 }
 
+/// What a challenge tag asks the evaluation to compute for a QA (`test_eval.json`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChallengeTag {
+    /// 0: exact-match accuracy (multiple choice, yes / no).
+    Accuracy,
+    /// 1: the LLM judge's score.
+    Judge,
+    /// 2: the caption metrics (BLEU, ROUGE_L, CIDEr).
+    Language,
+    /// 3: the coordinate match, averaged with the judge's score.
+    Match,
+}
+
+impl ChallengeTag {
+    /// All tags in number order.
+    pub const ALL: [ChallengeTag; 4] = [
+        ChallengeTag::Accuracy,
+        ChallengeTag::Judge,
+        ChallengeTag::Language,
+        ChallengeTag::Match,
+    ];
+
+    /// The tag of a number, if it is one.
+    pub const fn from_number(n: u8) -> Option<ChallengeTag> {
+        match n {
+            0 => Some(ChallengeTag::Accuracy),
+            1 => Some(ChallengeTag::Judge),
+            2 => Some(ChallengeTag::Language),
+            3 => Some(ChallengeTag::Match),
+            _ => None,
+        }
+    }
+
+    /// The number written in the files.
+    pub const fn number(self) -> u8 {
+        self as u8
+    }
+}
+
+impl Qa {
+    /// The QA's challenge tags, or the first number that is not a tag.
+    pub fn challenge_tags(&self) -> Option<Result<Vec<ChallengeTag>, u8>> {
+        self.tag.as_ref().map(|t| {
+            t.iter()
+                .map(|&n| ChallengeTag::from_number(n).ok_or(n))
+                .collect()
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,7 +9,7 @@
 mod frame;
 mod predictions;
 
-pub use frame::{DriveLmData, KeyFrame, ObjectInfo, Qa, QaSet, Scene, Stage};
+pub use frame::{ChallengeTag, DriveLmData, KeyFrame, ObjectInfo, Qa, QaSet, Scene, Stage};
 pub use predictions::{read_predictions, Prediction};
 
 use crate::json::JsonError;
@@ -24,3 +24,4 @@ pub fn read_dataset(path: &Path) -> Result<DriveLmData, JsonError> {
 pub fn write_dataset(path: &Path, data: &DriveLmData) -> anyhow::Result<()> {
     crate::atomic::write_json_atomic(path, data)
 }
+

@@ -1,0 +1,119 @@
+//! CIDEr-D as pycocoevalcap 1.2 computes it (`cider_scorer.py`, n = 4, sigma = 6):
+//! document frequencies over the references of the whole corpus, tf-idf vectors, clipped
+//! similarity, the Gaussian length penalty on bigram counts computed as a power of e (not
+//! `exp`: the last bit differs), numpy means.
+
+use super::ngrams::{Gram, NgramCounts, MAX_N};
+use super::npmean::np_mean;
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+const SIGMA: f64 = 6.0;
+
+struct TfIdf {
+    vec: [Vec<(Gram, f64)>; MAX_N],
+    lookup: HashMap<Gram, f64>,
+    norm: [f64; MAX_N],
+    length: u64,
+}
+
+fn counts2vec(c: &NgramCounts, df: &HashMap<Gram, f64>, ref_len: f64) -> TfIdf {
+    let mut vec: [Vec<(Gram, f64)>; MAX_N] = Default::default();
+    let mut lookup = HashMap::new();
+    let mut norm = [0.0f64; MAX_N];
+    let mut length = 0u64;
+    for (n, grams) in c.by_order.iter().enumerate() {
+        for (g, tf) in grams {
+            let d = df.get(g).copied().unwrap_or(0.0).max(1.0).ln();
+            let v = f64::from(*tf) * (ref_len - d);
+            vec[n].push((*g, v));
+            lookup.insert(*g, v);
+            norm[n] += v.powf(2.0);
+            if n == 1 {
+                length += u64::from(*tf);
+            }
+        }
+    }
+    TfIdf {
+        vec,
+        lookup,
+        norm: norm.map(f64::sqrt),
+        length,
+    }
+}
+
+fn sim(h: &TfIdf, r: &TfIdf) -> [f64; MAX_N] {
+    let delta = h.length as f64 - r.length as f64;
+    let mut val = [0.0f64; MAX_N];
+    for n in 0..MAX_N {
+        for (g, hv) in &h.vec[n] {
+            let rv = r.lookup.get(g).copied().unwrap_or(0.0);
+            val[n] += hv.min(rv) * rv;
+        }
+        if h.norm[n] != 0.0 && r.norm[n] != 0.0 {
+            val[n] /= h.norm[n] * r.norm[n];
+        }
+        val[n] *= std::f64::consts::E.powf(-(delta.powf(2.0)) / (2.0 * SIGMA.powf(2.0)));
+    }
+    val
+}
+
+/// Corpus CIDEr-D and the per-caption scores, for hypotheses and their references.
+pub fn cider(hyps: &[NgramCounts], refs: &[Vec<NgramCounts>]) -> (f64, Vec<f64>) {
+    // Document frequency: each n-gram counted once per image, over its references.
+    let mut df: HashMap<Gram, f64> = HashMap::new();
+    for image_refs in refs {
+        let mut seen: std::collections::HashSet<Gram> = std::collections::HashSet::new();
+        for r in image_refs {
+            for (g, _) in r.grams() {
+                if seen.insert(*g) {
+                    *df.entry(*g).or_insert(0.0) += 1.0;
+                }
+            }
+        }
+    }
+    let ref_len = (refs.len() as f64).ln();
+    let scores: Vec<f64> = hyps
+        .par_iter()
+        .zip(refs.par_iter())
+        .map(|(h, image_refs)| {
+            let hv = counts2vec(h, &df, ref_len);
+            let mut score = [0.0f64; MAX_N];
+            for r in image_refs {
+                let rv = counts2vec(r, &df, ref_len);
+                let s = sim(&hv, &rv);
+                for n in 0..MAX_N {
+                    score[n] += s[n];
+                }
+            }
+            let mut avg = np_mean(&score);
+            avg /= image_refs.len() as f64;
+            avg *= 10.0;
+            avg
+        })
+        .collect();
+    (np_mean(&scores), scores)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::ngrams::Vocab;
+
+    #[test]
+    fn identical_captions_in_a_corpus_score_ten_times_the_idf_weight() {
+        let mut v = Vocab::default();
+        let caps = ["a red car turns left", "the bus stops here", "a truck goes straight"];
+        let counts: Vec<NgramCounts> = caps.iter().map(|c| NgramCounts::new(&v.words(c))).collect();
+        let refs: Vec<Vec<NgramCounts>> = counts.iter().map(|c| vec![c.clone()]).collect();
+        let (score, per) = cider(&counts, &refs);
+        // Each hypothesis equals its reference: cosine 1 for every order, no length penalty.
+        for s in &per {
+            assert!((s - 10.0).abs() < 1e-12, "{s}");
+        }
+        assert!((score - 10.0).abs() < 1e-12);
+        // A single image: idf is ln(1) - ln(1) = 0 everywhere, so the score is 0.
+        let (one, _) = cider(&counts[..1], &refs[..1]);
+        assert_eq!(one, 0.0);
+    }
+}

@@ -1,0 +1,126 @@
+//! The LLM judge of the challenge's "ChatGPT score": the official prompts, a cache, an
+//! OpenAI-compatible client with bounded concurrency, and robust reading of the score.
+
+mod cache;
+mod client;
+mod parse;
+mod prompt;
+
+pub use cache::{cache_key, CacheEntry, JudgeCache};
+pub use client::{ChatClient, JudgeConfig, RequestError};
+pub use parse::{parse_score, python_float};
+pub use prompt::{user_message, INSTRUCTION, SYSTEM};
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// Where judge scores come from.
+pub struct Judge {
+    /// The model name (part of every cache key).
+    pub model: String,
+    /// The cache, if any.
+    pub cache: Option<JudgeCache>,
+    /// The live client; `None` means scores come from the cache only.
+    pub client: Option<ChatClient>,
+}
+
+/// One judged answer.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    /// The score and the raw reply.
+    Score(f64, String),
+    /// Not judged: why.
+    Failed(String),
+}
+
+impl Verdict {
+    /// The score, if any.
+    pub fn score(&self) -> Option<f64> {
+        match self {
+            Verdict::Score(s, _) => Some(*s),
+            Verdict::Failed(_) => None,
+        }
+    }
+}
+
+impl Judge {
+    fn judge_one(&self, user: &str) -> Verdict {
+        if let Some(cache) = &self.cache {
+            match cache.get(&self.model, SYSTEM, user) {
+                Ok(Some(reply)) => {
+                    return match parse_score(&reply) {
+                        Ok(s) => Verdict::Score(s, reply),
+                        Err(e) => Verdict::Failed(format!("cached reply: {e}")),
+                    }
+                }
+                Ok(None) => {}
+                Err(e) => return Verdict::Failed(e),
+            }
+        }
+        let Some(client) = &self.client else {
+            return Verdict::Failed(match &self.cache {
+                Some(c) => format!("not in the judge cache {} and no judge (--judge none)", c.dir().display()),
+                None => "no judge (--judge none) and no judge cache".to_string(),
+            });
+        };
+        match client.ask(SYSTEM, user) {
+            Ok(reply) => match parse_score(&reply) {
+                Ok(s) => {
+                    if let Some(cache) = &self.cache {
+                        if let Err(e) = cache.put(&self.model, SYSTEM, user, &reply) {
+                            return Verdict::Failed(format!("judged {s}, but caching failed: {e:#}"));
+                        }
+                    }
+                    Verdict::Score(s, reply)
+                }
+                Err(e) => Verdict::Failed(e),
+            },
+            Err(e) => Verdict::Failed(e.to_string()),
+        }
+    }
+
+    /// Judges `(answer, ground truth)` pairs; identical requests are sent once, at most
+    /// `concurrency` at a time. The result is in input order.
+    pub fn judge_all(&self, pairs: &[(&str, &str)]) -> Vec<Verdict> {
+        let users: Vec<String> = pairs.iter().map(|(a, g)| user_message(a, g)).collect();
+        let mut unique: Vec<&str> = Vec::new();
+        let mut slot: HashMap<&str, usize> = HashMap::new();
+        for u in &users {
+            slot.entry(u.as_str()).or_insert_with(|| {
+                unique.push(u.as_str());
+                unique.len() - 1
+            });
+        }
+        let results: Mutex<Vec<Option<Verdict>>> = Mutex::new(vec![None; unique.len()]);
+        let next = AtomicUsize::new(0);
+        let workers = self
+            .client
+            .as_ref()
+            .map_or(1, |c| c.config().concurrency.max(1))
+            .min(unique.len().max(1));
+        std::thread::scope(|s| {
+            for _ in 0..workers {
+                s.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(user) = unique.get(i) else { break };
+                    let v = self.judge_one(user);
+                    if let Ok(mut r) = results.lock() {
+                        r[i] = Some(v);
+                    }
+                });
+            }
+        });
+        let results = results.into_inner().unwrap_or_default();
+        users
+            .iter()
+            .map(|u| {
+                results
+                    .get(slot[u.as_str()])
+                    .cloned()
+                    .flatten()
+                    .unwrap_or_else(|| Verdict::Failed("judge worker stopped".into()))
+            })
+            .collect()
+    }
+}

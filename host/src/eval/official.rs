@@ -1,0 +1,173 @@
+//! The official challenge algorithm (`challenge/evaluation.py`, DriveLM HEAD 2024-05):
+//! which QAs are scored, and for which part.
+//!
+//! QAs are visited scene by scene, frame by frame, in file order; a frame's QAs in the
+//! order perception, prediction, planning, behaviour, and QA `i` is answered by the
+//! prediction with id `scene_frame_i`. The first QA of a frame is always scored, and the
+//! ground-truth coordinate pairs its answer matched form the frame's "graph"; every later
+//! QA is scored only when every coordinate pair of its *question* is in that graph (exact
+//! float equality; a question without coordinates passes).
+
+use super::coords::{self, Pair};
+use crate::dataset::{ChallengeTag, DriveLmData, Prediction, Stage};
+use anyhow::{anyhow, bail, Result};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// One QA of the ground truth with its prediction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Item {
+    /// `scene_frame_index`.
+    pub id: String,
+    /// Scene token.
+    pub scene: String,
+    /// Frame token.
+    pub frame: String,
+    /// Stage of the QA.
+    pub stage: Stage,
+    /// The ground-truth question (with the multiple-choice options, without `<image>`).
+    pub question: String,
+    /// The ground-truth answer.
+    pub gt: String,
+    /// The predicted answer.
+    pub answer: String,
+    /// The QA's tags.
+    pub tags: Vec<ChallengeTag>,
+    /// Whether the graph rule lets the QA count.
+    pub scored: bool,
+}
+
+impl Item {
+    /// Whether the QA carries `tag`.
+    pub fn has(&self, tag: ChallengeTag) -> bool {
+        self.tags.contains(&tag)
+    }
+}
+
+/// Checks a prediction list against the ground truth and indexes it by id: every id must
+/// be unique and belong to the ground truth, and every ground-truth QA must be answered.
+pub fn index_predictions<'p>(
+    pred_path: &Path,
+    preds: &'p [Prediction],
+    gt_path: &Path,
+    gt: &DriveLmData,
+) -> Result<HashMap<&'p str, &'p Prediction>> {
+    let mut by_id: HashMap<&str, (usize, &Prediction)> = HashMap::with_capacity(preds.len());
+    for (i, p) in preds.iter().enumerate() {
+        if let Some((first, _)) = by_id.insert(p.id.as_str(), (i, p)) {
+            bail!(
+                "{}: at `[{i}].id`: duplicate id {:?} (also at `[{first}].id`)",
+                pred_path.display(),
+                p.id
+            );
+        }
+    }
+    let mut expected = 0usize;
+    let mut missing = Vec::new();
+    for (scene, s) in gt {
+        for (frame, f) in &s.key_frames {
+            for (i, _, _) in f.qa.in_order() {
+                expected += 1;
+                let id = format!("{scene}_{frame}_{i}");
+                if !by_id.contains_key(id.as_str()) {
+                    missing.push(id);
+                }
+            }
+        }
+    }
+    if !missing.is_empty() {
+        let shown: Vec<&str> = missing.iter().take(5).map(String::as_str).collect();
+        bail!(
+            "{}: no prediction for {} of the {expected} questions of {} (ids {}{})",
+            pred_path.display(),
+            missing.len(),
+            gt_path.display(),
+            shown.join(", "),
+            if missing.len() > 5 { ", ..." } else { "" }
+        );
+    }
+    if by_id.len() > expected {
+        // Every expected id is present, so the surplus are ids the ground truth lacks.
+        let mut known = std::collections::HashSet::with_capacity(expected);
+        for (scene, s) in gt {
+            for (frame, f) in &s.key_frames {
+                for (i, _, _) in f.qa.in_order() {
+                    known.insert(format!("{scene}_{frame}_{i}"));
+                }
+            }
+        }
+        let (pos, p) = preds
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !known.contains(&p.id))
+            .ok_or_else(|| anyhow!("internal: surplus prediction not found"))?;
+        bail!(
+            "{}: at `[{pos}].id`: id {:?} is not a question of {} ({} such ids)",
+            pred_path.display(),
+            p.id,
+            gt_path.display(),
+            by_id.len() - expected
+        );
+    }
+    Ok(by_id.into_iter().map(|(k, (_, p))| (k, p)).collect())
+}
+
+/// Walks the ground truth as the official script does and marks which QAs count.
+pub fn select(
+    gt_path: &Path,
+    gt: &DriveLmData,
+    preds: &HashMap<&str, &Prediction>,
+) -> Result<Vec<Item>> {
+    let mut items = Vec::new();
+    for (scene, s) in gt {
+        for (frame, f) in &s.key_frames {
+            let mut graph: Vec<Pair> = Vec::new();
+            for (i, stage, qa) in f.qa.in_order() {
+                let id = format!("{scene}_{frame}_{i}");
+                let at = || {
+                    let stage_index = f
+                        .qa
+                        .in_order()
+                        .filter(|(j, st, _)| *st == stage && *j < i)
+                        .count();
+                    format!(
+                        "{}: at `{scene}.key_frames.{frame}.QA.{}[{stage_index}]`",
+                        gt_path.display(),
+                        stage.key()
+                    )
+                };
+                let tags = match qa.challenge_tags() {
+                    None => bail!("{}: no `tag` (not an evaluation file?)", at()),
+                    Some(Err(n)) => bail!("{}.tag: {n} is not a challenge tag (0..3)", at()),
+                    Some(Ok(t)) => t,
+                };
+                let answer = preds
+                    .get(id.as_str())
+                    .ok_or_else(|| anyhow!("no prediction for {id}"))?
+                    .answer
+                    .clone();
+                let scored = if i == 0 {
+                    graph = coords::match_result(&answer, &qa.a)
+                        .map_err(|e| anyhow!("{}.A: {e}", at()))?
+                        .matched;
+                    true
+                } else {
+                    let q = coords::pairs(&qa.q).map_err(|e| anyhow!("{}.Q: {e}", at()))?;
+                    q.iter().all(|p| graph.contains(p))
+                };
+                items.push(Item {
+                    id,
+                    scene: scene.clone(),
+                    frame: frame.clone(),
+                    stage,
+                    question: qa.q.clone(),
+                    gt: qa.a.clone(),
+                    answer,
+                    tags,
+                    scored,
+                });
+            }
+        }
+    }
+    Ok(items)
+}
