@@ -13,7 +13,8 @@ Commands:
   inject PRED GT CACHE MODEL         write deterministic judge replies for every prompt
   tokcheck BIN SHARED CASES          differential test of `BIN` (our tokenizer) vs the jar
   compare BIN PRED GT CACHE MODEL    run `BIN eval` and the reference, compare to 1e-9
-  bench PRED GT CACHE MODEL          print the wall time of `score` (seconds)
+  replicate PRED GT N OUTDIR         write N renamed copies of every scene (benchmark input)
+  timeit BIN PRED GT CACHE MODEL RUNS  time `BIN eval` and the reference side by side
 """
 import hashlib
 import json
@@ -285,6 +286,37 @@ def compare(binary, pred_file, gt_file, cache, model):
     return failed
 
 
+def replicate(pred_file, gt_file, n, outdir):
+    preds = json.load(open(pred_file))
+    gt = json.load(open(gt_file))
+    big_gt, big_preds = {}, []
+    for k in range(int(n)):
+        for scene, s in gt.items():
+            big_gt[f"{scene}r{k}"] = s
+        for p in preds:
+            scene, rest = p["id"].split("_", 1)
+            big_preds.append(dict(p, id=f"{scene}r{k}_{rest}"))
+    os.makedirs(outdir, exist_ok=True)
+    with open(os.path.join(outdir, "test_eval.json"), "w") as f:
+        json.dump(big_gt, f, indent=4)
+    with open(os.path.join(outdir, "output.json"), "w") as f:
+        json.dump(big_preds, f, indent=4)
+
+
+def timeit(binary, pred_file, gt_file, cache, model, runs):
+    """Wall time of whole processes, alternating, best of RUNS each."""
+    ours_cmd = [binary, "eval", "--pred", pred_file, "--gt", gt_file, "--json", "--judge-cache", cache, "--judge-model", model]
+    ref_cmd = [sys.executable, os.path.abspath(__file__), "score", pred_file, gt_file, cache, model]
+    best = {"drivelm": float("inf"), "reference": float("inf")}
+    for _ in range(int(runs)):
+        for name, cmd in [("drivelm", ours_cmd), ("reference", ref_cmd)]:
+            t = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True)
+            best[name] = min(best[name], time.perf_counter() - t)
+    print(f"drivelm eval: {best['drivelm'] * 1000:.1f} ms   reference (Python + Java): "
+          f"{best['reference'] * 1000:.1f} ms   ratio {best['reference'] / best['drivelm']:.1f}x (best of {runs})")
+
+
 if __name__ == "__main__":
     cmd, args = sys.argv[1], sys.argv[2:]
     if cmd == "score":
@@ -297,9 +329,9 @@ if __name__ == "__main__":
         sys.exit(1 if tokcheck(*args) else 0)
     elif cmd == "compare":
         sys.exit(1 if compare(*args) else 0)
-    elif cmd == "bench":
-        t = time.perf_counter()
-        score(*args)
-        print(time.perf_counter() - t)
+    elif cmd == "replicate":
+        replicate(*args)
+    elif cmd == "timeit":
+        timeit(*args)
     else:
         sys.exit(f"unknown command {cmd}")

@@ -6,7 +6,7 @@
 use super::ngrams::{Gram, NgramCounts, MAX_N};
 use super::npmean::np_mean;
 use rayon::prelude::*;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 const SIGMA: f64 = 6.0;
 
@@ -19,7 +19,7 @@ struct TfIdf {
 
 fn counts2vec(c: &NgramCounts, df: &HashMap<Gram, f64>, ref_len: f64) -> TfIdf {
     let mut vec: [Vec<(Gram, f64)>; MAX_N] = Default::default();
-    let mut lookup = HashMap::new();
+    let mut lookup = HashMap::default();
     let mut norm = [0.0f64; MAX_N];
     let mut length = 0u64;
     for (n, grams) in c.by_order.iter().enumerate() {
@@ -61,9 +61,9 @@ fn sim(h: &TfIdf, r: &TfIdf) -> [f64; MAX_N] {
 /// Corpus CIDEr-D and the per-caption scores, for hypotheses and their references.
 pub fn cider(hyps: &[NgramCounts], refs: &[Vec<NgramCounts>]) -> (f64, Vec<f64>) {
     // Document frequency: each n-gram counted once per image, over its references.
-    let mut df: HashMap<Gram, f64> = HashMap::new();
+    let mut df: HashMap<Gram, f64> = HashMap::default();
     for image_refs in refs {
-        let mut seen: std::collections::HashSet<Gram> = std::collections::HashSet::new();
+        let mut seen: rustc_hash::FxHashSet<Gram> = Default::default();
         for r in image_refs {
             for (g, _) in r.grams() {
                 if seen.insert(*g) {

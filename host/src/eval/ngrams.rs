@@ -3,7 +3,7 @@
 //! are small fixed arrays.
 
 use super::ptb::py_split;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// Highest n-gram order of BLEU-4 and CIDEr.
 pub const MAX_N: usize = 4;
