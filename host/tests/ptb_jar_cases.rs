@@ -5,7 +5,8 @@ use drivelm::eval::ptb::tokenize_lines;
 
 #[test]
 fn crafted_cases_match_the_recorded_jar_output() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ptb_jar_cases.json");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ptb_jar_cases.json");
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
     let captions: Vec<String> = v["captions"]
         .as_array()
@@ -28,6 +29,11 @@ fn crafted_cases_match_the_recorded_jar_output() {
         .filter(|(_, (g, w))| g != w)
         .map(|(i, (g, w))| format!("line {i}: ours {g:?}, jar {w:?}"))
         .collect();
-    assert!(bad.is_empty(), "{} lines differ:\n{}", bad.len(), bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "{} lines differ:\n{}",
+        bad.len(),
+        bad.join("\n")
+    );
     assert!(want.len() > 250);
 }

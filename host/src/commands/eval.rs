@@ -87,7 +87,9 @@ fn build_judge(args: &EvalArgs) -> Result<Judge> {
                 bail!("--judge-timeout must be a positive number of seconds");
             }
             let mut cfg = JudgeConfig::official(&args.judge_url, &args.judge_model);
-            cfg.api_key = std::env::var(&args.judge_key_env).ok().filter(|k| !k.is_empty());
+            cfg.api_key = std::env::var(&args.judge_key_env)
+                .ok()
+                .filter(|k| !k.is_empty());
             cfg.temperature = args.judge_temperature;
             cfg.concurrency = args.judge_concurrency.max(1);
             cfg.timeout = Duration::from_secs_f64(args.judge_timeout);
@@ -130,7 +132,8 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     );
     let motion = match &args.motion {
         None => {
-            not_computed.push("ADE / FDE / collision: no --motion trajectory file given".to_string());
+            not_computed
+                .push("ADE / FDE / collision: no --motion trajectory file given".to_string());
             None
         }
         Some(path) => {
@@ -154,7 +157,11 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         ground_truth: args.gt.display().to_string(),
         judge: match args.judge {
             JudgeKind::None => match &args.judge_cache {
-                Some(c) => format!("none (cache {} for model {})", c.display(), args.judge_model),
+                Some(c) => format!(
+                    "none (cache {} for model {})",
+                    c.display(),
+                    args.judge_model
+                ),
                 None => "none".to_string(),
             },
             JudgeKind::Openai => format!("{} at {}", args.judge_model, args.judge_url),

@@ -24,4 +24,3 @@ pub fn read_dataset(path: &Path) -> Result<DriveLmData, JsonError> {
 pub fn write_dataset(path: &Path, data: &DriveLmData) -> anyhow::Result<()> {
     crate::atomic::write_json_atomic(path, data)
 }
-

@@ -125,9 +125,8 @@ pub fn compute(items: &[Item], judge: &Judge) -> anyhow::Result<ChallengeScores>
             c.scored += usize::from(it.scored);
         }
     }
-    let scored = |t: ChallengeTag| -> Vec<&Item> {
-        items.iter().filter(|i| i.scored && i.has(t)).collect()
-    };
+    let scored =
+        |t: ChallengeTag| -> Vec<&Item> { items.iter().filter(|i| i.scored && i.has(t)).collect() };
     let mut missing = Vec::new();
     let mut failures = Vec::new();
     let mut warnings = Vec::new();
@@ -140,8 +139,11 @@ pub fn compute(items: &[Item], judge: &Judge) -> anyhow::Result<ChallengeScores>
         };
         items.len()
     ];
-    let pos: std::collections::HashMap<&str, usize> =
-        items.iter().enumerate().map(|(i, it)| (it.id.as_str(), i)).collect();
+    let pos: std::collections::HashMap<&str, usize> = items
+        .iter()
+        .enumerate()
+        .map(|(i, it)| (it.id.as_str(), i))
+        .collect();
 
     // Accuracy: exact string equality.
     let acc_items = scored(ChallengeTag::Accuracy);
@@ -177,7 +179,13 @@ pub fn compute(items: &[Item], judge: &Judge) -> anyhow::Result<ChallengeScores>
             per_item[pos[it.id.as_str()]].judge = Some(s);
         }
     }
-    let chatgpt = judged_mean(&gpt_items, gpt_verdicts, "chatgpt", &mut failures, &mut missing);
+    let chatgpt = judged_mean(
+        &gpt_items,
+        gpt_verdicts,
+        "chatgpt",
+        &mut failures,
+        &mut missing,
+    );
 
     // Language: one corpus evaluation.
     let lang_items = scored(ChallengeTag::Language);
@@ -211,7 +219,13 @@ pub fn compute(items: &[Item], judge: &Judge) -> anyhow::Result<ChallengeScores>
         per_item[pos[it.id.as_str()]].match_f1 = Some(r.f1 * 100.0);
     }
     let match_f1 = py_mean(&f1s);
-    let match_chatgpt = judged_mean(&match_items, match_verdicts, "match", &mut failures, &mut missing);
+    let match_chatgpt = judged_mean(
+        &match_items,
+        match_verdicts,
+        "match",
+        &mut failures,
+        &mut missing,
+    );
     let match_score = match (match_f1, match_chatgpt) {
         (Some(f), Some(g)) => Some((f + g) / 2.0),
         _ => None,

@@ -103,7 +103,11 @@ mod tests {
     #[test]
     fn identical_captions_in_a_corpus_score_ten_times_the_idf_weight() {
         let mut v = Vocab::default();
-        let caps = ["a red car turns left", "the bus stops here", "a truck goes straight"];
+        let caps = [
+            "a red car turns left",
+            "the bus stops here",
+            "a truck goes straight",
+        ];
         let counts: Vec<NgramCounts> = caps.iter().map(|c| NgramCounts::new(&v.words(c))).collect();
         let refs: Vec<Vec<NgramCounts>> = counts.iter().map(|c| vec![c.clone()]).collect();
         let (score, per) = cider(&counts, &refs);

@@ -133,7 +133,10 @@ mod tests {
 
     #[test]
     fn numbers_are_unsigned_decimals() {
-        assert_eq!(numbers("<c1,CAM_BACK,1088.3,497.5> and -3.5, 7, 0.25"), [1088.3, 497.5, 3.5, 0.25]);
+        assert_eq!(
+            numbers("<c1,CAM_BACK,1088.3,497.5> and -3.5, 7, 0.25"),
+            [1088.3, 497.5, 3.5, 0.25]
+        );
         // Arabic-Indic digits are digits to Python's `\d` and `float`.
         assert_eq!(numbers("\u{661}\u{662}.\u{665}"), [12.5]);
         assert_eq!(pairs("1.0 2.0 3.0"), Err(OddCoordinates { count: 3 }));

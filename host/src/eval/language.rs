@@ -57,9 +57,15 @@ pub fn rewrite_reference(gt: &str) -> String {
 /// Scores `predictions` against one reference each.
 pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEval, String> {
     if predictions.is_empty() {
-        return Err("no scored language answers (tag 2): the caption evaluator needs at least one".into());
+        return Err(
+            "no scored language answers (tag 2): the caption evaluator needs at least one".into(),
+        );
     }
-    assert_eq!(predictions.len(), references.len(), "one reference per prediction");
+    assert_eq!(
+        predictions.len(),
+        references.len(),
+        "one reference per prediction"
+    );
     let refs: Vec<String> = references.iter().map(|r| rewrite_reference(r)).collect();
     let (gts, res) = rayon::join(
         || ptb::coco_tokenize(&refs),
@@ -100,9 +106,6 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
             cider: cider_corpus,
         },
         captions,
-        extra_lines: [
-            gt_lines - references.len(),
-            res_lines - predictions.len(),
-        ],
+        extra_lines: [gt_lines - references.len(), res_lines - predictions.len()],
     })
 }

@@ -125,11 +125,10 @@ pub fn select(
             for (i, stage, qa) in f.qa.in_order() {
                 let id = format!("{scene}_{frame}_{i}");
                 let at = || {
-                    let stage_index = f
-                        .qa
-                        .in_order()
-                        .filter(|(j, st, _)| *st == stage && *j < i)
-                        .count();
+                    let stage_index =
+                        f.qa.in_order()
+                            .filter(|(j, st, _)| *st == stage && *j < i)
+                            .count();
                     format!(
                         "{}: at `{scene}.key_frames.{frame}.QA.{}[{stage_index}]`",
                         gt_path.display(),

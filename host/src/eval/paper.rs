@@ -116,7 +116,8 @@ pub fn completeness(items: &[Item], scores: &[ItemScores], threshold: f64) -> Co
         threshold,
         frames: n,
         mean: super::npmean::py_mean(&shares),
-        complete_frames: (n > 0).then(|| frames.iter().filter(|f| f.1 == f.2).count() as f64 / n as f64),
+        complete_frames: (n > 0)
+            .then(|| frames.iter().filter(|f| f.1 == f.2).count() as f64 / n as f64),
         unscored,
     }
 }

@@ -100,7 +100,8 @@ pub fn question_type(q: &str) -> String {
         .split(" Please select the correct answer")
         .next()
         .unwrap_or(q);
-    num.replace_all(&tag.replace_all(q, "<c>"), "N").into_owned()
+    num.replace_all(&tag.replace_all(q, "<c>"), "N")
+        .into_owned()
 }
 
 fn mean(v: &[f64]) -> Option<f64> {
@@ -137,7 +138,11 @@ pub fn per_question(items: &[Item], scores: &[ItemScores]) -> PerQuestion {
     for r in &rows {
         by_stage.entry(r.0.stage).or_default().push(*r);
         by_type
-            .entry(format!("{}: {}", r.0.stage.key(), question_type(&r.0.question)))
+            .entry(format!(
+                "{}: {}",
+                r.0.stage.key(),
+                question_type(&r.0.question)
+            ))
             .or_default()
             .push(*r);
     }
@@ -193,7 +198,11 @@ pub fn render_text(r: &EvalReport) -> String {
     ];
     for (i, (n, v)) in names.iter().zip(values).enumerate() {
         let k = c.counts[i];
-        let _ = writeln!(s, "{n:<16} {:>13}  {v}", format!("{}/{}", k.scored, k.total));
+        let _ = writeln!(
+            s,
+            "{n:<16} {:>13}  {v}",
+            format!("{}/{}", k.scored, k.total)
+        );
     }
     if let Some(l) = &c.language {
         for (i, b) in l.bleu.iter().enumerate() {
@@ -202,9 +211,27 @@ pub fn render_text(r: &EvalReport) -> String {
         let _ = writeln!(s, "  {:<14} {:>13}  {}", "ROUGE_L", "", fig(l.rouge_l));
         let _ = writeln!(s, "  {:<14} {:>13}  {}", "CIDEr", "", fig(l.cider));
     }
-    let _ = writeln!(s, "  {:<14} {:>13}  {}", "match F1 x 100", "", opt(c.match_f1, "no scored answers"));
-    let _ = writeln!(s, "  {:<14} {:>13}  {}", "match chatgpt", "", opt(c.match_chatgpt, &missing("match")));
-    let _ = writeln!(s, "{:<16} {:>13}  {}", "final score", "", opt(c.final_score, "needs every part"));
+    let _ = writeln!(
+        s,
+        "  {:<14} {:>13}  {}",
+        "match F1 x 100",
+        "",
+        opt(c.match_f1, "no scored answers")
+    );
+    let _ = writeln!(
+        s,
+        "  {:<14} {:>13}  {}",
+        "match chatgpt",
+        "",
+        opt(c.match_chatgpt, &missing("match"))
+    );
+    let _ = writeln!(
+        s,
+        "{:<16} {:>13}  {}",
+        "final score",
+        "",
+        opt(c.final_score, "needs every part")
+    );
     for m in &c.missing {
         let _ = writeln!(s, "missing: {m}");
     }
@@ -219,7 +246,12 @@ pub fn render_text(r: &EvalReport) -> String {
     for (reason, ids) in reasons {
         let shown: Vec<&str> = ids.iter().take(3).copied().collect();
         let more = if ids.len() > 3 { ", ..." } else { "" };
-        let _ = writeln!(s, "judge: {} answer(s) not scored ({}{more}): {reason}", ids.len(), shown.join(", "));
+        let _ = writeln!(
+            s,
+            "judge: {} answer(s) not scored ({}{more}): {reason}",
+            ids.len(),
+            shown.join(", ")
+        );
     }
     for w in &c.warnings {
         let _ = writeln!(s, "warning: {w}");
@@ -240,7 +272,10 @@ pub fn render_text(r: &EvalReport) -> String {
             );
         }
         None => {
-            let _ = writeln!(s, "  behaviour accuracy  not computed (no behaviour questions)");
+            let _ = writeln!(
+                s,
+                "  behaviour accuracy  not computed (no behaviour questions)"
+            );
         }
     }
     let cm = &p.completeness;
@@ -271,7 +306,10 @@ pub fn render_text(r: &EvalReport) -> String {
     }
     if let Some(pq) = &r.per_question {
         let _ = writeln!(s);
-        let _ = writeln!(s, "By stage (scored/questions: accuracy | judge | match F1 x 100 | ROUGE_L)");
+        let _ = writeln!(
+            s,
+            "By stage (scored/questions: accuracy | judge | match F1 x 100 | ROUGE_L)"
+        );
         let line = |g: &Group| {
             let f = |x: Option<f64>| x.map_or("-".to_string(), fig);
             format!(

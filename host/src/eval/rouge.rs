@@ -46,12 +46,19 @@ mod tests {
     #[test]
     fn lcs_and_f_measure() {
         assert_eq!(lcs(&["a", "b", "c", "d"], &["a", "c", "d", "x"]), 3);
-        assert_eq!(rouge_l("a b", "a b".split('|').collect::<Vec<_>>().as_slice()), 1.0);
+        assert_eq!(
+            rouge_l("a b", "a b".split('|').collect::<Vec<_>>().as_slice()),
+            1.0
+        );
         // P = 1/2, R = 1/3: F = 2.44 * (1/6) / (1/3 + 1.44 / 2)
         let f = rouge_l("a x", &["a y z"]);
         let (p, r) = (0.5f64, 1.0f64 / 3.0);
         assert_eq!(f, ((1.0 + 1.44) * p * r) / (r + 1.44 * p));
         assert_eq!(rouge_l("", &["a"]), 0.0);
-        assert_eq!(rouge_l("", &[""]), 1.0, "two empty captions are one equal empty token");
+        assert_eq!(
+            rouge_l("", &[""]),
+            1.0,
+            "two empty captions are one equal empty token"
+        );
     }
 }

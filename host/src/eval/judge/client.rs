@@ -88,7 +88,10 @@ impl ChatClient {
     }
 
     fn attempt(&self, body: &str) -> Result<String, Failure> {
-        let url = format!("{}/chat/completions", self.config.base_url.trim_end_matches('/'));
+        let url = format!(
+            "{}/chat/completions",
+            self.config.base_url.trim_end_matches('/')
+        );
         let mut req = self
             .agent
             .post(&url)
@@ -112,14 +115,21 @@ impl ChatClient {
             .map_err(|e| Failure::Retry(format!("{url}: reading the reply: {e}"), None))?;
         let short: String = text.chars().take(200).collect();
         if status == 429 || status >= 500 {
-            return Err(Failure::Retry(format!("{url}: HTTP {status}: {short}"), retry_after));
+            return Err(Failure::Retry(
+                format!("{url}: HTTP {status}: {short}"),
+                retry_after,
+            ));
         }
         if status >= 400 {
             return Err(Failure::Fatal(format!("{url}: HTTP {status}: {short}")));
         }
-        let v: Value = serde_json::from_str(&text)
-            .map_err(|e| Failure::Retry(format!("{url}: reply is not JSON ({e}): {short}"), None))?;
-        match v.pointer("/choices/0/message/content").and_then(Value::as_str) {
+        let v: Value = serde_json::from_str(&text).map_err(|e| {
+            Failure::Retry(format!("{url}: reply is not JSON ({e}): {short}"), None)
+        })?;
+        match v
+            .pointer("/choices/0/message/content")
+            .and_then(Value::as_str)
+        {
             Some(c) => Ok(c.to_string()),
             None => Err(Failure::Retry(
                 format!("{url}: reply has no choices[0].message.content: {short}"),

@@ -60,7 +60,10 @@ impl Judge {
         }
         let Some(client) = &self.client else {
             return Verdict::Failed(match &self.cache {
-                Some(c) => format!("not in the judge cache {} and no judge (--judge none)", c.dir().display()),
+                Some(c) => format!(
+                    "not in the judge cache {} and no judge (--judge none)",
+                    c.dir().display()
+                ),
                 None => "no judge (--judge none) and no judge cache".to_string(),
             });
         };
@@ -69,7 +72,9 @@ impl Judge {
                 Ok(s) => {
                     if let Some(cache) = &self.cache {
                         if let Err(e) = cache.put(&self.model, SYSTEM, user, &reply) {
-                            return Verdict::Failed(format!("judged {s}, but caching failed: {e:#}"));
+                            return Verdict::Failed(format!(
+                                "judged {s}, but caching failed: {e:#}"
+                            ));
                         }
                     }
                     Verdict::Score(s, reply)

@@ -24,7 +24,10 @@ pub fn python_float(text: &str) -> Option<f64> {
     if !re.is_match(t) {
         return None;
     }
-    t.replace('_', "").parse::<f64>().ok().filter(|v| v.is_finite())
+    t.replace('_', "")
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
 }
 
 /// The score in a judge reply.
@@ -46,7 +49,9 @@ pub fn parse_score(reply: &str) -> Result<f64, String> {
         [v] if (0.0..=100.0).contains(v) => Ok(*v),
         [v] => Err(format!("score {v} outside 0..100 in reply {short:?}")),
         [] => Err(format!("no score in reply {short:?}")),
-        _ => Err(format!("several numbers, no single score, in reply {short:?}")),
+        _ => Err(format!(
+            "several numbers, no single score, in reply {short:?}"
+        )),
     }
 }
 
@@ -56,7 +61,15 @@ mod tests {
 
     #[test]
     fn python_float_forms() {
-        for (s, v) in [("62", 62.0), (" 78\n", 78.0), ("+4.5", 4.5), ("1_0", 10.0), ("1e1", 10.0), (".5", 0.5), ("5.", 5.0)] {
+        for (s, v) in [
+            ("62", 62.0),
+            (" 78\n", 78.0),
+            ("+4.5", 4.5),
+            ("1_0", 10.0),
+            ("1e1", 10.0),
+            (".5", 0.5),
+            ("5.", 5.0),
+        ] {
             assert_eq!(python_float(s), Some(v), "{s:?}");
         }
         for s in ["", "nan", "inf", "1__0", "_1", "62%", "Score: 3"] {
@@ -70,7 +83,11 @@ mod tests {
         assert_eq!(parse_score("I would rate your answer as 10."), Ok(10.0));
         assert_eq!(parse_score("62/100"), Ok(62.0));
         assert_eq!(parse_score("62 out of 100"), Ok(62.0));
-        assert_eq!(parse_score("105"), Ok(105.0), "a bare number is taken as the script takes it");
+        assert_eq!(
+            parse_score("105"),
+            Ok(105.0),
+            "a bare number is taken as the script takes it"
+        );
         assert!(parse_score("rated 150 points").is_err());
         assert!(parse_score("between 60 and 70").is_err());
         assert!(parse_score("I cannot rate this.").is_err());

@@ -17,6 +17,8 @@ mod tests {
     #[test]
     fn parts_are_concatenated_without_separators() {
         let m = super::user_message("B", "A");
-        assert!(m.ends_with("Output the number onlyThis is the correct answer: AThis is my answer: B"));
+        assert!(
+            m.ends_with("Output the number onlyThis is the correct answer: AThis is my answer: B")
+        );
     }
 }

@@ -117,7 +117,11 @@ const RULES: &[Rule] = &[
     rt(r"{ABBREV3}", r"{SPACENL}?{D0}", Act::Keep),
     rt(r"(?:pt[eyEY]|co)\.", r"{SPACE}(?:ltd|lim)", Act::Keep),
     rt(r"{ABBREV1}", r"{SENTEND}", Act::AbbrevEnd),
-    rt(r"{ABBREV1}", r"[\x{0}-\x{10FFFF}][\x{0}-\x{10FFFF}]", Act::Keep),
+    rt(
+        r"{ABBREV1}",
+        r"[\x{0}-\x{10FFFF}][\x{0}-\x{10FFFF}]",
+        Act::Keep,
+    ),
     r(r"{ABBREV1}", Act::AbbrevEnd),
     r(r"{ABBREV2}", Act::Keep),
     rt(r"{ABBREV4}", r"{SPACE}", Act::Keep),
@@ -163,7 +167,10 @@ const RULES: &[Rule] = &[
     r(r"{QUOTES}", Act::QuoteRight),
     r(r"{FAKEDUCKFEET}", Act::Keep),
     r(r"{MISCSYMBOL}", Act::Keep),
-    r(r"(?:\x{0}|{SPACES}|[\x{200B}\x{200E}-\x{200F}\x{FEFF}])", Act::Skip),
+    r(
+        r"(?:\x{0}|{SPACES}|[\x{200B}\x{200E}-\x{200F}\x{FEFF}])",
+        Act::Skip,
+    ),
     r(r"{NEWLINE}", Act::Newline),
     r(r"&nbsp;", Act::Skip),
 ];
@@ -397,7 +404,10 @@ pub fn scan(text: &str) -> Vec<Piece> {
         parts: c
             .parts
             .iter()
-            .map(|p| p.as_ref().map(|(m, a)| (m.create_cache(), a.create_cache())))
+            .map(|p| {
+                p.as_ref()
+                    .map(|(m, a)| (m.create_cache(), a.create_cache()))
+            })
             .collect(),
     };
     let mut out = Vec::new();
@@ -418,7 +428,8 @@ pub fn scan(text: &str) -> Vec<Piece> {
         };
         let rule = &RULES[rule_index];
         let mut text_end = end;
-        if let (Some((m, a)), Some((mc, ac))) = (&c.parts[rule_index], &mut caches.parts[rule_index])
+        if let (Some((m, a)), Some((mc, ac))) =
+            (&c.parts[rule_index], &mut caches.parts[rule_index])
         {
             // The longest main part after which the trailing context fills the match.
             let mut ends = Vec::new();
@@ -465,7 +476,8 @@ pub fn scan(text: &str) -> Vec<Piece> {
             Act::Acronym => {
                 // The period is returned again as a token of its own, except after a
                 // one-letter candidate ("I."), which loses it to the next token.
-                let trimmed = original.trim_end_matches([' ', '\t', '\n', '\x0B', '\x0C', '\r', '\u{85}']);
+                let trimmed =
+                    original.trim_end_matches([' ', '\t', '\n', '\x0B', '\x0C', '\r', '\u{85}']);
                 let len = trimmed.len();
                 if len == 2 {
                     next = pos + 1;

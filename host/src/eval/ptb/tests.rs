@@ -35,13 +35,19 @@ fn abbreviations_and_periods() {
 #[test]
 fn dashes_brackets_quotes() {
     assert_eq!(line("a \u{2013} b \u{2026}"), "a -- b ...");
-    assert_eq!(line("(left) [x] {y}"), "-lrb- left -rrb- -lsb- x -rsb- -lcb- y -rcb-");
+    assert_eq!(
+        line("(left) [x] {y}"),
+        "-lrb- left -rrb- -lsb- x -rsb- -lcb- y -rcb-"
+    );
     assert_eq!(line("\"go\" 'now'"), "`` go '' ` now '");
 }
 
 #[test]
 fn line_breaks_and_filter() {
-    assert_eq!(tokenize_lines("a\rb\u{2028}c\n\nd"), ["a", "b", "c", "", "d"]);
+    assert_eq!(
+        tokenize_lines("a\rb\u{2028}c\n\nd"),
+        ["a", "b", "c", "", "d"]
+    );
     assert_eq!(filter_line("no . , -lrb- x ''"), "no -lrb- x");
     let (caps, lines) = coco_tokenize(&["A car.", "", "Turn left, then stop!"]).unwrap();
     assert_eq!(caps, ["a car", "", "turn left then stop"]);
