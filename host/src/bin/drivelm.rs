@@ -19,7 +19,7 @@ enum Command {
     Analyze(commands::analyze::AnalyzeArgs),
     /// The DriveLM challenge evaluation (accuracy, ChatGPT score, BLEU / ROUGE_L / CIDEr,
     /// match, final score) and the paper's metrics.
-    Eval(commands::eval::EvalArgs),
+    Eval(Box<commands::eval::EvalArgs>),
 }
 
 fn main() -> ExitCode {

@@ -42,6 +42,8 @@ fn counts2vec(c: &NgramCounts, df: &HashMap<Gram, f64>, ref_len: f64) -> TfIdf {
     }
 }
 
+// Orders index four parallel arrays of the two vectors; a range loop reads best.
+#[allow(clippy::needless_range_loop)]
 fn sim(h: &TfIdf, r: &TfIdf) -> [f64; MAX_N] {
     let delta = h.length as f64 - r.length as f64;
     let mut val = [0.0f64; MAX_N];

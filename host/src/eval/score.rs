@@ -1,6 +1,6 @@
-//! The challenge's final score: 0.4 x ChatGPT / 100 + 0.2 x language + 0.2 x match / 100
-//! + 0.2 x accuracy, with language = (BLEU-1 + .. + BLEU-4) / 4 / 3 + ROUGE_L / 3 +
-//! CIDEr / 10 / 3, each term evaluated in the script's order.
+//! The challenge's final score: 0.4 x ChatGPT / 100, plus 0.2 x language, plus 0.2 x
+//! match / 100, plus 0.2 x accuracy, where language is BLEU-1..4 each / 4 / 3, plus
+//! ROUGE_L / 3, plus CIDEr / 10 / 3, each term evaluated in the script's order.
 
 use super::language::LanguageScores;
 
