@@ -68,10 +68,6 @@ pub struct EvalArgs {
     /// Completeness: a QA passes when its score (0..100) reaches this.
     #[arg(long, default_value_t = 50.0)]
     pub completeness_threshold: f64,
-    /// METEOR 1.5 jar (e.g. the one in the pycocoevalcap wheel) to compute METEOR over the
-    /// scored language answers; needs `java`.
-    #[arg(long)]
-    pub meteor_jar: Option<PathBuf>,
     /// Motion predictions in the trajectory-file format of `drivelm analyze`, for ADE, FDE
     /// and collision rates.
     #[arg(long)]
@@ -117,19 +113,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let items = official::select(&args.gt, &gt, &index)?;
     let challenge = challenge::compute(&items, &judge)?;
     let mut not_computed = Vec::new();
-    let meteor = match &args.meteor_jar {
-        None => {
-            not_computed.push("METEOR: no --meteor-jar given".to_string());
-            None
-        }
-        Some(_) => {
-            bail!("--meteor-jar: METEOR is not available in this build")
-        }
-    };
-    not_computed.push(
-        "SPICE: needs Stanford CoreNLP 3.6.0 and the SPICE 1.0 jar, which this version does not drive"
-            .to_string(),
-    );
+    not_computed.push("METEOR: not computed by this version".to_string());
+    not_computed
+        .push("SPICE: not computed by this version (it needs Stanford CoreNLP 3.6.0)".to_string());
     let motion = match &args.motion {
         None => {
             not_computed
@@ -145,7 +131,6 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let paper = PaperMetrics {
         behavior: paper::behavior(&items),
         completeness: paper::completeness(&items, &challenge.per_item, args.completeness_threshold),
-        meteor,
         motion,
         not_computed,
     };

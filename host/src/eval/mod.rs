@@ -4,8 +4,7 @@
 //! the graph rule). Metrics: [`coords`] (match F1), [`language`] (the COCO caption
 //! evaluator: [`ptb`] tokenisation, [`bleu`], [`rouge`], [`cider`], with numpy's mean in
 //! [`npmean`]), [`judge`] (the LLM judge), [`challenge`] (the parts), [`score`] (final
-//! score), [`paper`] (behaviour accuracy, completeness), [`meteor`]. Out: [`report`].
-//! [`convert`] builds the challenge's files from DriveLM-nuScenes data.
+//! score), [`paper`] (behaviour accuracy, completeness). Out: [`report`].
 
 pub mod bleu;
 pub mod challenge;

@@ -37,8 +37,6 @@ pub struct PaperMetrics {
     pub behavior: BehaviorMetrics,
     /// Completeness.
     pub completeness: Completeness,
-    /// METEOR over the scored tag-2 answers, when a METEOR jar was given.
-    pub meteor: Option<f64>,
     /// ADE / FDE / collisions of motion predictions, when a trajectory file was given.
     pub motion: Option<MotionSummary>,
     /// Metrics not computed, and why.
@@ -288,9 +286,6 @@ pub fn render_text(r: &EvalReport) -> String {
         opt(cm.complete_frames, "no frames"),
         cm.unscored
     );
-    if let Some(m) = p.meteor {
-        let _ = writeln!(s, "  METEOR              {}", fig(m));
-    }
     if let Some(m) = p.motion.as_ref().and_then(|m| m.planning.as_ref()) {
         let _ = writeln!(
             s,
