@@ -235,7 +235,7 @@ def tokcheck(binary, shared, cases_file):
     for p in json.load(open(os.path.join(shared, "output.json"))):
         texts += [p["question"], p["gt_answer"], p["answer"]]
     texts = list(dict.fromkeys(texts))
-    crafted = [c["input"] for c in json.load(open(cases_file))]
+    crafted = json.load(open(cases_file))["captions"]
     rng = random.Random(1)
     pieces = sorted(set(w for c in crafted for w in re.split(r"(\s+)", c) if w)) + ["\r", "\u2028", "\x0b", "\n", " "]
     fuzz = ["".join(rng.choice(pieces) for _ in range(rng.randint(0, 14))) for _ in range(3000)]

@@ -30,11 +30,45 @@ pub fn tokenize_lines(text: &str) -> Vec<String> {
                 if !line.is_empty() {
                     line.push(' ');
                 }
-                line.push_str(&w.to_lowercase());
+                line.push_str(&java_lowercase(&w));
             }
         }
     }
     lines
+}
+
+/// Java's `String.toLowerCase(Locale.ENGLISH)`: as Rust's `to_lowercase`, except that Java
+/// decides the final form of capital sigma within word boundaries (so "ΣΟΦΟΣ5x" keeps σ,
+/// since a cased letter follows in the same word), where Rust looks only at the next
+/// cased or case-ignorable characters. Words are approximated as runs of alphanumerics.
+pub fn java_lowercase(s: &str) -> String {
+    if !s.contains('\u{3A3}') {
+        return s.to_lowercase();
+    }
+    let chars: Vec<char> = s.chars().collect();
+    let cased = |c: char| c.is_lowercase() || c.is_uppercase();
+    let mut out = String::with_capacity(s.len());
+    for (i, &c) in chars.iter().enumerate() {
+        if c != '\u{3A3}' {
+            out.extend(c.to_lowercase());
+            continue;
+        }
+        let before = chars[..i]
+            .iter()
+            .rev()
+            .take_while(|c| c.is_alphanumeric())
+            .any(|&c| cased(c));
+        let after = chars[i + 1..]
+            .iter()
+            .take_while(|c| c.is_alphanumeric())
+            .any(|&c| cased(c));
+        out.push(if before && !after {
+            '\u{3C2}'
+        } else {
+            '\u{3C3}'
+        });
+    }
+    out
 }
 
 /// Python's `str.isspace` (what `split()` and `rstrip()` without arguments use).

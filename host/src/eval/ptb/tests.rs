@@ -59,3 +59,16 @@ fn supplementary_characters_are_deleted_like_lone_surrogates() {
     assert_eq!(line("car \u{1F697} ahead"), "car ahead");
     assert_eq!(line("ab\u{1F697}cd"), "ab cd");
 }
+
+#[test]
+fn sigma_is_final_as_java_decides() {
+    // Checked with the jar: a cased letter later in the same word keeps the medial form.
+    assert_eq!(
+        java_lowercase("TRADE\u{3A3}\u{39F}\u{3A6}\u{39F}\u{3A3}5x5ROCK"),
+        "trade\u{3C3}\u{3BF}\u{3C6}\u{3BF}\u{3C3}5x5rock"
+    );
+    assert_eq!(
+        java_lowercase("\u{3A3}\u{39F}\u{3A6}\u{39F}\u{3A3}"),
+        "\u{3C3}\u{3BF}\u{3C6}\u{3BF}\u{3C2}"
+    );
+}
