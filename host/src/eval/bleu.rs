@@ -106,7 +106,8 @@ mod tests {
         assert_eq!(s.correct, [5, 4, 3, 2]);
         let (b, _) = corpus(&[s]);
         for x in b {
-            assert!((x - 1.0).abs() < 1e-12, "{x}");
+            // The 1e-9 in the denominators keeps it just below 1 (5 / (5 + 1e-9) ...).
+            assert!((x - 1.0).abs() < 1e-8, "{x}");
         }
         let e = counts(&mut v, "");
         let (b, _) = corpus(&[stats(&e, &[&a])]);
