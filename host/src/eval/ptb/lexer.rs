@@ -4,7 +4,7 @@
 //! escaping, LaTeX quotes, newlines as tokens).
 
 use super::patterns::{caseless, expand, MACROS};
-use regex_automata::hybrid::dfa::{Cache, OverlappingState, DFA};
+use regex_automata::hybrid::dfa::{Cache, DFA};
 use regex_automata::util::syntax;
 use regex_automata::{Anchored, Input, MatchKind};
 use std::sync::OnceLock;
@@ -226,34 +226,60 @@ fn compiled() -> &'static Compiled {
     })
 }
 
-/// Ends of the anchored matches of `dfa` at `start`, within `hay[..end]`, each with its
-/// pattern, in increasing order of end.
-fn match_ends(
+/// Walks `dfa` anchored at `start` over `hay[start..end]` and calls `each(offset, state)`
+/// for every offset where a match ends. Matches of a DFA are reported one byte late, and
+/// the walk stops at the first dead state. A lazy DFA only fails when its cache thrashes,
+/// which the large capacity and disabled give-up rule rule out; a failure ends the walk.
+fn walk(
     dfa: &DFA,
     cache: &mut Cache,
     hay: &str,
     start: usize,
     end: usize,
-    mut each: impl FnMut(usize, usize),
+    mut each: impl FnMut(usize, &DFA, &Cache, regex_automata::hybrid::LazyStateID),
 ) {
     let input = Input::new(&hay[..end])
         .range(start..end)
         .anchored(Anchored::Yes);
-    let mut state = OverlappingState::start();
-    loop {
-        // The lazy DFA only fails when its cache thrashes, which the large capacity and
-        // disabled give-up rule rule out; treat a failure as "no further match".
-        if dfa
-            .try_search_overlapping_fwd(cache, &input, &mut state)
-            .is_err()
-        {
-            return;
-        }
-        match state.get_match() {
-            Some(m) => each(m.pattern().as_usize(), m.offset()),
-            None => return,
+    let Ok(mut sid) = dfa.start_state_forward(cache, &input) else {
+        return;
+    };
+    let bytes = hay.as_bytes();
+    for at in start..end {
+        sid = match dfa.next_state(cache, sid, bytes[at]) {
+            Ok(s) => s,
+            Err(_) => return,
+        };
+        if sid.is_tagged() {
+            if sid.is_match() {
+                each(at, dfa, cache, sid);
+            } else if sid.is_dead() || sid.is_quit() {
+                return;
+            }
         }
     }
+    if let Ok(eoi) = dfa.next_eoi_state(cache, sid) {
+        if eoi.is_match() {
+            each(end, dfa, cache, eoi);
+        }
+    }
+}
+
+/// The longest match of any rule at `start`, and on equal length the earliest rule
+/// (the patterns of a match state come in no particular order).
+fn longest(dfa: &DFA, cache: &mut Cache, hay: &str, start: usize) -> Option<(usize, usize)> {
+    let mut best = None;
+    walk(dfa, cache, hay, start, hay.len(), |at, dfa, cache, sid| {
+        if at > start {
+            let rule = (0..dfa.match_len(cache, sid))
+                .map(|i| dfa.match_pattern(cache, sid, i).as_usize())
+                .min();
+            if let Some(rule) = rule {
+                best = Some((rule, at));
+            }
+        }
+    });
+    best
 }
 
 /// A token of the scanner's output stream.
@@ -413,14 +439,7 @@ pub fn scan(text: &str) -> Vec<Piece> {
     let mut out = Vec::new();
     let mut pos = 0;
     while pos < hay.len() {
-        // Longest match; on equal length the earlier rule.
-        let mut best: Option<(usize, usize)> = None;
-        match_ends(&c.all, &mut caches.all, hay, pos, hay.len(), |rule, end| {
-            if end > pos && best.is_none_or(|(r0, e0)| end > e0 || (end == e0 && rule < r0)) {
-                best = Some((rule, end));
-            }
-        });
-        let Some((rule_index, end)) = best else {
+        let Some((rule_index, end)) = longest(&c.all, &mut caches.all, hay, pos) else {
             // The catch-all rule: an untokenizable character is deleted.
             let width = hay[pos..].chars().next().map_or(1, char::len_utf8);
             pos += width;
@@ -433,11 +452,10 @@ pub fn scan(text: &str) -> Vec<Piece> {
         {
             // The longest main part after which the trailing context fills the match.
             let mut ends = Vec::new();
-            match_ends(m, mc, hay, pos, end, |_, e| ends.push(e));
-            ends.sort_unstable();
+            walk(m, mc, hay, pos, end, |e, _, _, _| ends.push(e));
             for &k in ends.iter().rev() {
                 let mut fits = false;
-                match_ends(a, ac, hay, k, end, |_, e| fits |= e == end);
+                walk(a, ac, hay, k, end, |e, _, _, _| fits |= e == end);
                 if fits && k > pos {
                     text_end = k;
                     break;
