@@ -42,6 +42,11 @@ pub fn from_slice<T: DeserializeOwned>(file: &Path, bytes: &[u8]) -> Result<T, J
             message: "the file is empty (expected JSON)".into(),
         });
     }
+    // Tracking the path costs time on every value: parse without it, and only when that
+    // fails parse again to name the path of the error.
+    if let Ok(v) = serde_json::from_slice(bytes) {
+        return Ok(v);
+    }
     let de = &mut serde_json::Deserializer::from_slice(bytes);
     serde_path_to_error::deserialize(de).map_err(|e| JsonError {
         file: file.to_path_buf(),

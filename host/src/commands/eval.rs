@@ -103,9 +103,11 @@ fn build_judge(args: &EvalArgs) -> Result<Judge> {
 /// Computes the report.
 pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let judge = build_judge(args)?;
+    // Read both files, and compile the tokenizer meanwhile.
     let (gt, preds) = std::thread::scope(|s| {
-        let gt = s.spawn(|| crate::dataset::read_dataset(&args.gt));
-        let preds = crate::dataset::read_predictions(&args.pred);
+        s.spawn(crate::eval::ptb::prepare);
+        let gt = s.spawn(|| crate::json::read::<crate::dataset::EvalData>(&args.gt));
+        let preds = crate::json::read::<Vec<crate::dataset::PredictedAnswer>>(&args.pred);
         (gt.join().expect("reader thread"), preds)
     });
     let (gt, preds) = (gt?, preds?);

@@ -6,9 +6,11 @@
 //! order of scenes, frames and objects is preserved, so reading and rewriting a file loses
 //! nothing.
 
+mod eval_view;
 mod frame;
 mod predictions;
 
+pub use eval_view::{EvalData, EvalFrame, EvalQa, EvalQaSet, EvalScene, PredictedAnswer};
 pub use frame::{ChallengeTag, DriveLmData, KeyFrame, ObjectInfo, Qa, QaSet, Scene, Stage};
 pub use predictions::{read_predictions, Prediction};
 

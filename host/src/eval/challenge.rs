@@ -82,7 +82,7 @@ pub struct ChallengeScores {
 }
 
 fn judged_mean(
-    items: &[&Item],
+    items: &[&Item<'_>],
     verdicts: &[Verdict],
     part: &'static str,
     failures: &mut Vec<JudgeFailure>,
@@ -116,7 +116,7 @@ fn judged_mean(
 }
 
 /// Computes the challenge figures for `items`, asking `judge` for tags 1 and 3.
-pub fn compute(items: &[Item], judge: &Judge) -> anyhow::Result<ChallengeScores> {
+pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeScores> {
     let mut counts = [TagCount::default(); 4];
     for it in items {
         for t in &it.tags {
@@ -170,7 +170,7 @@ pub fn compute(items: &[Item], judge: &Judge) -> anyhow::Result<ChallengeScores>
     let pairs: Vec<(&str, &str)> = gpt_items
         .iter()
         .chain(match_items.iter())
-        .map(|i| (i.answer.as_str(), i.gt.as_str()))
+        .map(|i| (i.answer, i.gt))
         .collect();
     let verdicts = judge.judge_all(&pairs);
     let (gpt_verdicts, match_verdicts) = verdicts.split_at(gpt_items.len());
@@ -189,8 +189,8 @@ pub fn compute(items: &[Item], judge: &Judge) -> anyhow::Result<ChallengeScores>
 
     // Language: one corpus evaluation.
     let lang_items = scored(ChallengeTag::Language);
-    let answers: Vec<&str> = lang_items.iter().map(|i| i.answer.as_str()).collect();
-    let refs: Vec<&str> = lang_items.iter().map(|i| i.gt.as_str()).collect();
+    let answers: Vec<&str> = lang_items.iter().map(|i| i.answer).collect();
+    let refs: Vec<&str> = lang_items.iter().map(|i| i.gt).collect();
     let lang: Option<LanguageEval> = if lang_items.is_empty() {
         missing.push("language: no scored answers".into());
         None
@@ -213,7 +213,7 @@ pub fn compute(items: &[Item], judge: &Judge) -> anyhow::Result<ChallengeScores>
     // Match: F1 of coordinates, averaged with the judge.
     let mut f1s = Vec::with_capacity(match_items.len());
     for it in &match_items {
-        let r = coords::match_result(&it.answer, &it.gt)
+        let r = coords::match_result(it.answer, it.gt)
             .map_err(|e| anyhow::anyhow!("{}: ground-truth answer: {e}", it.id))?;
         f1s.push(r.f1 * 100.0);
         per_item[pos[it.id.as_str()]].match_f1 = Some(r.f1 * 100.0);

@@ -10,24 +10,31 @@ use rustc_hash::FxHashMap as HashMap;
 
 const SIGMA: f64 = 6.0;
 
-struct TfIdf {
-    vec: [Vec<(Gram, f64)>; MAX_N],
-    lookup: HashMap<Gram, f64>,
+/// A caption's tf-idf vector, aligned with its [`NgramCounts`] (same order, same index).
+struct TfIdf<'a> {
+    counts: &'a NgramCounts,
+    vec: [Vec<f64>; MAX_N],
     norm: [f64; MAX_N],
     length: u64,
 }
 
-fn counts2vec(c: &NgramCounts, df: &HashMap<Gram, f64>, ref_len: f64) -> TfIdf {
-    let mut vec: [Vec<(Gram, f64)>; MAX_N] = Default::default();
-    let mut lookup = HashMap::default();
+impl TfIdf<'_> {
+    /// The weight of `g` of order `n + 1` (0 when absent).
+    fn get(&self, n: usize, g: &Gram) -> f64 {
+        self.counts.position(g).map_or(0.0, |i| self.vec[n][i])
+    }
+}
+
+fn counts2vec<'a>(c: &'a NgramCounts, df: &HashMap<Gram, f64>, ref_len: f64) -> TfIdf<'a> {
+    let mut vec: [Vec<f64>; MAX_N] = Default::default();
     let mut norm = [0.0f64; MAX_N];
     let mut length = 0u64;
     for (n, grams) in c.by_order.iter().enumerate() {
+        vec[n].reserve(grams.len());
         for (g, tf) in grams {
             let d = df.get(g).copied().unwrap_or(0.0).max(1.0).ln();
             let v = f64::from(*tf) * (ref_len - d);
-            vec[n].push((*g, v));
-            lookup.insert(*g, v);
+            vec[n].push(v);
             norm[n] += v.powf(2.0);
             if n == 1 {
                 length += u64::from(*tf);
@@ -35,8 +42,8 @@ fn counts2vec(c: &NgramCounts, df: &HashMap<Gram, f64>, ref_len: f64) -> TfIdf {
         }
     }
     TfIdf {
+        counts: c,
         vec,
-        lookup,
         norm: norm.map(f64::sqrt),
         length,
     }
@@ -48,8 +55,8 @@ fn sim(h: &TfIdf, r: &TfIdf) -> [f64; MAX_N] {
     let delta = h.length as f64 - r.length as f64;
     let mut val = [0.0f64; MAX_N];
     for n in 0..MAX_N {
-        for (g, hv) in &h.vec[n] {
-            let rv = r.lookup.get(g).copied().unwrap_or(0.0);
+        for ((g, _), hv) in h.counts.by_order[n].iter().zip(&h.vec[n]) {
+            let rv = r.get(n, g);
             val[n] += hv.min(rv) * rv;
         }
         if h.norm[n] != 0.0 && r.norm[n] != 0.0 {

@@ -83,10 +83,15 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
         .map(|(h, r)| bleu::stats(h, &[r]))
         .collect();
     let (bleu_corpus, bleu_each) = bleu::corpus(&stats);
-    let rouge_each: Vec<f64> = res
+    // ROUGE splits on single spaces (not `split()`): its own interned tokens.
+    let split_ids =
+        |v: &mut Vocab, c: &str| -> Vec<u32> { c.split(' ').map(|w| v.id(w)).collect() };
+    let gt_rouge: Vec<Vec<u32>> = gts.iter().map(|c| split_ids(&mut vocab, c)).collect();
+    let res_rouge: Vec<Vec<u32>> = res.iter().map(|c| split_ids(&mut vocab, c)).collect();
+    let rouge_each: Vec<f64> = res_rouge
         .par_iter()
-        .zip(gts.par_iter())
-        .map(|(h, r)| rouge::rouge_l(h, &[r.as_str()]))
+        .zip(gt_rouge.par_iter())
+        .map(|(h, r)| rouge::rouge_l_tokens(h, std::slice::from_ref(r)))
         .collect();
     let refs_counts: Vec<Vec<NgramCounts>> = gt_counts.into_iter().map(|c| vec![c]).collect();
     let (cider_corpus, cider_each) = cider::cider(&res_counts, &refs_counts);

@@ -20,12 +20,17 @@ pub struct Vocab {
 impl Vocab {
     /// The words of `caption` (`caption.split()`), interned.
     pub fn words(&mut self, caption: &str) -> Vec<u32> {
-        py_split(caption)
-            .map(|w| {
-                let next = self.ids.len() as u32;
-                *self.ids.entry(w.to_string()).or_insert(next)
-            })
-            .collect()
+        py_split(caption).map(|w| self.id(w)).collect()
+    }
+
+    /// The id of one word.
+    pub fn id(&mut self, w: &str) -> u32 {
+        if let Some(&id) = self.ids.get(w) {
+            return id;
+        }
+        let id = self.ids.len() as u32;
+        self.ids.insert(w.to_string(), id);
+        id
     }
 }
 
@@ -45,6 +50,7 @@ impl NgramCounts {
     pub fn new(words: &[u32]) -> Self {
         let mut c = NgramCounts {
             len: words.len(),
+            index: HashMap::with_capacity_and_hasher(words.len() * MAX_N, Default::default()),
             ..Default::default()
         };
         for k in 1..=MAX_N {
@@ -64,6 +70,11 @@ impl NgramCounts {
             }
         }
         c
+    }
+
+    /// Where `g` is in `by_order` (its order is implied by the gram).
+    pub fn position(&self, g: &Gram) -> Option<usize> {
+        self.index.get(g).copied()
     }
 
     /// The count of `g` (0 when absent).

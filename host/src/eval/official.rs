@@ -9,35 +9,35 @@
 //! float equality; a question without coordinates passes).
 
 use super::coords::{self, Pair};
-use crate::dataset::{ChallengeTag, DriveLmData, Prediction, Stage};
+use crate::dataset::{ChallengeTag, EvalData, PredictedAnswer, Stage};
 use anyhow::{anyhow, bail, Result};
 use std::collections::HashMap;
 use std::path::Path;
 
 /// One QA of the ground truth with its prediction.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Item {
+pub struct Item<'a> {
     /// `scene_frame_index`.
     pub id: String,
     /// Scene token.
-    pub scene: String,
+    pub scene: &'a str,
     /// Frame token.
-    pub frame: String,
+    pub frame: &'a str,
     /// Stage of the QA.
     pub stage: Stage,
     /// The ground-truth question (with the multiple-choice options, without `<image>`).
-    pub question: String,
+    pub question: &'a str,
     /// The ground-truth answer.
-    pub gt: String,
+    pub gt: &'a str,
     /// The predicted answer.
-    pub answer: String,
+    pub answer: &'a str,
     /// The QA's tags.
     pub tags: Vec<ChallengeTag>,
     /// Whether the graph rule lets the QA count.
     pub scored: bool,
 }
 
-impl Item {
+impl Item<'_> {
     /// Whether the QA carries `tag`.
     pub fn has(&self, tag: ChallengeTag) -> bool {
         self.tags.contains(&tag)
@@ -48,11 +48,11 @@ impl Item {
 /// be unique and belong to the ground truth, and every ground-truth QA must be answered.
 pub fn index_predictions<'p>(
     pred_path: &Path,
-    preds: &'p [Prediction],
+    preds: &'p [PredictedAnswer],
     gt_path: &Path,
-    gt: &DriveLmData,
-) -> Result<HashMap<&'p str, &'p Prediction>> {
-    let mut by_id: HashMap<&str, (usize, &Prediction)> = HashMap::with_capacity(preds.len());
+    gt: &EvalData,
+) -> Result<HashMap<&'p str, &'p PredictedAnswer>> {
+    let mut by_id: HashMap<&str, (usize, &PredictedAnswer)> = HashMap::with_capacity(preds.len());
     for (i, p) in preds.iter().enumerate() {
         if let Some((first, _)) = by_id.insert(p.id.as_str(), (i, p)) {
             bail!(
@@ -113,11 +113,11 @@ pub fn index_predictions<'p>(
 }
 
 /// Walks the ground truth as the official script does and marks which QAs count.
-pub fn select(
+pub fn select<'a>(
     gt_path: &Path,
-    gt: &DriveLmData,
-    preds: &HashMap<&str, &Prediction>,
-) -> Result<Vec<Item>> {
+    gt: &'a EvalData,
+    preds: &HashMap<&str, &'a PredictedAnswer>,
+) -> Result<Vec<Item<'a>>> {
     let mut items = Vec::new();
     for (scene, s) in gt {
         for (frame, f) in &s.key_frames {
@@ -144,9 +144,9 @@ pub fn select(
                     .get(id.as_str())
                     .ok_or_else(|| anyhow!("no prediction for {id}"))?
                     .answer
-                    .clone();
+                    .as_str();
                 let scored = if i == 0 {
-                    graph = coords::match_result(&answer, &qa.a)
+                    graph = coords::match_result(answer, &qa.a)
                         .map_err(|e| anyhow!("{}.A: {e}", at()))?
                         .matched;
                     true
@@ -156,11 +156,11 @@ pub fn select(
                 };
                 items.push(Item {
                     id,
-                    scene: scene.clone(),
-                    frame: frame.clone(),
+                    scene,
+                    frame,
                     stage,
-                    question: qa.q.clone(),
-                    gt: qa.a.clone(),
+                    question: &qa.q,
+                    gt: &qa.a,
                     answer,
                     tags,
                     scored,

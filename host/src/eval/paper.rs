@@ -36,16 +36,16 @@ fn truth_behavior(question: &str, gt: &str) -> Option<Behavior> {
 
 /// Behaviour accuracy of the predictions: an answer is read as a letter or an exact
 /// sentence, else the speed and steering phrases are looked for in its text.
-pub fn behavior(items: &[Item]) -> BehaviorMetrics {
+pub fn behavior(items: &[Item<'_>]) -> BehaviorMetrics {
     let mut counts = BehaviorAccuracy::new();
     let mut unreadable_truths = Vec::new();
     for it in items.iter().filter(|i| i.stage == Stage::Behavior) {
-        let Some(truth) = truth_behavior(&it.question, &it.gt) else {
+        let Some(truth) = truth_behavior(it.question, it.gt) else {
             unreadable_truths.push(it.id.clone());
             continue;
         };
-        let predicted = parse_behavior_answer(&it.question, &it.answer)
-            .or_else(|_| Behavior::spot_in_text(&it.answer))
+        let predicted = parse_behavior_answer(it.question, it.answer)
+            .or_else(|_| Behavior::spot_in_text(it.answer))
             .ok();
         counts.record(predicted, truth);
     }
@@ -88,14 +88,14 @@ pub fn item_score(s: &ItemScores) -> Option<f64> {
 }
 
 /// Completeness over the scored QAs of each frame.
-pub fn completeness(items: &[Item], scores: &[ItemScores], threshold: f64) -> Completeness {
+pub fn completeness(items: &[Item<'_>], scores: &[ItemScores], threshold: f64) -> Completeness {
     let mut frames: Vec<((&str, &str), usize, usize)> = Vec::new();
     let mut unscored = 0;
     for (it, s) in items.iter().zip(scores) {
         if !it.scored {
             continue;
         }
-        let key = (it.scene.as_str(), it.frame.as_str());
+        let key = (it.scene, it.frame);
         if frames.last().is_none_or(|f| f.0 != key) {
             frames.push((key, 0, 0));
         }

@@ -106,8 +106,8 @@ fn mean(v: &[f64]) -> Option<f64> {
     super::npmean::py_mean(v)
 }
 
-fn group(rows: &[(&Item, &ItemScores)]) -> Group {
-    let scored: Vec<&(&Item, &ItemScores)> = rows.iter().filter(|(i, _)| i.scored).collect();
+fn group(rows: &[(&Item<'_>, &ItemScores)]) -> Group {
+    let scored: Vec<&(&Item<'_>, &ItemScores)> = rows.iter().filter(|(i, _)| i.scored).collect();
     let acc: Vec<f64> = scored
         .iter()
         .filter_map(|(_, s)| s.exact.map(|e| if e { 1.0 } else { 0.0 }))
@@ -129,17 +129,17 @@ fn group(rows: &[(&Item, &ItemScores)]) -> Group {
 }
 
 /// The breakdowns of `items`.
-pub fn per_question(items: &[Item], scores: &[ItemScores]) -> PerQuestion {
-    let rows: Vec<(&Item, &ItemScores)> = items.iter().zip(scores).collect();
-    let mut by_stage: BTreeMap<Stage, Vec<(&Item, &ItemScores)>> = BTreeMap::new();
-    let mut by_type: BTreeMap<String, Vec<(&Item, &ItemScores)>> = BTreeMap::new();
+pub fn per_question(items: &[Item<'_>], scores: &[ItemScores]) -> PerQuestion {
+    let rows: Vec<(&Item<'_>, &ItemScores)> = items.iter().zip(scores).collect();
+    let mut by_stage: BTreeMap<Stage, Vec<(&Item<'_>, &ItemScores)>> = BTreeMap::new();
+    let mut by_type: BTreeMap<String, Vec<(&Item<'_>, &ItemScores)>> = BTreeMap::new();
     for r in &rows {
         by_stage.entry(r.0.stage).or_default().push(*r);
         by_type
             .entry(format!(
                 "{}: {}",
                 r.0.stage.key(),
-                question_type(&r.0.question)
+                question_type(r.0.question)
             ))
             .or_default()
             .push(*r);
@@ -152,7 +152,7 @@ pub fn per_question(items: &[Item], scores: &[ItemScores]) -> PerQuestion {
             .map(|(i, s)| QuestionRow {
                 id: i.id.clone(),
                 stage: i.stage,
-                question_type: question_type(&i.question),
+                question_type: question_type(i.question),
                 tags: i.tags.iter().map(|t| t.number()).collect(),
                 scored: i.scored,
                 scores: (*s).clone(),

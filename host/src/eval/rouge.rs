@@ -4,13 +4,19 @@
 
 /// ROUGE-L of one candidate against its references.
 pub fn rouge_l(candidate: &str, refs: &[&str]) -> f64 {
-    let beta2 = 1.2f64.powf(2.0);
     let c: Vec<&str> = candidate.split(' ').collect();
+    let refs: Vec<Vec<&str>> = refs.iter().map(|r| r.split(' ').collect()).collect();
+    rouge_l_tokens(&c, &refs)
+}
+
+/// ROUGE-L of tokens (already split with `split(" ")`; any comparable token type).
+pub fn rouge_l_tokens<T: PartialEq, R: AsRef<[T]>>(c: &[T], refs: &[R]) -> f64 {
+    let beta2 = 1.2f64.powf(2.0);
     let mut prec_max = f64::NEG_INFINITY;
     let mut rec_max = f64::NEG_INFINITY;
     for r in refs {
-        let r: Vec<&str> = r.split(' ').collect();
-        let lcs = lcs(&r, &c) as f64;
+        let r = r.as_ref();
+        let lcs = lcs(r, c) as f64;
         prec_max = prec_max.max(lcs / c.len() as f64);
         rec_max = rec_max.max(lcs / r.len() as f64);
     }
@@ -22,7 +28,7 @@ pub fn rouge_l(candidate: &str, refs: &[&str]) -> f64 {
 }
 
 /// Length of the longest common subsequence.
-pub fn lcs(a: &[&str], b: &[&str]) -> usize {
+pub fn lcs<T: PartialEq>(a: &[T], b: &[T]) -> usize {
     let (long, short) = if a.len() < b.len() { (b, a) } else { (a, b) };
     let mut prev = vec![0usize; short.len() + 1];
     let mut cur = vec![0usize; short.len() + 1];

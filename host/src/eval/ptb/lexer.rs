@@ -177,10 +177,10 @@ const RULES: &[Rule] = &[
 
 /// The compiled scanner: one lazy DFA over every rule (main pattern and trailing context
 /// concatenated, as JFlex measures the match), and for trailing-context rules the two parts
-/// alone, to find where the context starts.
+/// alone, to find where the context starts (built on first use: most rules never win).
 struct Compiled {
     all: DFA,
-    parts: Vec<Option<(DFA, DFA)>>,
+    parts: Vec<Option<(String, String, OnceLock<(DFA, DFA)>)>>,
 }
 
 fn build(patterns: &[String]) -> DFA {
@@ -192,6 +192,10 @@ fn build(patterns: &[String]) -> DFA {
                 .skip_cache_capacity_check(true),
         )
         .syntax(syntax::Config::new().unicode(true).utf8(true))
+        .thompson(
+            regex_automata::nfa::thompson::Config::new()
+                .which_captures(regex_automata::nfa::thompson::WhichCaptures::None),
+        )
         .build_many(patterns)
         .unwrap_or_else(|e| panic!("PTB lexer patterns must compile: {e}"))
 }
@@ -216,7 +220,7 @@ fn compiled() -> &'static Compiled {
             .iter()
             .map(|rule| {
                 rule.after
-                    .map(|after| (build(&[pat(rule.main)]), build(&[pat(after)])))
+                    .map(|after| (pat(rule.main), pat(after), OnceLock::new()))
             })
             .collect();
         Compiled {
@@ -420,6 +424,19 @@ impl Utf16View {
     }
 }
 
+/// The words the assimilation rules split (`can not`, `gon na`, ...).
+fn is_assimilation(word: &[u8]) -> bool {
+    ["cannot", "gonna", "gotta", "lemme", "gimme", "wanna"]
+        .iter()
+        .any(|w| word.eq_ignore_ascii_case(w.as_bytes()))
+}
+
+/// Compiles the scanner now (it is otherwise compiled on first use), e.g. on a thread
+/// while input is read.
+pub fn prepare() {
+    compiled();
+}
+
 /// Runs the scanner over `text` and returns its tokens and line breaks.
 pub fn scan(text: &str) -> Vec<Piece> {
     let c = compiled();
@@ -427,18 +444,33 @@ pub fn scan(text: &str) -> Vec<Piece> {
     let hay = view.text.as_str();
     let mut caches = Caches {
         all: c.all.create_cache(),
-        parts: c
-            .parts
-            .iter()
-            .map(|p| {
-                p.as_ref()
-                    .map(|(m, a)| (m.create_cache(), a.create_cache()))
-            })
-            .collect(),
+        parts: (0..c.parts.len()).map(|_| None).collect(),
     };
     let mut out = Vec::new();
     let mut pos = 0;
+    let bytes = hay.as_bytes();
     while pos < hay.len() {
+        // Fast path for the two commonest cases, decided as the rules decide them: runs of
+        // ASCII spaces are skipped (only the whitespace rule starts with a space), and a
+        // run of ASCII letters followed by an ASCII space is a token of its own: no rule
+        // that could match further starts like that, except the assimilations
+        // (`cannot`, `gonna`, ...), which are left to the scanner. The rules that also match
+        // it with the space as trailing context (ACRO, ABBREV4) give the same token.
+        if bytes[pos] == b' ' {
+            pos += bytes[pos..].iter().take_while(|&&b| b == b' ').count();
+            continue;
+        }
+        if bytes[pos].is_ascii_alphabetic() {
+            let len = bytes[pos..]
+                .iter()
+                .take_while(|b| b.is_ascii_alphabetic())
+                .count();
+            if bytes.get(pos + len) == Some(&b' ') && !is_assimilation(&bytes[pos..pos + len]) {
+                out.push(Piece::Word(hay[pos..pos + len].to_string()));
+                pos += len;
+                continue;
+            }
+        }
         let Some((rule_index, end)) = longest(&c.all, &mut caches.all, hay, pos) else {
             // The catch-all rule: an untokenizable character is deleted.
             let width = hay[pos..].chars().next().map_or(1, char::len_utf8);
@@ -447,9 +479,10 @@ pub fn scan(text: &str) -> Vec<Piece> {
         };
         let rule = &RULES[rule_index];
         let mut text_end = end;
-        if let (Some((m, a)), Some((mc, ac))) =
-            (&c.parts[rule_index], &mut caches.parts[rule_index])
-        {
+        if let Some((main, after, dfas)) = &c.parts[rule_index] {
+            let (m, a) = dfas.get_or_init(|| (build(&[main.clone()]), build(&[after.clone()])));
+            let (mc, ac) = caches.parts[rule_index]
+                .get_or_insert_with(|| (m.create_cache(), a.create_cache()));
             // The longest main part after which the trailing context fills the match.
             let mut ends = Vec::new();
             walk(m, mc, hay, pos, end, |e, _, _, _| ends.push(e));

@@ -8,7 +8,7 @@
 mod lexer;
 mod patterns;
 
-pub use lexer::{scan, Piece};
+pub use lexer::{prepare, scan, Piece};
 
 /// Tokens the caption evaluator drops after tokenising (compared with the lower-cased
 /// tokens, so the upper-case bracket names never match: `-lrb-` stays).

@@ -15,14 +15,22 @@ pub const JDIGIT: &str = r"[\p{Nd}&&[\x{0}-\x{FFFF}]]";
 pub const JUPPER: &str = r"[\p{Uppercase}&&[\x{0}-\x{FFFF}]]";
 
 /// Extra code points the scanner counts as letters (combining marks and the like).
-const LETTER_EXTRA: &str = r"[\x{00AD}\x{0237}-\x{024F}\x{02C2}-\x{02C5}\x{02D2}-\x{02DF}\x{02E5}-\x{02FF}\x{0300}-\x{036F}\x{0370}-\x{037D}\x{0384}\x{0385}\x{03CF}\x{03F6}\x{03FC}-\x{03FF}\x{0483}-\x{0487}\x{04CF}\x{04F6}-\x{04FF}\x{0510}-\x{0525}\x{055A}-\x{055F}\x{0591}-\x{05BD}\x{05BF}\x{05C1}\x{05C2}\x{05C4}\x{05C5}\x{05C7}\x{0615}-\x{061A}\x{063B}-\x{063F}\x{064B}-\x{065E}\x{0670}\x{06D6}-\x{06EF}\x{06FA}-\x{06FF}\x{070F}\x{0711}\x{0730}-\x{074F}\x{0750}-\x{077F}\x{07A6}-\x{07B1}\x{07CA}-\x{07F5}\x{07FA}\x{0900}-\x{0903}\x{093C}\x{093E}-\x{094E}\x{0951}-\x{0955}\x{0962}-\x{0963}\x{0981}-\x{0983}\x{09BC}-\x{09C4}\x{09C7}\x{09C8}\x{09CB}-\x{09CD}\x{09D7}\x{09E2}\x{09E3}\x{0A01}-\x{0A03}\x{0A3C}\x{0A3E}-\x{0A4F}\x{0A81}-\x{0A83}\x{0ABC}-\x{0ACF}\x{0B82}\x{0BBE}-\x{0BC2}\x{0BC6}-\x{0BC8}\x{0BCA}-\x{0BCD}\x{0C01}-\x{0C03}\x{0C3E}-\x{0C56}\x{0D3E}-\x{0D44}\x{0D46}-\x{0D48}\x{0E30}-\x{0E3A}\x{0E47}-\x{0E4E}\x{0EB1}-\x{0EBC}\x{0EC8}-\x{0ECD}]";
+const LETTER_EXTRA: &str = r"\x{00AD}\x{0237}-\x{024F}\x{02C2}-\x{02C5}\x{02D2}-\x{02DF}\x{02E5}-\x{02FF}\x{0300}-\x{036F}\x{0370}-\x{037D}\x{0384}\x{0385}\x{03CF}\x{03F6}\x{03FC}-\x{03FF}\x{0483}-\x{0487}\x{04CF}\x{04F6}-\x{04FF}\x{0510}-\x{0525}\x{055A}-\x{055F}\x{0591}-\x{05BD}\x{05BF}\x{05C1}\x{05C2}\x{05C4}\x{05C5}\x{05C7}\x{0615}-\x{061A}\x{063B}-\x{063F}\x{064B}-\x{065E}\x{0670}\x{06D6}-\x{06EF}\x{06FA}-\x{06FF}\x{070F}\x{0711}\x{0730}-\x{074F}\x{0750}-\x{077F}\x{07A6}-\x{07B1}\x{07CA}-\x{07F5}\x{07FA}\x{0900}-\x{0903}\x{093C}\x{093E}-\x{094E}\x{0951}-\x{0955}\x{0962}-\x{0963}\x{0981}-\x{0983}\x{09BC}-\x{09C4}\x{09C7}\x{09C8}\x{09CB}-\x{09CD}\x{09D7}\x{09E2}\x{09E3}\x{0A01}-\x{0A03}\x{0A3C}\x{0A3E}-\x{0A4F}\x{0A81}-\x{0A83}\x{0ABC}-\x{0ACF}\x{0B82}\x{0BBE}-\x{0BC2}\x{0BC6}-\x{0BC8}\x{0BCA}-\x{0BCD}\x{0C01}-\x{0C03}\x{0C3E}-\x{0C56}\x{0D3E}-\x{0D44}\x{0D46}-\x{0D48}\x{0E30}-\x{0E3A}\x{0E47}-\x{0E4E}\x{0EB1}-\x{0EBC}\x{0EC8}-\x{0ECD}";
 
 /// Named pieces, expanded in order by [`expand`] (`{NAME}` refers to an earlier piece).
+/// Unions of classes are written as one class where the original has an alternation of
+/// classes (same language, a much smaller automaton).
 pub const MACROS: &[(&str, &str)] = &[
     ("L", JLETTER),
     ("D0", JDIGIT),
     ("UPPER", JUPPER),
     ("LETTER_EXTRA", LETTER_EXTRA),
+    // LETTER without its entity alternative, and with DIGIT: single classes.
+    ("LETTER_CLASS", r"[{L}{LETTER_EXTRA}]"),
+    (
+        "LETTER_DIGIT_CLASS",
+        r"[{L}{D0}{LETTER_EXTRA}\x{7C0}-\x{7C9}]",
+    ),
     (
         "SGML",
         r#"<(?:[!?][A-Za-z\-][^>\r\n]*|[A-Za-z][A-Za-z0-9_:.\-]*(?:[ ]+(?:[A-Za-z][A-Za-z0-9_:.\-]*|[A-Za-z][A-Za-z0-9_:.\-]*[ ]*=[ ]*(?:'[^']*'|"[^"]*")))*[ ]*/?|/[A-Za-z][A-Za-z0-9_:.\-]*)[ ]*>"#,
@@ -43,7 +51,7 @@ pub const MACROS: &[(&str, &str)] = &[
     ("SPACENL", r"(?:{SPACE}|{NEWLINE})"),
     ("SPACENLS", r"{SPACENL}+"),
     ("SENTEND", r"{SPACENL}(?:{SPACENL}|{UPPER}|{SGML})"),
-    ("DIGIT", r"(?:{D0}|[\x{7C0}-\x{7C9}])"),
+    ("DIGIT", r"[{D0}\x{7C0}-\x{7C9}]"),
     ("DATE", r"{DIGIT}{1,2}[\-/]{DIGIT}{1,2}[\-/]{DIGIT}{2,4}"),
     (
         "NUM",
@@ -64,10 +72,11 @@ pub const MACROS: &[(&str, &str)] = &[
         "DOLSIGN2",
         r"[\x{A2}\x{A3}\x{A4}\x{A5}\x{80}\x{20A0}\x{20AC}\x{60B}\x{E3F}\x{20A4}\x{FFE0}\x{FFE1}\x{FFE5}\x{FFE6}]",
     ),
-    ("LETTER", r"(?:{L}|{SPLET}|{LETTER_EXTRA})"),
+    ("LETTER", r"(?:{LETTER_CLASS}|{SPLET})"),
+    ("LETTER_OR_DIGIT", r"(?:{LETTER_DIGIT_CLASS}|{SPLET})"),
     (
         "WORD",
-        r"{LETTER}(?:{LETTER}|{DIGIT})*(?:[.!?]{LETTER}(?:{LETTER}|{DIGIT})*)*",
+        r"{LETTER}{LETTER_OR_DIGIT}*(?:[.!?]{LETTER}{LETTER_OR_DIGIT}*)*",
     ),
     (
         "FILENAME_EXT",
@@ -75,12 +84,12 @@ pub const MACROS: &[(&str, &str)] = &[
     ),
     (
         "FILENAME",
-        r"(?:{LETTER}|{DIGIT})+(?:[.](?:{LETTER}|{DIGIT})+)*(?:[.]{FILENAME_EXT})",
+        r"{LETTER_OR_DIGIT}+(?:[.]{LETTER_OR_DIGIT}+)*(?:[.]{FILENAME_EXT})",
     ),
     ("APOS", r"(?:['\x{92}\x{2019}]|&apos;)"),
     ("APOSETCETERA", r"(?:{APOS}|[`\x{91}\x{2018}\x{201B}])"),
     ("HYPHEN", r"[\-_\x{58A}\x{2010}\x{2011}]"),
-    ("LD", r"(?:{L}|{D0})"),
+    ("LD", r"[{L}{D0}]"),
     (
         "THING",
         r"(?:[dDoOlL]{APOSETCETERA}{LD})?{LD}+(?:{HYPHEN}(?:[dDoOlL]{APOSETCETERA}{LD})?{LD}+)*",
@@ -194,28 +203,69 @@ pub const MACROS: &[(&str, &str)] = &[
     ),
 ];
 
-/// Expands `{NAME}` references to earlier macros (each wrapped in a group).
+/// Expands `{NAME}` references to earlier macros: wrapped in a group outside character
+/// classes, inserted as they are inside one (where they must be class items).
 pub fn expand(pattern: &str, defined: &[(String, String)]) -> String {
+    let chars: Vec<char> = pattern.chars().collect();
     let mut out = String::with_capacity(pattern.len() * 2);
-    let mut rest = pattern;
-    while let Some(open) = rest.find('{') {
-        let (head, tail) = rest.split_at(open);
-        out.push_str(head);
-        let close = tail.find('}').map(|c| c + 1).unwrap_or(tail.len());
-        let name = &tail[1..close.saturating_sub(1).max(1)];
-        // `{2,4}` repetitions and `\x{..}` / `\p{..}` escapes are not references.
-        let escaped = head.ends_with("\\x") || head.ends_with("\\p");
-        match defined.iter().find(|(n, _)| n == name) {
-            Some((_, body)) if !escaped => {
-                out.push_str("(?:");
-                out.push_str(body);
-                out.push(')');
+    let mut depth = 0usize;
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        match c {
+            '\\' => {
+                // An escape, with its `{...}` argument for `\x{..}` and `\p{..}`.
+                out.push(c);
+                if let Some(&n) = chars.get(i + 1) {
+                    out.push(n);
+                    i += 2;
+                    if matches!(n, 'x' | 'p' | 'P') && chars.get(i) == Some(&'{') {
+                        while let Some(&e) = chars.get(i) {
+                            out.push(e);
+                            i += 1;
+                            if e == '}' {
+                                break;
+                            }
+                        }
+                    }
+                    continue;
+                }
             }
-            _ => out.push_str(&tail[..close]),
+            '[' => {
+                depth += 1;
+                out.push(c);
+            }
+            ']' if depth > 0 => {
+                depth -= 1;
+                out.push(c);
+            }
+            '{' => {
+                let close = chars[i..].iter().position(|&e| e == '}').map(|p| i + p);
+                let name: Option<String> = close.map(|e| chars[i + 1..e].iter().collect());
+                let body = name
+                    .as_ref()
+                    .and_then(|n| defined.iter().find(|(d, _)| d == n))
+                    .map(|(_, b)| b);
+                match (body, close) {
+                    (Some(b), Some(e)) => {
+                        if depth > 0 {
+                            out.push_str(b);
+                        } else {
+                            out.push_str("(?:");
+                            out.push_str(b);
+                            out.push(')');
+                        }
+                        i = e + 1;
+                        continue;
+                    }
+                    // `{2,4}` repetitions are not references.
+                    _ => out.push(c),
+                }
+            }
+            c => out.push(c),
         }
-        rest = &tail[close..];
+        i += 1;
     }
-    out.push_str(rest);
     out
 }
 
