@@ -180,8 +180,11 @@ const RULES: &[Rule] = &[
 /// alone, to find where the context starts (built on first use: most rules never win).
 struct Compiled {
     all: DFA,
-    parts: Vec<Option<(String, String, OnceLock<(DFA, DFA)>)>>,
+    parts: Vec<Option<Parts>>,
 }
+
+/// The two patterns of a trailing-context rule and, once built, their DFAs.
+type Parts = (String, String, OnceLock<(DFA, DFA)>);
 
 fn build(patterns: &[String]) -> DFA {
     DFA::builder()
@@ -248,9 +251,8 @@ fn walk(
     let Ok(mut sid) = dfa.start_state_forward(cache, &input) else {
         return;
     };
-    let bytes = hay.as_bytes();
-    for at in start..end {
-        sid = match dfa.next_state(cache, sid, bytes[at]) {
+    for (at, &byte) in hay.as_bytes()[..end].iter().enumerate().skip(start) {
+        sid = match dfa.next_state(cache, sid, byte) {
             Ok(s) => s,
             Err(_) => return,
         };
@@ -480,7 +482,12 @@ pub fn scan(text: &str) -> Vec<Piece> {
         let rule = &RULES[rule_index];
         let mut text_end = end;
         if let Some((main, after, dfas)) = &c.parts[rule_index] {
-            let (m, a) = dfas.get_or_init(|| (build(&[main.clone()]), build(&[after.clone()])));
+            let (m, a) = dfas.get_or_init(|| {
+                (
+                    build(std::slice::from_ref(main)),
+                    build(std::slice::from_ref(after)),
+                )
+            });
             let (mc, ac) = caches.parts[rule_index]
                 .get_or_insert_with(|| (m.create_cache(), a.create_cache()));
             // The longest main part after which the trailing context fills the match.
