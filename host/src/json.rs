@@ -1,6 +1,6 @@
 //! Reading JSON with errors that name the file, the JSON path and the position.
 
-use serde::de::DeserializeOwned;
+use serde::de::{Deserialize, DeserializeOwned};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -35,6 +35,15 @@ impl std::error::Error for JsonError {}
 
 /// Parses `bytes` as `T`, reporting the JSON path of the first mismatch.
 pub fn from_slice<T: DeserializeOwned>(file: &Path, bytes: &[u8]) -> Result<T, JsonError> {
+    from_slice_borrowed(file, bytes)
+}
+
+/// Parses `bytes` as `T`, which may borrow strings from `bytes` (zero-copy), reporting
+/// the JSON path of the first mismatch.
+pub fn from_slice_borrowed<'a, T: Deserialize<'a>>(
+    file: &Path,
+    bytes: &'a [u8],
+) -> Result<T, JsonError> {
     if bytes.iter().all(u8::is_ascii_whitespace) {
         return Err(JsonError {
             file: file.to_path_buf(),
@@ -57,10 +66,14 @@ pub fn from_slice<T: DeserializeOwned>(file: &Path, bytes: &[u8]) -> Result<T, J
 
 /// Reads and parses a JSON file.
 pub fn read<T: DeserializeOwned>(file: &Path) -> Result<T, JsonError> {
-    let bytes = std::fs::read(file).map_err(|e| JsonError {
+    from_slice(file, &read_bytes(file)?)
+}
+
+/// Reads a file's bytes, with the error type of this module.
+pub fn read_bytes(file: &Path) -> Result<Vec<u8>, JsonError> {
+    std::fs::read(file).map_err(|e| JsonError {
         file: file.to_path_buf(),
         path: String::new(),
         message: format!("cannot read: {e}"),
-    })?;
-    from_slice(file, &bytes)
+    })
 }

@@ -103,12 +103,23 @@ fn build_judge(args: &EvalArgs) -> Result<Judge> {
 /// Computes the report.
 pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let judge = build_judge(args)?;
-    // Read both files, and compile the tokenizer meanwhile.
-    let (gt, preds) = std::thread::scope(|s| {
-        s.spawn(crate::eval::ptb::prepare);
-        let gt = s.spawn(|| crate::json::read::<crate::dataset::EvalData>(&args.gt));
-        let preds = crate::json::read::<Vec<crate::dataset::PredictedAnswer>>(&args.pred);
+    // Compile the tokenizer while the files are read and parsed (a later use waits for it).
+    std::thread::spawn(crate::eval::ptb::prepare);
+    let (gt_bytes, pred_bytes) = std::thread::scope(|s| {
+        let gt = s.spawn(|| crate::json::read_bytes(&args.gt));
+        let preds = crate::json::read_bytes(&args.pred);
         (gt.join().expect("reader thread"), preds)
+    });
+    let (gt_bytes, pred_bytes) = (gt_bytes?, pred_bytes?);
+    let (gt, preds) = std::thread::scope(|s| {
+        let gt = s.spawn(|| {
+            crate::json::from_slice_borrowed::<crate::dataset::EvalData<'_>>(&args.gt, &gt_bytes)
+        });
+        let preds = crate::json::from_slice_borrowed::<Vec<crate::dataset::PredictedAnswer<'_>>>(
+            &args.pred,
+            &pred_bytes,
+        );
+        (gt.join().expect("parser thread"), preds)
     });
     let (gt, preds) = (gt?, preds?);
     let index = official::index_predictions(&args.pred, &preds, &args.gt, &gt)?;

@@ -91,7 +91,7 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
     let rouge_each: Vec<f64> = res_rouge
         .par_iter()
         .zip(gt_rouge.par_iter())
-        .map(|(h, r)| rouge::rouge_l_tokens(h, std::slice::from_ref(r)))
+        .map(|(h, r)| rouge::rouge_l_ids(h, std::slice::from_ref(r)))
         .collect();
     let refs_counts: Vec<Vec<NgramCounts>> = gt_counts.into_iter().map(|c| vec![c]).collect();
     let (cider_corpus, cider_each) = cider::cider(&res_counts, &refs_counts);

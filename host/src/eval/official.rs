@@ -46,15 +46,16 @@ impl Item<'_> {
 
 /// Checks a prediction list against the ground truth and indexes it by id: every id must
 /// be unique and belong to the ground truth, and every ground-truth QA must be answered.
-pub fn index_predictions<'p>(
+pub fn index_predictions<'p, 'd>(
     pred_path: &Path,
-    preds: &'p [PredictedAnswer],
+    preds: &'p [PredictedAnswer<'d>],
     gt_path: &Path,
-    gt: &EvalData,
-) -> Result<HashMap<&'p str, &'p PredictedAnswer>> {
-    let mut by_id: HashMap<&str, (usize, &PredictedAnswer)> = HashMap::with_capacity(preds.len());
+    gt: &EvalData<'_>,
+) -> Result<HashMap<&'p str, &'p PredictedAnswer<'d>>> {
+    let mut by_id: HashMap<&str, (usize, &PredictedAnswer<'d>)> =
+        HashMap::with_capacity(preds.len());
     for (i, p) in preds.iter().enumerate() {
-        if let Some((first, _)) = by_id.insert(p.id.as_str(), (i, p)) {
+        if let Some((first, _)) = by_id.insert(p.id.as_ref(), (i, p)) {
             bail!(
                 "{}: at `[{i}].id`: duplicate id {:?} (also at `[{first}].id`)",
                 pred_path.display(),
@@ -99,7 +100,7 @@ pub fn index_predictions<'p>(
         let (pos, p) = preds
             .iter()
             .enumerate()
-            .find(|(_, p)| !known.contains(&p.id))
+            .find(|(_, p)| !known.contains(p.id.as_ref()))
             .ok_or_else(|| anyhow!("internal: surplus prediction not found"))?;
         bail!(
             "{}: at `[{pos}].id`: id {:?} is not a question of {} ({} such ids)",
@@ -115,8 +116,8 @@ pub fn index_predictions<'p>(
 /// Walks the ground truth as the official script does and marks which QAs count.
 pub fn select<'a>(
     gt_path: &Path,
-    gt: &'a EvalData,
-    preds: &HashMap<&str, &'a PredictedAnswer>,
+    gt: &'a EvalData<'_>,
+    preds: &HashMap<&str, &'a PredictedAnswer<'_>>,
 ) -> Result<Vec<Item<'a>>> {
     let mut items = Vec::new();
     for (scene, s) in gt {
@@ -144,7 +145,7 @@ pub fn select<'a>(
                     .get(id.as_str())
                     .ok_or_else(|| anyhow!("no prediction for {id}"))?
                     .answer
-                    .as_str();
+                    .as_ref();
                 let scored = if i == 0 {
                     graph = coords::match_result(answer, &qa.a)
                         .map_err(|e| anyhow!("{}.A: {e}", at()))?
