@@ -11,7 +11,7 @@ pub fn rouge_l(candidate: &str, refs: &[&str]) -> f64 {
 
 /// ROUGE-L of interned tokens (already split with `split(" ")`).
 pub fn rouge_l_ids<R: AsRef<[u32]>>(c: &[u32], refs: &[R]) -> f64 {
-    rouge_with(c, refs, |a, b| lcs_bits(a, b))
+    rouge_with(c, refs, lcs_bits)
 }
 
 /// ROUGE-L of tokens (already split with `split(" ")`; any comparable token type).
