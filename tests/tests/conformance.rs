@@ -142,3 +142,117 @@ fn dataset_files_round_trip_byte_for_byte() {
     let preds = drivelm::dataset::read_predictions(&shared().join("output.json")).unwrap();
     assert_eq!(preds.len(), 66);
 }
+
+/// Acceptance (conversion): the project's `extract` on the training sample selects exactly
+/// the questions and tags of the official `test.json`, and writes it byte for byte.
+#[test]
+fn extract_reproduces_the_official_test_file() {
+    let train = drivelm::dataset::read_dataset(&shared().join("train_sample.json")).unwrap();
+    let official = drivelm::dataset::read_dataset(&shared().join("test.json")).unwrap();
+    let ours = drivelm::eval::convert::extract(&train);
+    assert_eq!(ours, official, "selection or tags differ");
+    let dir = std::env::temp_dir().join(format!("drivelm-extract-{}", std::process::id()));
+    let out = dir.join("test.json");
+    drivelm::dataset::write_dataset(&out, &ours).unwrap();
+    let written = std::fs::read(&out).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        written == std::fs::read(shared().join("test.json")).unwrap(),
+        "bytes differ"
+    );
+    let tags: Vec<Vec<u8>> = ours
+        .values()
+        .flat_map(|s| s.key_frames.values())
+        .flat_map(|f| f.qa.in_order().map(|(_, _, q)| q.tag.clone().unwrap()))
+        .collect();
+    assert_eq!(tags.len(), 66);
+    println!("extract: 66 questions, tags {:?}", {
+        let mut n = [0; 4];
+        for t in &tags {
+            n[t[0] as usize] += 1;
+        }
+        n
+    });
+}
+
+/// Replays the option orders of the official `test_eval.json` (its draw was unseeded).
+struct Replay(Vec<[String; 4]>);
+
+impl drivelm::eval::convert::OptionPicker for Replay {
+    fn pick(&mut self, _answer: &str, _others: &[&str]) -> anyhow::Result<[String; 4]> {
+        Ok(self.0.remove(0))
+    }
+}
+
+/// Acceptance (conversion): `convert` gives the official multiple-choice structure: the
+/// same QAs and tags as `test_eval.json`, the moving-status and behaviour questions with four
+/// distinct options from the official lists, the answer's letter; and with the official
+/// option orders replayed, the file byte for byte.
+#[test]
+fn convert_builds_the_official_multiple_choice_questions() {
+    use drivelm::eval::convert::{
+        convert, parse_options, SeededPicker, BEHAVIOR_OPTIONS, MOVING_STATUS_OPTIONS_2024_03_05,
+    };
+    let test = drivelm::dataset::read_dataset(&shared().join("test.json")).unwrap();
+    let official = drivelm::dataset::read_dataset(&shared().join("test_eval.json")).unwrap();
+    let ours = convert(
+        &test,
+        &MOVING_STATUS_OPTIONS_2024_03_05,
+        &mut SeededPicker::new(2024),
+    )
+    .unwrap();
+    let mut mc = 0;
+    let mut replay = Vec::new();
+    for ((scene, s), (_, o)) in ours.iter().zip(&official) {
+        for ((frame, f), (_, of)) in s.key_frames.iter().zip(&o.key_frames) {
+            let before = &test[scene].key_frames[frame].qa;
+            let qas: Vec<_> = f.qa.in_order().collect();
+            let theirs: Vec<_> = of.qa.in_order().collect();
+            let orig: Vec<_> = before.in_order().collect();
+            assert_eq!(qas.len(), theirs.len());
+            for (((_, stage, q), (_, _, t)), (_, _, b)) in qas.iter().zip(&theirs).zip(&orig) {
+                assert_eq!(q.tag, t.tag);
+                match parse_options(&q.q) {
+                    None => assert_eq!((q, stage), (t, stage), "kept unchanged"),
+                    Some((base, opts)) => {
+                        mc += 1;
+                        let (tbase, topts) = parse_options(&t.q).expect("official is MC too");
+                        assert_eq!(base, tbase);
+                        assert_eq!(base, b.q);
+                        let letter = usize::from(q.a.as_bytes()[0] - b'A');
+                        assert_eq!(q.a.len(), 1);
+                        assert_eq!(opts[letter], b.a, "the letter names the answer");
+                        let mut d = opts.to_vec();
+                        d.sort();
+                        d.dedup();
+                        assert_eq!(d.len(), 4, "distinct options");
+                        let list: &[&str] = if q.q.starts_with("Predict the behavior") {
+                            &BEHAVIOR_OPTIONS
+                        } else {
+                            &MOVING_STATUS_OPTIONS_2024_03_05
+                        };
+                        assert!(opts.iter().all(|o| list.contains(o)), "{opts:?}");
+                        replay.push(topts.map(str::to_string));
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(mc, 17, "8 moving-status and 9 behaviour questions");
+    let replayed = convert(
+        &test,
+        &MOVING_STATUS_OPTIONS_2024_03_05,
+        &mut Replay(replay),
+    )
+    .unwrap();
+    assert_eq!(replayed, official);
+    let dir = std::env::temp_dir().join(format!("drivelm-convert-{}", std::process::id()));
+    let out = dir.join("test_eval.json");
+    drivelm::dataset::write_dataset(&out, &replayed).unwrap();
+    let written = std::fs::read(&out).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        written == std::fs::read(shared().join("test_eval.json")).unwrap(),
+        "bytes differ"
+    );
+}

@@ -20,6 +20,10 @@ enum Command {
     /// The DriveLM challenge evaluation (accuracy, ChatGPT score, BLEU / ROUGE_L / CIDEr,
     /// match, final score) and the paper's metrics.
     Eval(Box<commands::eval::EvalArgs>),
+    /// Select and tag the challenge's questions of a DriveLM-nuScenes file (extract_data.py).
+    Extract(commands::extract::ExtractArgs),
+    /// Turn a challenge file's questions into multiple choice (convert_data.py), seeded.
+    Convert(commands::convert::ConvertArgs),
 }
 
 fn main() -> ExitCode {
@@ -27,6 +31,8 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Analyze(args) => commands::analyze::run(args),
         Command::Eval(args) => commands::eval::run(args),
+        Command::Extract(args) => commands::extract::run(args),
+        Command::Convert(args) => commands::convert::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,4 +1,6 @@
 //! The subcommands of `drivelm`: each module holds its arguments (clap) and its `run`.
 
 pub mod analyze;
+pub mod convert;
 pub mod eval;
+pub mod extract;

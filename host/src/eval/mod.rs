@@ -5,10 +5,12 @@
 //! evaluator: [`ptb`] tokenisation, [`bleu`], [`rouge`], [`cider`], with numpy's mean in
 //! [`npmean`]), [`judge`] (the LLM judge), [`challenge`] (the parts), [`score`] (final
 //! score), [`paper`] (behaviour accuracy, completeness). Out: [`report`].
+//! [`convert`] builds the challenge's files from DriveLM-nuScenes data.
 
 pub mod bleu;
 pub mod challenge;
 pub mod cider;
+pub mod convert;
 pub mod coords;
 pub mod judge;
 pub mod language;
