@@ -2,7 +2,7 @@
 //! "closest"): clipped n-gram counts and lengths summed over the corpus as integers, the
 //! tiny and small epsilons (1e-15, 1e-9), and the brevity penalty on the summed lengths.
 
-use super::ngrams::{NgramCounts, MAX_N};
+use super::ngrams::{NgramCounts, Scratch, MAX_N};
 
 /// What one hypothesis contributes (`cook_test`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,8 +20,8 @@ pub struct BleuStats {
 const TINY: f64 = 1e-15;
 const SMALL: f64 = 1e-9;
 
-/// Statistics of `hyp` against its references.
-pub fn stats(hyp: &NgramCounts, refs: &[&NgramCounts]) -> BleuStats {
+/// Statistics of `hyp` against its references; `scratch` spans the corpus's gram ids.
+pub fn stats(hyp: &NgramCounts, refs: &[&NgramCounts], scratch: &mut Scratch<u32>) -> BleuStats {
     let testlen = hyp.len;
     // min over (|l - testlen|, l): the closest length, the shorter on a tie.
     let reflen = refs
@@ -29,15 +29,21 @@ pub fn stats(hyp: &NgramCounts, refs: &[&NgramCounts]) -> BleuStats {
         .map(|r| (r.len.abs_diff(testlen), r.len))
         .min()
         .map_or(0, |(_, l)| l);
+    // The highest count of each n-gram over the references.
+    for r in refs {
+        for &(g, count) in r.grams() {
+            scratch.update(g, |old| old.max(count));
+        }
+    }
     let mut guess = [0u64; MAX_N];
     let mut correct = [0u64; MAX_N];
     for k in 0..MAX_N {
         guess[k] = (testlen + 1).saturating_sub(k + 1) as u64;
-        for (g, count) in &hyp.by_order[k] {
-            let max_ref = refs.iter().map(|r| r.get(g)).max().unwrap_or(0);
-            correct[k] += u64::from(max_ref.min(*count));
+        for &(g, count) in &hyp.by_order[k] {
+            correct[k] += u64::from(scratch.get(g).min(count));
         }
     }
+    scratch.clear();
     BleuStats {
         testlen,
         reflen,
@@ -92,15 +98,32 @@ pub fn corpus(stats: &[BleuStats]) -> ([f64; MAX_N], Vec<[f64; MAX_N]>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::ngrams::Vocab;
+    use crate::eval::ngrams::{Grams, Vocab};
 
-    fn counts(v: &mut Vocab, s: &str) -> NgramCounts {
-        NgramCounts::new(&v.words(s))
+    struct Corpus {
+        v: Vocab,
+        g: Grams,
+    }
+
+    fn corpus_of() -> Corpus {
+        Corpus {
+            v: Vocab::default(),
+            g: Grams::default(),
+        }
+    }
+
+    fn counts(c: &mut Corpus, s: &str) -> NgramCounts {
+        let w = c.v.words(s);
+        c.g.count(&w)
+    }
+
+    fn stats(h: &NgramCounts, refs: &[&NgramCounts]) -> BleuStats {
+        super::stats(h, refs, &mut Scratch::new(1000))
     }
 
     #[test]
     fn perfect_match_is_one_and_empty_is_tiny() {
-        let mut v = Vocab::default();
+        let mut v = corpus_of();
         let a = counts(&mut v, "the car turns left now");
         let s = stats(&a, &[&a]);
         assert_eq!(s.correct, [5, 4, 3, 2]);
@@ -116,7 +139,7 @@ mod tests {
 
     #[test]
     fn closest_reference_length_ties_to_the_shorter() {
-        let mut v = Vocab::default();
+        let mut v = corpus_of();
         let h = counts(&mut v, "a b c d");
         let r3 = counts(&mut v, "a b c");
         let r5 = counts(&mut v, "a b c d e");

@@ -1,7 +1,7 @@
 //! The language part of the challenge: one call of the COCO caption evaluator over all
 //! scored tag-2 answers (BLEU-1..4, ROUGE_L, CIDEr), with its tokenisation.
 
-use super::ngrams::{NgramCounts, Vocab};
+use super::ngrams::{Grams, NgramCounts, Scratch, Vocab};
 use super::npmean::np_mean;
 use super::{bleu, cider, ptb, rouge};
 use rayon::prelude::*;
@@ -75,12 +75,14 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
     let mut vocab = Vocab::default();
     let gt_words: Vec<Vec<u32>> = gts.iter().map(|c| vocab.words(c)).collect();
     let res_words: Vec<Vec<u32>> = res.iter().map(|c| vocab.words(c)).collect();
-    let gt_counts: Vec<NgramCounts> = gt_words.par_iter().map(|w| NgramCounts::new(w)).collect();
-    let res_counts: Vec<NgramCounts> = res_words.par_iter().map(|w| NgramCounts::new(w)).collect();
+    let mut grams = Grams::default();
+    let gt_counts: Vec<NgramCounts> = gt_words.iter().map(|w| grams.count(w)).collect();
+    let res_counts: Vec<NgramCounts> = res_words.iter().map(|w| grams.count(w)).collect();
+    let mut scratch = Scratch::new(grams.len());
     let stats: Vec<bleu::BleuStats> = res_counts
-        .par_iter()
-        .zip(gt_counts.par_iter())
-        .map(|(h, r)| bleu::stats(h, &[r]))
+        .iter()
+        .zip(&gt_counts)
+        .map(|(h, r)| bleu::stats(h, &[r], &mut scratch))
         .collect();
     let (bleu_corpus, bleu_each) = bleu::corpus(&stats);
     // ROUGE splits on single spaces (not `split()`): its own interned tokens.
@@ -94,7 +96,7 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
         .map(|(h, r)| rouge::rouge_l_ids(h, std::slice::from_ref(r)))
         .collect();
     let refs_counts: Vec<Vec<NgramCounts>> = gt_counts.into_iter().map(|c| vec![c]).collect();
-    let (cider_corpus, cider_each) = cider::cider(&res_counts, &refs_counts);
+    let (cider_corpus, cider_each) = cider::cider(&res_counts, &refs_counts, grams.len());
     let captions = (0..res.len())
         .map(|i| CaptionScores {
             tokens: res[i].clone(),

@@ -1,6 +1,6 @@
 //! Words and n-gram counts of tokenised captions, shared by BLEU and CIDEr (both split
-//! captions with Python's `str.split()`). Words are interned to integers so that n-grams
-//! are small fixed arrays.
+//! captions with Python's `str.split()`). Words are interned to integers, and n-grams of
+//! the whole corpus to dense ids, so that per-caption lookups are array accesses.
 
 use super::ptb::py_split;
 use rustc_hash::FxHashMap as HashMap;
@@ -10,6 +10,9 @@ pub const MAX_N: usize = 4;
 
 /// An n-gram of interned words; slots past its order hold `u32::MAX`.
 pub type Gram = [u32; MAX_N];
+
+/// Dense id of an n-gram of the corpus.
+pub type GramId = u32;
 
 /// Interned words.
 #[derive(Debug, Default)]
@@ -36,58 +39,129 @@ impl Vocab {
 
 /// The n-gram counts of one caption (`precook` of the COCO scorers): for each order, the
 /// n-grams in order of first occurrence with their counts.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct NgramCounts {
     /// Number of words.
     pub len: usize,
     /// `by_order[k]`: the (k+1)-grams and counts, first occurrence first.
-    pub by_order: [Vec<(Gram, u32)>; MAX_N],
-    index: HashMap<Gram, usize>,
+    pub by_order: [Vec<(GramId, u32)>; MAX_N],
 }
 
 impl NgramCounts {
+    /// Every n-gram of every order.
+    pub fn grams(&self) -> impl Iterator<Item = &(GramId, u32)> {
+        self.by_order.iter().flatten()
+    }
+}
+
+/// The n-grams of a corpus.
+#[derive(Debug, Default)]
+pub struct Grams {
+    ids: HashMap<Gram, GramId>,
+    /// Per gram: (caption stamp, index in that caption's list), to count within a caption.
+    seen: Vec<(u32, u32)>,
+    stamp: u32,
+}
+
+impl Grams {
+    /// Number of distinct n-grams so far.
+    pub fn len(&self) -> usize {
+        self.seen.len()
+    }
+
+    /// True before any n-gram.
+    pub fn is_empty(&self) -> bool {
+        self.seen.is_empty()
+    }
+
     /// Counts the n-grams of `words`, orders 1 to 4.
-    pub fn new(words: &[u32]) -> Self {
+    pub fn count(&mut self, words: &[u32]) -> NgramCounts {
+        self.stamp += 1;
         let mut c = NgramCounts {
             len: words.len(),
-            index: HashMap::with_capacity_and_hasher(words.len() * MAX_N, Default::default()),
             ..Default::default()
         };
         for k in 1..=MAX_N {
             if words.len() < k {
                 break;
             }
+            let list = &mut c.by_order[k - 1];
+            list.reserve(words.len() + 1 - k);
             for w in words.windows(k) {
                 let mut g = [u32::MAX; MAX_N];
                 g[..k].copy_from_slice(w);
-                match c.index.get(&g) {
-                    Some(&i) => c.by_order[k - 1][i].1 += 1,
-                    None => {
-                        c.index.insert(g, c.by_order[k - 1].len());
-                        c.by_order[k - 1].push((g, 1));
-                    }
+                let next = self.seen.len() as GramId;
+                let id = *self.ids.entry(g).or_insert(next);
+                if id == next {
+                    self.seen.push((0, 0));
+                }
+                let slot = &mut self.seen[id as usize];
+                if slot.0 == self.stamp {
+                    list[slot.1 as usize].1 += 1;
+                } else {
+                    *slot = (self.stamp, list.len() as u32);
+                    list.push((id, 1));
                 }
             }
         }
         c
     }
+}
 
-    /// Where `g` is in `by_order` (its order is implied by the gram).
-    pub fn position(&self, g: &Gram) -> Option<usize> {
-        self.index.get(g).copied()
-    }
+/// A dense map from gram id to a value, reset after each use by touching only what was set.
+#[derive(Debug, Clone)]
+pub struct Scratch<T: Copy + Default> {
+    values: Vec<T>,
+    touched: Vec<GramId>,
+}
 
-    /// The count of `g` (0 when absent).
-    pub fn get(&self, g: &Gram) -> u32 {
-        let order = g.iter().take_while(|&&w| w != u32::MAX).count();
-        match (self.index.get(g), order.checked_sub(1)) {
-            (Some(&i), Some(k)) => self.by_order[k][i].1,
-            _ => 0,
+impl<T: Copy + Default> Scratch<T> {
+    /// A map over `n` gram ids.
+    pub fn new(n: usize) -> Self {
+        Scratch {
+            values: vec![T::default(); n],
+            touched: Vec::new(),
         }
     }
 
-    /// Every n-gram of every order.
-    pub fn grams(&self) -> impl Iterator<Item = &(Gram, u32)> {
-        self.by_order.iter().flatten()
+    /// Sets `id` to `f(old value)`.
+    pub fn update(&mut self, id: GramId, f: impl FnOnce(T) -> T) {
+        let v = &mut self.values[id as usize];
+        *v = f(*v);
+        self.touched.push(id);
+    }
+
+    /// The value of `id` (the default when unset).
+    pub fn get(&self, id: GramId) -> T {
+        self.values[id as usize]
+    }
+
+    /// Resets every value set since the last clear.
+    pub fn clear(&mut self) {
+        for &id in &self.touched {
+            self.values[id as usize] = T::default();
+        }
+        self.touched.clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_in_first_occurrence_order() {
+        let mut v = Vocab::default();
+        let mut g = Grams::default();
+        let c = g.count(&v.words("a b a b c"));
+        let ids = |list: &[(GramId, u32)]| list.iter().map(|x| x.1).collect::<Vec<_>>();
+        assert_eq!(c.len, 5);
+        assert_eq!(ids(&c.by_order[0]), [2, 2, 1], "a, b, c");
+        assert_eq!(ids(&c.by_order[1]), [2, 1, 1], "a b, b a, b c");
+        assert_eq!(c.by_order[3].len(), 2);
+        // The same n-gram in another caption has the same id.
+        let d = g.count(&v.words("b c"));
+        assert_eq!(d.by_order[1][0].0, c.by_order[1][2].0);
+        assert_eq!(g.count(&[]).grams().count(), 0);
     }
 }

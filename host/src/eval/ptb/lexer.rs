@@ -7,6 +7,7 @@ use super::patterns::{caseless, expand, MACROS};
 use regex_automata::hybrid::dfa::{Cache, DFA};
 use regex_automata::util::syntax;
 use regex_automata::{Anchored, Input, MatchKind};
+use std::borrow::Cow;
 use std::sync::OnceLock;
 
 /// What a rule does with the text it matched.
@@ -290,9 +291,10 @@ fn longest(dfa: &DFA, cache: &mut Cache, hay: &str, start: usize) -> Option<(usi
 
 /// A token of the scanner's output stream.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Piece {
-    /// A token (already normalised, not yet lower-cased).
-    Word(String),
+pub enum Piece<'a> {
+    /// A token (already normalised, not yet lower-cased); borrowed from the input when
+    /// the rule keeps its text.
+    Word(Cow<'a, str>),
     /// A line break.
     Newline,
 }
@@ -399,11 +401,11 @@ impl Utf16View {
     }
 
     /// The original text of `text[start..end]`.
-    fn original(&self, start: usize, end: usize) -> String {
+    fn original(&self, start: usize, end: usize) -> Cow<'_, str> {
         let slice = &self.text[start..end];
         let first = self.pairs.partition_point(|&p| p < start);
         if self.pairs.get(first).is_none_or(|&p| p >= end) {
-            return slice.to_string();
+            return Cow::Borrowed(slice);
         }
         let mut out = String::with_capacity(slice.len());
         let mut it = slice.char_indices().peekable();
@@ -422,7 +424,7 @@ impl Utf16View {
             }
             out.push(c);
         }
-        out
+        Cow::Owned(out)
     }
 }
 
@@ -440,7 +442,19 @@ pub fn prepare() {
 }
 
 /// Runs the scanner over `text` and returns its tokens and line breaks.
-pub fn scan(text: &str) -> Vec<Piece> {
+pub fn scan(text: &str) -> Vec<Piece<'static>> {
+    let mut out = Vec::new();
+    scan_with(text, |p| {
+        out.push(match p {
+            Piece::Word(w) => Piece::Word(Cow::Owned(w.into_owned())),
+            Piece::Newline => Piece::Newline,
+        })
+    });
+    out
+}
+
+/// Runs the scanner over `text`, handing each token and line break to `emit` in order.
+pub fn scan_with(text: &str, mut emit: impl FnMut(Piece<'_>)) {
     let c = compiled();
     let view = Utf16View::new(text);
     let hay = view.text.as_str();
@@ -448,7 +462,6 @@ pub fn scan(text: &str) -> Vec<Piece> {
         all: c.all.create_cache(),
         parts: (0..c.parts.len()).map(|_| None).collect(),
     };
-    let mut out = Vec::new();
     let mut pos = 0;
     let bytes = hay.as_bytes();
     while pos < hay.len() {
@@ -468,7 +481,7 @@ pub fn scan(text: &str) -> Vec<Piece> {
                 .take_while(|b| b.is_ascii_alphabetic())
                 .count();
             if bytes.get(pos + len) == Some(&b' ') && !is_assimilation(&bytes[pos..pos + len]) {
-                out.push(Piece::Word(hay[pos..pos + len].to_string()));
+                emit(Piece::Word(Cow::Borrowed(&hay[pos..pos + len])));
                 pos += len;
                 continue;
             }
@@ -504,20 +517,21 @@ pub fn scan(text: &str) -> Vec<Piece> {
         }
         let original = view.original(pos, text_end);
         let mut next = text_end;
-        let token: Option<String> = match rule.act {
+        let owned = |s: String| Some(Cow::Owned(s));
+        let token: Option<Cow<'_, str>> = match rule.act {
             Act::Keep => Some(original),
             Act::GiveBack(n) => {
                 let keep = original.len() - n;
                 next = pos + keep;
-                Some(original[..keep].to_string())
+                owned(original[..keep].to_string())
             }
-            Act::Sgml | Act::Frac => Some(original.replace(' ', "\u{A0}")),
-            Act::Dash => Some("--".to_string()),
-            Act::Amp => Some(replace_amp(&original)),
-            Act::SoftHyphen => Some(remove_soft_hyphens(&original)),
-            Act::QuoteRight => Some(latex_quotes(&original, false)),
-            Act::QuoteLeft => Some(latex_quotes(&original, true)),
-            Act::FracChar => Some(
+            Act::Sgml | Act::Frac => owned(original.replace(' ', "\u{A0}")),
+            Act::Dash => Some(Cow::Borrowed("--")),
+            Act::Amp => owned(replace_amp(&original)),
+            Act::SoftHyphen => owned(remove_soft_hyphens(&original)),
+            Act::QuoteRight => owned(latex_quotes(&original, false)),
+            Act::QuoteLeft => owned(latex_quotes(&original, true)),
+            Act::FracChar => owned(
                 original
                     .replace('\u{BC}', "1/4")
                     .replace('\u{BD}', "1/2")
@@ -525,7 +539,7 @@ pub fn scan(text: &str) -> Vec<Piece> {
                     .replace('\u{2153}', "1/3")
                     .replace('\u{2154}', "2/3"),
             ),
-            Act::Currency => Some(
+            Act::Currency => owned(
                 original
                     .replace('\u{A2}', "cents")
                     .replace('\u{A3}', "#")
@@ -539,38 +553,36 @@ pub fn scan(text: &str) -> Vec<Piece> {
                 let len = trimmed.len();
                 if len == 2 {
                     next = pos + 1;
-                    Some(trimmed[..1].to_string())
+                    owned(trimmed[..1].to_string())
                 } else {
                     next = pos + len - 1;
-                    Some(trimmed.to_string())
+                    owned(trimmed.to_string())
                 }
             }
             Act::AbbrevEnd => {
                 next = text_end - 1;
                 Some(original)
             }
-            Act::Phone => Some(parens(&original.replace(' ', "\u{A0}"))),
-            Act::Smiley => Some(parens(&original)),
-            Act::Replace(s) => Some(s.to_string()),
+            Act::Phone => owned(parens(&original.replace(' ', "\u{A0}"))),
+            Act::Smiley => owned(parens(&original)),
+            Act::Replace(s) => Some(Cow::Borrowed(s)),
             Act::Hyphens => {
-                let n = original.chars().count();
-                Some(if (3..=4).contains(&n) {
-                    "--".to_string()
+                if (3..=4).contains(&original.chars().count()) {
+                    Some(Cow::Borrowed("--"))
                 } else {
-                    original
-                })
+                    Some(original)
+                }
             }
-            Act::Ellipsis => Some("...".to_string()),
+            Act::Ellipsis => Some(Cow::Borrowed("...")),
             Act::Newline => {
-                out.push(Piece::Newline);
+                emit(Piece::Newline);
                 None
             }
             Act::Skip => None,
         };
         if let Some(t) = token {
-            out.push(Piece::Word(t));
+            emit(Piece::Word(t));
         }
         pos = next;
     }
-    out
 }

@@ -8,7 +8,7 @@
 mod lexer;
 mod patterns;
 
-pub use lexer::{prepare, scan, Piece};
+pub use lexer::{prepare, scan, scan_with, Piece};
 
 /// Tokens the caption evaluator drops after tokenising (compared with the lower-cased
 /// tokens, so the upper-case bracket names never match: `-lrb-` stays).
@@ -22,18 +22,21 @@ pub const PUNCTUATIONS: [&str; 17] = [
 /// `toLowerCase(Locale.ENGLISH)`) and joined by single spaces, one line per line break.
 pub fn tokenize_lines(text: &str) -> Vec<String> {
     let mut lines = vec![String::new()];
-    for piece in scan(text) {
-        match piece {
-            Piece::Newline => lines.push(String::new()),
-            Piece::Word(w) => {
-                let line = lines.last_mut().expect("at least one line");
+    scan_with(text, |piece| match piece {
+        Piece::Newline => lines.push(String::new()),
+        Piece::Word(w) => {
+            if let Some(line) = lines.last_mut() {
                 if !line.is_empty() {
                     line.push(' ');
                 }
-                line.push_str(&java_lowercase(&w));
+                if w.is_ascii() {
+                    line.extend(w.bytes().map(|b| char::from(b.to_ascii_lowercase())));
+                } else {
+                    line.push_str(&java_lowercase(&w));
+                }
             }
         }
-    }
+    });
     lines
 }
 
