@@ -139,11 +139,6 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
         };
         items.len()
     ];
-    let pos: std::collections::HashMap<&str, usize> = items
-        .iter()
-        .enumerate()
-        .map(|(i, it)| (it.id.as_str(), i))
-        .collect();
 
     // Accuracy: exact string equality.
     let acc_items = scored(ChallengeTag::Accuracy);
@@ -151,7 +146,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
         .iter()
         .map(|i| {
             let ok = i.answer == i.gt;
-            per_item[pos[i.id.as_str()]].exact = Some(ok);
+            per_item[i.position].exact = Some(ok);
             if ok {
                 1.0
             } else {
@@ -176,7 +171,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
     let (gpt_verdicts, match_verdicts) = verdicts.split_at(gpt_items.len());
     for (it, v) in gpt_items.iter().chain(match_items.iter()).zip(&verdicts) {
         if let Some(s) = v.score() {
-            per_item[pos[it.id.as_str()]].judge = Some(s);
+            per_item[it.position].judge = Some(s);
         }
     }
     let chatgpt = judged_mean(
@@ -205,7 +200,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
             }
         }
         for (it, c) in lang_items.iter().zip(&l.captions) {
-            per_item[pos[it.id.as_str()]].language = Some(c.clone());
+            per_item[it.position].language = Some(c.clone());
         }
         Some(l)
     };
@@ -216,7 +211,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
         let r = coords::match_result(it.answer, it.gt)
             .map_err(|e| anyhow::anyhow!("{}: ground-truth answer: {e}", it.id))?;
         f1s.push(r.f1 * 100.0);
-        per_item[pos[it.id.as_str()]].match_f1 = Some(r.f1 * 100.0);
+        per_item[it.position].match_f1 = Some(r.f1 * 100.0);
     }
     let match_f1 = py_mean(&f1s);
     let match_chatgpt = judged_mean(

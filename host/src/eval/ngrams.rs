@@ -8,9 +8,6 @@ use rustc_hash::FxHashMap as HashMap;
 /// Highest n-gram order of BLEU-4 and CIDEr.
 pub const MAX_N: usize = 4;
 
-/// An n-gram of interned words; slots past its order hold `u32::MAX`.
-pub type Gram = [u32; MAX_N];
-
 /// Dense id of an n-gram of the corpus.
 pub type GramId = u32;
 
@@ -54,13 +51,16 @@ impl NgramCounts {
     }
 }
 
-/// The n-grams of a corpus.
+/// The n-grams of a corpus. A (k+1)-gram is keyed by the id of its k-gram prefix and its
+/// last word (one `u64`), so each window costs one lookup whatever its order.
 #[derive(Debug, Default)]
 pub struct Grams {
-    ids: HashMap<Gram, GramId>,
+    ids: HashMap<u64, GramId>,
     /// Per gram: (caption stamp, index in that caption's list), to count within a caption.
     seen: Vec<(u32, u32)>,
     stamp: u32,
+    /// Gram ids of the current caption's windows, reused.
+    prefix: Vec<GramId>,
 }
 
 impl Grams {
@@ -74,6 +74,16 @@ impl Grams {
         self.seen.is_empty()
     }
 
+    fn intern(&mut self, prefix: GramId, word: u32) -> GramId {
+        let key = (u64::from(prefix) << 32) | u64::from(word);
+        let next = self.seen.len() as GramId;
+        let id = *self.ids.entry(key).or_insert(next);
+        if id == next {
+            self.seen.push((0, 0));
+        }
+        id
+    }
+
     /// Counts the n-grams of `words`, orders 1 to 4.
     pub fn count(&mut self, words: &[u32]) -> NgramCounts {
         self.stamp += 1;
@@ -81,20 +91,19 @@ impl Grams {
             len: words.len(),
             ..Default::default()
         };
+        // `prefix[i]`: the id of the k-gram starting at word i, for the current k.
+        let mut prefix = std::mem::take(&mut self.prefix);
+        prefix.clear();
+        prefix.resize(words.len(), GramId::MAX);
         for k in 1..=MAX_N {
             if words.len() < k {
                 break;
             }
             let list = &mut c.by_order[k - 1];
             list.reserve(words.len() + 1 - k);
-            for w in words.windows(k) {
-                let mut g = [u32::MAX; MAX_N];
-                g[..k].copy_from_slice(w);
-                let next = self.seen.len() as GramId;
-                let id = *self.ids.entry(g).or_insert(next);
-                if id == next {
-                    self.seen.push((0, 0));
-                }
+            for i in 0..=words.len() - k {
+                let id = self.intern(prefix[i], words[i + k - 1]);
+                prefix[i] = id;
                 let slot = &mut self.seen[id as usize];
                 if slot.0 == self.stamp {
                     list[slot.1 as usize].1 += 1;
@@ -104,6 +113,7 @@ impl Grams {
                 }
             }
         }
+        self.prefix = prefix;
         c
     }
 }

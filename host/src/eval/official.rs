@@ -11,12 +11,14 @@
 use super::coords::{self, Pair};
 use crate::dataset::{ChallengeTag, EvalData, PredictedAnswer, Stage};
 use anyhow::{anyhow, bail, Result};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::path::Path;
 
 /// One QA of the ground truth with its prediction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Item<'a> {
+    /// Position in the list of all items (ground-truth order).
+    pub position: usize,
     /// `scene_frame_index`.
     pub id: String,
     /// Scene token.
@@ -53,7 +55,7 @@ pub fn index_predictions<'p, 'd>(
     gt: &EvalData<'_>,
 ) -> Result<HashMap<&'p str, &'p PredictedAnswer<'d>>> {
     let mut by_id: HashMap<&str, (usize, &PredictedAnswer<'d>)> =
-        HashMap::with_capacity(preds.len());
+        HashMap::with_capacity_and_hasher(preds.len(), Default::default());
     for (i, p) in preds.iter().enumerate() {
         if let Some((first, _)) = by_id.insert(p.id.as_ref(), (i, p)) {
             bail!(
@@ -89,7 +91,7 @@ pub fn index_predictions<'p, 'd>(
     }
     if by_id.len() > expected {
         // Every expected id is present, so the surplus are ids the ground truth lacks.
-        let mut known = std::collections::HashSet::with_capacity(expected);
+        let mut known = rustc_hash::FxHashSet::default();
         for (scene, s) in gt {
             for (frame, f) in &s.key_frames {
                 for (i, _, _) in f.qa.in_order() {
@@ -156,6 +158,7 @@ pub fn select<'a>(
                     q.iter().all(|p| graph.contains(p))
                 };
                 items.push(Item {
+                    position: items.len(),
                     id,
                     scene,
                     frame,
