@@ -57,6 +57,11 @@ status=0
 for f in "${files[@]}"; do
   "$py" "$harness" compare "$bin" "$f" "$gt" "$work/cache" "$model" 2> >(grep -v "PTBTokenizer tokenized" >&2) || status=1
 done
+
+step "METEOR through the jar of the wheel vs pycocoevalcap's Meteor"
+for f in "$DRIVELM_SHARED/output.json" "$work/derived/perturbed.json"; do
+  "$py" "$harness" meteor "$bin" "$f" "$gt" 2> >(grep -v "PTBTokenizer tokenized" >&2) || status=1
+done
 if [ "$status" -ne 0 ]; then
   echo "conformance: drivelm eval differs from the reference" >&2
   exit 1

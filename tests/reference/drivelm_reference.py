@@ -13,6 +13,7 @@ Commands:
   inject PRED GT CACHE MODEL         write deterministic judge replies for every prompt
   tokcheck BIN SHARED CASES          differential test of `BIN` (our tokenizer) vs the jar
   compare BIN PRED GT CACHE MODEL    run `BIN eval` and the reference, compare to 1e-9
+  meteor BIN PRED GT                 compare `BIN eval --meteor-jar` with pycocoevalcap's Meteor
   replicate PRED GT N OUTDIR         write N renamed copies of every scene (benchmark input)
   timeit BIN PRED GT CACHE MODEL RUNS  time `BIN eval` and the reference side by side
 """
@@ -286,6 +287,31 @@ def compare(binary, pred_file, gt_file, cache, model):
     return failed
 
 
+def meteor(binary, pred_file, gt_file):
+    """METEOR of the scored tag-2 answers: pycocoevalcap's Meteor on the PTB-tokenised
+    captions (as COCOEvalCap runs it) against `drivelm eval --meteor-jar` with the same jar."""
+    from pycocoevalcap.meteor import meteor as meteor_mod
+    from pycocoevalcap.tokenizer.ptbtokenizer import PTBTokenizer
+    items = walk(pred_file, gt_file)
+    lang = [(a, g) for t, q, a, g, ok in items if ok and 2 in t]
+    refs = {i: [{"caption": g.replace("_UNK", "_UNKNOWN")}] for i, (_, g) in enumerate(lang)}
+    hyps = {i: [{"caption": a}] for i, (a, _) in enumerate(lang)}
+    tok = PTBTokenizer()
+    refs, hyps = tok.tokenize(refs), tok.tokenize(hyps)
+    want, _ = meteor_mod.Meteor().compute_score(refs, hyps)
+    jar = os.path.join(os.path.dirname(os.path.abspath(meteor_mod.__file__)), meteor_mod.METEOR_JAR)
+    out = subprocess.run([binary, "eval", "--pred", pred_file, "--gt", gt_file, "--json", "--meteor-jar", jar],
+                         capture_output=True)
+    if out.returncode != 0:
+        print(out.stderr.decode())
+        return 1
+    got = json.loads(out.stdout)["paper"]["meteor"]
+    same = got == want
+    print(f"METEOR {os.path.basename(pred_file)}: drivelm {got!r} reference {want!r}"
+          + ("" if same else "  MISMATCH"))
+    return 0 if same else 1
+
+
 def replicate(pred_file, gt_file, n, outdir):
     preds = json.load(open(pred_file))
     gt = json.load(open(gt_file))
@@ -329,6 +355,8 @@ if __name__ == "__main__":
         sys.exit(1 if tokcheck(*args) else 0)
     elif cmd == "compare":
         sys.exit(1 if compare(*args) else 0)
+    elif cmd == "meteor":
+        sys.exit(meteor(*args))
     elif cmd == "replicate":
         replicate(*args)
     elif cmd == "timeit":

@@ -68,6 +68,10 @@ pub struct EvalArgs {
     /// Completeness: a QA passes when its score (0..100) reaches this.
     #[arg(long, default_value_t = 50.0)]
     pub completeness_threshold: f64,
+    /// METEOR 1.5 jar (the one in the pycocoevalcap wheel, with its `data` folder beside
+    /// it) to compute METEOR over the scored language answers; needs `java`.
+    #[arg(long)]
+    pub meteor_jar: Option<PathBuf>,
     /// Motion predictions in the trajectory-file format of `drivelm analyze`, for ADE, FDE
     /// and collision rates.
     #[arg(long)]
@@ -126,7 +130,21 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let items = official::select(&args.gt, &gt, &index)?;
     let challenge = challenge::compute(&items, &judge)?;
     let mut not_computed = Vec::new();
-    not_computed.push("METEOR: not computed by this version".to_string());
+    let meteor = match (&args.meteor_jar, &challenge.language_captions) {
+        (None, _) => {
+            not_computed.push("METEOR: no --meteor-jar given".to_string());
+            None
+        }
+        (Some(_), None) => {
+            not_computed.push("METEOR: no scored language answers".to_string());
+            None
+        }
+        (Some(jar), Some(caps)) => {
+            let hyps: Vec<&str> = caps.iter().map(|c| c.tokens.as_str()).collect();
+            let refs: Vec<&str> = caps.iter().map(|c| c.reference_tokens.as_str()).collect();
+            Some(crate::eval::meteor::meteor(jar, &hyps, &refs)?.0)
+        }
+    };
     not_computed
         .push("SPICE: not computed by this version (it needs Stanford CoreNLP 3.6.0)".to_string());
     let motion = match &args.motion {
@@ -144,6 +162,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let paper = PaperMetrics {
         behavior: paper::behavior(&items),
         completeness: paper::completeness(&items, &challenge.per_item, args.completeness_threshold),
+        meteor,
         motion,
         not_computed,
     };

@@ -79,6 +79,9 @@ pub struct ChallengeScores {
     /// Per QA, aligned with the items.
     #[serde(skip)]
     pub per_item: Vec<ItemScores>,
+    /// The scored tag-2 captions as tokenised for the caption metrics, in order.
+    #[serde(skip)]
+    pub language_captions: Option<Vec<language::CaptionScores>>,
 }
 
 fn judged_mean(
@@ -249,5 +252,6 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
         judge_failures: failures,
         warnings,
         per_item,
+        language_captions: lang.map(|l| l.captions),
     })
 }

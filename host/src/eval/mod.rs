@@ -4,7 +4,7 @@
 //! the graph rule). Metrics: [`coords`] (match F1), [`language`] (the COCO caption
 //! evaluator: [`ptb`] tokenisation, [`bleu`], [`rouge`], [`cider`], with numpy's mean in
 //! [`npmean`]), [`judge`] (the LLM judge), [`challenge`] (the parts), [`score`] (final
-//! score), [`paper`] (behaviour accuracy, completeness). Out: [`report`].
+//! score), [`paper`] (behaviour accuracy, completeness), [`meteor`] (through its jar). Out: [`report`].
 //! [`convert`] builds the challenge's files from DriveLM-nuScenes data.
 
 pub mod bleu;
@@ -14,6 +14,7 @@ pub mod convert;
 pub mod coords;
 pub mod judge;
 pub mod language;
+pub mod meteor;
 pub mod ngrams;
 pub mod npmean;
 pub mod official;

@@ -37,6 +37,8 @@ pub struct PaperMetrics {
     pub behavior: BehaviorMetrics,
     /// Completeness.
     pub completeness: Completeness,
+    /// METEOR over the scored tag-2 answers, when a METEOR jar was given.
+    pub meteor: Option<f64>,
     /// ADE / FDE / collisions of motion predictions, when a trajectory file was given.
     pub motion: Option<MotionSummary>,
     /// Metrics not computed, and why.
@@ -295,6 +297,9 @@ pub fn render_text(r: &EvalReport) -> String {
             fig(m.collision_mean),
             m.frames
         );
+    }
+    if let Some(m) = p.meteor {
+        let _ = writeln!(s, "  METEOR              {}", fig(m));
     }
     for n in &p.not_computed {
         let _ = writeln!(s, "  not computed: {n}");
