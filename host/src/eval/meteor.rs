@@ -1,9 +1,11 @@
 //! METEOR 1.5 through its reference Java implementation, driven as the COCO caption
-//! evaluator drives it (`pycocoevalcap/meteor/meteor.py`): `java -jar -Xmx2G meteor-1.5.jar
-//! - - -stdio -l en -norm`, run in the jar's folder (it loads `data/paraphrase-en.gz`
-//! from there), one `SCORE ||| reference ||| hypothesis` line per caption (answered with a
-//! statistics line), then one `EVAL ||| stats ||| ...` line, answered with each caption's
-//! score and the corpus score. Inputs are the tokenised captions.
+//! evaluator drives it (`pycocoevalcap/meteor/meteor.py`).
+//!
+//! The jar runs as `java -jar -Xmx2G meteor-1.5.jar - - -stdio -l en -norm` in its own
+//! folder (it loads `data/paraphrase-en.gz` from there). It gets one
+//! `SCORE ||| reference ||| hypothesis` line per caption and answers each with a line of
+//! statistics; then one `EVAL ||| stats ||| ...` line, answered with each caption's score
+//! and the corpus score. Inputs are the tokenised captions.
 
 use anyhow::{anyhow, bail, Context, Result};
 use std::io::{BufRead, BufReader, Write};
