@@ -227,3 +227,200 @@ fn malformed_inputs_give_clear_errors_and_no_output() {
     // Not a list at all.
     assert_rejected(GT, "{}", &["pred.json", "invalid type: map"]);
 }
+
+#[test]
+fn per_question_breakdowns() {
+    let f = Files::new(
+        GT,
+        &pred(["A car at 101.0,198.0 ahead.", "A", "Keep going."]),
+    );
+    let (ok, stdout, stderr) = f.eval(&["--json", "--per-question"]);
+    assert!(ok, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let pq = &v["per_question"];
+    assert_eq!(pq["by_stage"]["perception"]["questions"], 2);
+    assert_eq!(pq["by_stage"]["perception"]["accuracy"], 1.0);
+    assert_eq!(pq["by_stage"]["planning"]["scored"], 1);
+    let types = pq["by_type"].as_object().unwrap();
+    assert!(
+        types.contains_key("perception: What is the moving status of object <c>?"),
+        "{types:?}"
+    );
+    assert_eq!(pq["questions"].as_array().unwrap().len(), 3);
+    assert_eq!(pq["questions"][1]["scores"]["exact"], true);
+    // The table shows the same breakdown.
+    let (_, table, _) = f.eval(&["--per-question"]);
+    assert!(table.contains("By stage"), "{table}");
+    assert!(
+        table.contains("What is the moving status of object <c>?"),
+        "{table}"
+    );
+}
+
+const TRAIN: &str = r#"{
+    "s1": {
+        "scene_description": "A street.",
+        "key_frames": {
+            "f1": {
+                "key_object_infos": {
+                    "<c1,CAM_FRONT,100.0,200.0>": {"Category": "Vehicle", "Status": "Moving", "Visual_description": "Red car.", "2d_bbox": [0.0, 0.0, 1.0, 1.0]}
+                },
+                "QA": {
+                    "perception": [
+                        {"Q": "What are the important objects?", "A": "There is a red car.", "C": null, "con_up": null, "con_down": null, "cluster": null, "layer": null},
+                        {"Q": "What is the moving status of object <c1,CAM_FRONT,100.0,200.0>?", "A": "Going ahead.", "C": null, "con_up": null, "con_down": null, "cluster": null, "layer": null}
+                    ],
+                    "prediction": [
+                        {"Q": "Is <c1,CAM_FRONT,100.0,200.0> a sign?", "A": "No.", "C": null, "con_up": null, "con_down": null, "cluster": null, "layer": null}
+                    ],
+                    "planning": [
+                        {"Q": "What are the safe actions?", "A": "Keep going.", "C": null, "con_up": null, "con_down": null, "cluster": null, "layer": null}
+                    ],
+                    "behavior": [
+                        {"Q": "Predict the behavior of the ego vehicle.", "A": "The ego vehicle is going straight. The ego vehicle is driving fast.", "C": null, "con_up": null, "con_down": null, "cluster": null, "layer": null}
+                    ]
+                },
+                "image_paths": {"CAM_FRONT": "a.jpg"}
+            }
+        }
+    }
+}"#;
+
+fn run(args: &[&std::ffi::OsStr]) -> (bool, String) {
+    let out = drivelm().args(args).output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn extract_then_convert_then_eval() {
+    let dir = tempfile::tempdir().unwrap();
+    let train = dir.path().join("train.json");
+    std::fs::write(&train, TRAIN).unwrap();
+    let test = dir.path().join("test.json");
+    let eval = dir.path().join("test_eval.json");
+    let (ok, err) = run(&[
+        "extract".as_ref(),
+        "--input".as_ref(),
+        train.as_os_str(),
+        "--out".as_ref(),
+        test.as_os_str(),
+    ]);
+    assert!(ok, "{err}");
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&test).unwrap()).unwrap();
+    let qa = &t["s1"]["key_frames"]["f1"]["QA"];
+    assert_eq!(qa["perception"][0]["tag"], serde_json::json!([2]));
+    assert_eq!(qa["perception"][1]["tag"], serde_json::json!([0]));
+    assert_eq!(
+        qa["prediction"][0]["tag"],
+        serde_json::json!([0]),
+        "\"No.\" contains \"no\""
+    );
+    assert_eq!(qa["planning"][0]["tag"], serde_json::json!([1]));
+    assert!(t["s1"].get("scene_description").is_none());
+    let (ok, err) = run(&[
+        "convert".as_ref(),
+        "--input".as_ref(),
+        test.as_os_str(),
+        "--out".as_ref(),
+        eval.as_os_str(),
+        "--seed".as_ref(),
+        "9".as_ref(),
+    ]);
+    assert!(ok, "{err}");
+    let e: serde_json::Value = serde_json::from_slice(&std::fs::read(&eval).unwrap()).unwrap();
+    let q = e["s1"]["key_frames"]["f1"]["QA"]["behavior"][0]["Q"]
+        .as_str()
+        .unwrap();
+    assert!(q.starts_with("Predict the behavior of the ego vehicle. Please select the correct answer from the following options: A. "), "{q}");
+    let letter = e["s1"]["key_frames"]["f1"]["QA"]["behavior"][0]["A"]
+        .as_str()
+        .unwrap();
+    assert!(["A", "B", "C", "D"].contains(&letter));
+    // The converted file evaluates: the oracle answers score accuracy 1 on what counts.
+    let qas: Vec<&serde_json::Value> = ["perception", "prediction", "planning", "behavior"]
+        .iter()
+        .flat_map(|s| e["s1"]["key_frames"]["f1"]["QA"][s].as_array().unwrap())
+        .collect();
+    let preds: Vec<serde_json::Value> = qas
+        .iter()
+        .enumerate()
+        .map(|(i, q)| serde_json::json!({"id": format!("s1_f1_{i}"), "answer": q["A"]}))
+        .collect();
+    let pred_path = dir.path().join("pred.json");
+    std::fs::write(&pred_path, serde_json::to_string(&preds).unwrap()).unwrap();
+    let out = drivelm()
+        .args(["eval", "--json", "--pred"])
+        .arg(&pred_path)
+        .arg("--gt")
+        .arg(&eval)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["challenge"]["accuracy"], 1.0);
+    assert_eq!(v["paper"]["behavior"]["report"]["overall"], 1.0);
+}
+
+#[test]
+fn extract_and_convert_reject_bad_input_without_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.json");
+    let out = dir.path().join("out.json");
+    std::fs::write(&bad, &TRAIN[..TRAIN.len() / 2]).unwrap();
+    for cmd in ["extract", "convert"] {
+        let (ok, err) = run(&[
+            cmd.as_ref(),
+            "--input".as_ref(),
+            bad.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert!(!ok);
+        assert!(
+            err.contains("bad.json") && err.contains("EOF while parsing"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    // An answer outside the official option list names the question.
+    let test = dir.path().join("test.json");
+    let odd = TRAIN.replace("\"A\": \"Going ahead.\"", "\"A\": \"Flying.\"");
+    std::fs::write(&bad, odd).unwrap();
+    let (ok, err) = run(&[
+        "extract".as_ref(),
+        "--input".as_ref(),
+        bad.as_os_str(),
+        "--out".as_ref(),
+        test.as_os_str(),
+    ]);
+    assert!(ok, "{err}");
+    let (ok, err) = run(&[
+        "convert".as_ref(),
+        "--input".as_ref(),
+        test.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("s1.key_frames.f1.QA.perception[1]")
+            && err.contains("\"Flying.\" is not one of the options"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names.iter().all(|n| !n.starts_with(".drivelm-")),
+        "{names:?}"
+    );
+}
