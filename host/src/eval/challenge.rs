@@ -170,7 +170,14 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
         .chain(match_items.iter())
         .map(|i| (i.answer, i.gt))
         .collect();
-    let verdicts = judge.judge_all(&pairs);
+    // The judge (network or cache) and the caption metrics (CPU) run side by side.
+    let lang_items = scored(ChallengeTag::Language);
+    let answers: Vec<&str> = lang_items.iter().map(|i| i.answer).collect();
+    let refs: Vec<&str> = lang_items.iter().map(|i| i.gt).collect();
+    let (verdicts, lang) = rayon::join(
+        || judge.judge_all(&pairs),
+        || (!lang_items.is_empty()).then(|| language::evaluate(&answers, &refs)),
+    );
     let (gpt_verdicts, match_verdicts) = verdicts.split_at(gpt_items.len());
     for (it, v) in gpt_items.iter().chain(match_items.iter()).zip(&verdicts) {
         if let Some(s) = v.score() {
@@ -186,14 +193,8 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
     );
 
     // Language: one corpus evaluation.
-    let lang_items = scored(ChallengeTag::Language);
-    let answers: Vec<&str> = lang_items.iter().map(|i| i.answer).collect();
-    let refs: Vec<&str> = lang_items.iter().map(|i| i.gt).collect();
-    let lang: Option<LanguageEval> = if lang_items.is_empty() {
-        missing.push("language: no scored answers".into());
-        None
-    } else {
-        let l = language::evaluate(&answers, &refs).map_err(anyhow::Error::msg)?;
+    let lang: Option<LanguageEval> = if let Some(l) = lang {
+        let l = l.map_err(anyhow::Error::msg)?;
         for (side, extra) in ["references", "predictions"].iter().zip(l.extra_lines) {
             if extra > 0 {
                 warnings.push(format!(
@@ -206,6 +207,9 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
             per_item[it.position].language = Some(c.clone());
         }
         Some(l)
+    } else {
+        missing.push("language: no scored answers".into());
+        None
     };
 
     // Match: F1 of coordinates, averaged with the judge.
