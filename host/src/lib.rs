@@ -8,6 +8,7 @@
 //! - [`dataset`]: DriveLM-nuScenes v1.1 files, the challenge's derived files, predictions;
 //! - [`trajectory_file`]: the trajectory file format of `drivelm analyze`;
 //! - [`analyze`]: behaviour sentences, trajectory tokens, collisions and planning metrics;
+//! - [`eval`]: the DriveLM challenge evaluation (exact) and the paper's metrics;
 //! - [`commands`]: the subcommands of the `drivelm` binary.
 
 #![deny(missing_docs)]

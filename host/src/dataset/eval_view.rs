@@ -82,11 +82,7 @@ pub struct EvalQa<'a> {
 impl EvalQa<'_> {
     /// The QA's challenge tags, or the first number that is not a tag.
     pub fn challenge_tags(&self) -> Option<Result<Vec<super::ChallengeTag>, u8>> {
-        self.tag.as_ref().map(|t| {
-            t.iter()
-                .map(|&n| super::ChallengeTag::from_number(n).ok_or(n))
-                .collect()
-        })
+        self.tag.as_deref().map(super::ChallengeTag::parse_list)
     }
 }
 

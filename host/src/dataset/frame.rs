@@ -243,16 +243,21 @@ impl ChallengeTag {
     pub const fn number(self) -> u8 {
         self as u8
     }
+
+    /// The tags of a `tag` list, or the first number that is not a tag.
+    pub fn parse_list(numbers: &[u8]) -> Result<Vec<ChallengeTag>, u8> {
+        numbers
+            .iter()
+            .map(|&n| ChallengeTag::from_number(n).ok_or(n))
+            .collect()
+    }
 }
 
 impl Qa {
-    /// The QA's challenge tags, or the first number that is not a tag.
+    /// The QA's challenge tags (`None` without a `tag`), or the first number that is not
+    /// a tag.
     pub fn challenge_tags(&self) -> Option<Result<Vec<ChallengeTag>, u8>> {
-        self.tag.as_ref().map(|t| {
-            t.iter()
-                .map(|&n| ChallengeTag::from_number(n).ok_or(n))
-                .collect()
-        })
+        self.tag.as_deref().map(ChallengeTag::parse_list)
     }
 }
 

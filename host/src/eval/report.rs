@@ -186,9 +186,9 @@ pub fn render_text(r: &EvalReport) -> String {
     let missing = |p: &str| -> String {
         c.missing
             .iter()
-            .find(|m| m.starts_with(p))
-            .map(|m| m[p.len() + 2..].to_string())
-            .unwrap_or_else(|| "see missing".into())
+            .find_map(|m| m.strip_prefix(p).and_then(|r| r.strip_prefix(": ")))
+            .unwrap_or("see missing")
+            .to_string()
     };
     let values = [
         opt(c.accuracy, &missing("accuracy")),
