@@ -1,6 +1,8 @@
 //! The token classes of the Stanford PTB tokenizer 3.4.1 (CoreNLP `PTBLexer.flex`, the
 //! version bundled in `stanford-corenlp-3.4.1.jar` that the COCO caption evaluator runs),
-//! written as Rust regular expressions.
+//! written as Rust regular expressions. Source: stanfordnlp/CoreNLP, tag `v3.4.1`,
+//! `src/edu/stanford/nlp/process/PTBLexer.flex` (the macro section); the rules and their
+//! actions are in `lexer.rs`.
 //!
 //! The JFlex scanner is `%caseless`: ASCII letters written outside a character class match
 //! either case, letters inside a class match only as written. [`caseless`] applies that
