@@ -424,3 +424,48 @@ fn extract_and_convert_reject_bad_input_without_output() {
         "{names:?}"
     );
 }
+
+#[test]
+fn paper_metrics_motion_and_completeness() {
+    let f = Files::new(
+        GT,
+        &pred(["A car at 101.0,198.0 ahead.", "A", "Keep going."]),
+    );
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/trajectories.json");
+    let (ok, stdout, stderr) = f.eval(&[
+        "--json",
+        "--motion",
+        motion.to_str().unwrap(),
+        "--completeness-threshold",
+        "50",
+    ]);
+    assert!(ok, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let p = &v["paper"];
+    // The example file's four plans with ground truth (as `drivelm analyze` reports them).
+    assert_eq!(p["motion"]["planning"]["frames"], 4);
+    assert!(p["motion"]["planning"]["ade"].as_f64().unwrap() > 0.0);
+    // One frame; its scored QAs: the exact answer passes, the caption (ROUGE_L x 100 below
+    // 50) does not, the judged one has no score (no judge): 1 of 2 scored pass.
+    let rouge = v["challenge"]["language"]["ROUGE_L"].as_f64().unwrap();
+    assert!(rouge < 0.5, "{rouge}");
+    let c = &p["completeness"];
+    assert_eq!(c["frames"], 1);
+    assert_eq!(c["unscored"], 1);
+    assert_eq!(c["mean"], 0.5);
+    assert_eq!(c["complete_frames"], 0.0);
+    // With a threshold the caption reaches, the frame is complete.
+    let low = format!("{}", rouge * 100.0);
+    let (ok, stdout, _) = f.eval(&["--json", "--completeness-threshold", &low]);
+    assert!(ok);
+    let v2: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v2["paper"]["completeness"]["complete_frames"], 1.0);
+    assert!(p["not_computed"].to_string().contains("SPICE"));
+    assert!(p["not_computed"]
+        .to_string()
+        .contains("METEOR: no --meteor-jar given"));
+    // A missing METEOR jar is an error, not a silent skip.
+    let (ok, _, stderr) = f.eval(&["--meteor-jar", "/nonexistent/meteor-1.5.jar"]);
+    assert!(!ok);
+    assert!(stderr.contains("METEOR jar not found"), "{stderr}");
+}
