@@ -38,6 +38,9 @@ fn digit_value(c: char) -> u32 {
 
 /// The numbers of `text` as Python's `float` reads each `\d+\.\d+` match.
 pub fn numbers(text: &str) -> Vec<f64> {
+    if text.is_ascii() {
+        return ascii_numbers(text);
+    }
     number_regex()
         .find_iter(text)
         .map(|m| {
@@ -59,6 +62,32 @@ pub fn numbers(text: &str) -> Vec<f64> {
             ascii.parse::<f64>().unwrap_or(f64::NAN)
         })
         .collect()
+}
+
+/// `\d+\.\d+` over ASCII text, without the regex engine: a run of digits, a period and
+/// another run is a match; after a run that is not followed so, the search goes on after
+/// the run (no shorter start inside it can match either), as the regex's leftmost-first
+/// search does.
+fn ascii_numbers(text: &str) -> Vec<f64> {
+    let b = text.as_bytes();
+    let digits_from = |i: usize| b[i..].iter().take_while(|c| c.is_ascii_digit()).count();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        if !b[i].is_ascii_digit() {
+            i += 1;
+            continue;
+        }
+        let int_end = i + digits_from(i);
+        if b.get(int_end) == Some(&b'.') && b.get(int_end + 1).is_some_and(u8::is_ascii_digit) {
+            let end = int_end + 1 + digits_from(int_end + 1);
+            out.push(text[i..end].parse::<f64>().unwrap_or(f64::NAN));
+            i = end;
+        } else {
+            i = int_end;
+        }
+    }
+    out
 }
 
 /// An odd count of numbers where pairs are required.
@@ -141,6 +170,32 @@ mod tests {
         assert_eq!(numbers("\u{661}\u{662}.\u{665}"), [12.5]);
         assert_eq!(pairs("1.0 2.0 3.0"), Err(OddCoordinates { count: 3 }));
         assert_eq!(predicted_pairs("1.0 2.0 3.0"), [[1.0, 2.0]]);
+    }
+
+    #[test]
+    fn the_ascii_scanner_agrees_with_the_regex() {
+        let re = number_regex();
+        for t in [
+            "1.2.3.4",
+            "12..5",
+            ".5 5. 5.5",
+            "a1.0b22.75c",
+            "1.2,3.4",
+            "<c1,CAM_BACK,1088.3,497.5>",
+            "007.10 and 3",
+            "9",
+            "",
+            "1.",
+            "x.1",
+            "1.2.",
+            "123456789012345678901234567890.5",
+        ] {
+            let via_regex: Vec<f64> = re
+                .find_iter(t)
+                .map(|m| m.as_str().parse().unwrap())
+                .collect();
+            assert_eq!(ascii_numbers(t), via_regex, "{t:?}");
+        }
     }
 
     #[test]

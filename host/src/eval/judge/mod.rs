@@ -11,7 +11,7 @@ pub use client::{ChatClient, JudgeConfig, RequestError};
 pub use parse::{parse_score, python_float};
 pub use prompt::{user_message, INSTRUCTION, SYSTEM};
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
@@ -90,7 +90,7 @@ impl Judge {
     pub fn judge_all(&self, pairs: &[(&str, &str)]) -> Vec<Verdict> {
         let users: Vec<String> = pairs.iter().map(|(a, g)| user_message(a, g)).collect();
         let mut unique: Vec<&str> = Vec::new();
-        let mut slot: HashMap<&str, usize> = HashMap::new();
+        let mut slot: HashMap<&str, usize> = HashMap::default();
         for u in &users {
             slot.entry(u.as_str()).or_insert_with(|| {
                 unique.push(u.as_str());

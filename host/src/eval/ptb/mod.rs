@@ -101,15 +101,44 @@ pub fn py_split(s: &str) -> impl Iterator<Item = &str> {
     s.split(is_py_space).filter(|w| !w.is_empty())
 }
 
+/// Whether the evaluator drops `w` (a member of [`PUNCTUATIONS`]).
+pub fn is_dropped(w: &str) -> bool {
+    matches!(
+        w,
+        "''" | "'"
+            | "``"
+            | "`"
+            | "-LRB-"
+            | "-RRB-"
+            | "-LCB-"
+            | "-RCB-"
+            | "."
+            | "?"
+            | "!"
+            | ","
+            | ":"
+            | "-"
+            | "--"
+            | "..."
+            | ";"
+    )
+}
+
 /// The evaluator's filter on one output line: `' '.join(w for w in line.rstrip().split(' ')
 /// if w not in PUNCTUATIONS)`.
 pub fn filter_line(line: &str) -> String {
-    let kept: Vec<&str> = line
-        .trim_end_matches(is_py_space)
-        .split(' ')
-        .filter(|w| !PUNCTUATIONS.contains(w))
-        .collect();
-    kept.join(" ")
+    let mut out = String::with_capacity(line.len());
+    let mut first = true;
+    for w in line.trim_end_matches(is_py_space).split(' ') {
+        if !is_dropped(w) {
+            if !first {
+                out.push(' ');
+            }
+            out.push_str(w);
+            first = false;
+        }
+    }
+    out
 }
 
 /// Tokenises captions as the evaluator does: each caption's own `\n` become spaces, the
@@ -145,3 +174,20 @@ pub fn coco_tokenize<S: AsRef<str>>(captions: &[S]) -> Result<(Vec<String>, usiz
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod filter_tests {
+    use super::*;
+
+    #[test]
+    fn the_drop_test_is_the_list() {
+        for p in PUNCTUATIONS {
+            assert!(is_dropped(p));
+        }
+        for w in ["-lrb-", "a", "", "..", "'s", "n't"] {
+            assert!(!is_dropped(w), "{w:?}");
+        }
+        assert_eq!(filter_line(""), "");
+        assert_eq!(filter_line("a , b"), "a b");
+    }
+}
