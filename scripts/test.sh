@@ -23,6 +23,9 @@ fi
 cargo build -p drivelm-core --target thumbv7em-none-eabihf --release
 cargo build -p drivelm-core --target thumbv7em-none-eabihf --release --features defmt,serde
 
+step "fuzz targets compile (run them with scripts/fuzz.sh)"
+cargo check --quiet --manifest-path fuzz/Cargo.toml --bins
+
 step "tests (host, QEMU)"
 cargo test --workspace
 

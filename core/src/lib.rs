@@ -32,9 +32,12 @@
 )]
 
 pub mod behavior;
+mod bytes;
 pub mod collision;
+pub mod container;
 pub mod geom;
 pub mod metrics;
+pub mod quant;
 pub mod tokenizer;
 pub mod trajectory;
 pub mod workload;

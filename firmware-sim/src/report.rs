@@ -1,6 +1,7 @@
 //! The report lines every self-test prints, identical on the device and the host.
 
 use core::fmt::{self, Write};
+use drivelm_core::workload::kernels::KernelSummary;
 use drivelm_core::workload::{Stage, WorkloadSummary};
 
 /// What the clock of a run counts.
@@ -47,6 +48,44 @@ pub fn write_foundation<W: Write>(
     for stage in Stage::ALL {
         let c = s.stage_counts.get(stage as usize).copied().unwrap_or(0);
         write!(w, " {}={}", stage.name(), per_case(c))?;
+    }
+    writeln!(w)
+}
+
+/// Writes the kernel workload's lines: the digest line (platform independent) and the cost
+/// per multiply-accumulate of each timed shape, fastest kernel and reference, in hundredths.
+pub fn write_kernels<W: Write>(
+    w: &mut W,
+    s: &KernelSummary,
+    unit: CountUnit,
+    counts_per_unit: u64,
+) -> fmt::Result {
+    writeln!(
+        w,
+        "kernels: matvecs={} digest={:#010x} mismatches={}",
+        s.matvecs, s.digest, s.mismatches
+    )?;
+    write!(
+        w,
+        "kernels.per_mac unit={} kernel={}",
+        unit.name(),
+        s.kernel.name()
+    )?;
+    for t in &s.timings {
+        let per_mac =
+            |c: u64| c.saturating_mul(counts_per_unit).saturating_mul(100) / t.macs().max(1);
+        let (best, reference) = (per_mac(t.best), per_mac(t.reference));
+        write!(
+            w,
+            " {}_{}x{}={}.{:02}/ref={}.{:02}",
+            t.dtype.name(),
+            t.rows,
+            t.cols,
+            best / 100,
+            best % 100,
+            reference / 100,
+            reference % 100
+        )?;
     }
     writeln!(w)
 }

@@ -292,7 +292,11 @@ impl TrajectoryTokenizer {
         let mut count = 0usize;
         let mut eot_at = None;
         for (index, &id) in tokens.iter().enumerate().skip(1) {
-            let due = if count % 2 == 0 { Axis::X } else { Axis::Y };
+            let due = if count.is_multiple_of(2) {
+                Axis::X
+            } else {
+                Axis::Y
+            };
             let bin = match (layout.classify(id), due) {
                 (TokenKind::Eot, _) => {
                     eot_at = Some(index);

@@ -13,15 +13,56 @@ use drivelm_core::collision::uniad::{
     rasterize_forecasts, uniad_collisions, BevOccupancy, UniadEgoBox,
 };
 use drivelm_core::collision::{check_collisions, AgentForecast, EgoFootprint, OrientedBox};
+use drivelm_core::container::Container;
 use drivelm_core::metrics::{PlanningAccumulator, PlanningFrame};
+use drivelm_core::quant::{q4_0, q8_0, Kernel};
 use drivelm_core::tokenizer::{AxisBins, TrajectoryTokenizer};
 use drivelm_core::workload::{run_workload, NoClock, Scratch};
 use drivelm_core::{Behavior, BehaviorThresholds, Trajectory, Vec2, HORIZON};
 
+/// The model-file path: parse a container from untrusted bytes, walk its tensors and
+/// parameters, and run every matrix through every kernel with an input derived from the
+/// bytes.
+fn audit_container(bytes: &[u8]) -> u64 {
+    let mut acc = 0u64;
+    let Ok(c) = Container::parse(bytes) else {
+        return 1;
+    };
+    acc += u64::from(c.crc());
+    for p in c.params() {
+        acc += p.name.len() as u64;
+    }
+    let _ = c.param_u32("d_model");
+    let _ = c.param_f32("eps");
+    let mut x = [0.0f32; 256];
+    for (i, v) in x.iter_mut().enumerate() {
+        *v = f32::from(bytes.get(i).copied().unwrap_or(0)) - 128.0;
+    }
+    let mut scratch = [0u8; 8 * q8_0::BLOCK_BYTES];
+    let mut out = [0.0f32; 64];
+    for t in c.tensors() {
+        if let Ok(m) = t.as_matrix() {
+            for k in Kernel::ALL {
+                if let (Some(xs), Some(o)) = (x.get(..m.cols()), out.get_mut(..m.rows())) {
+                    if m.matvec_with(k, xs, &mut scratch, o).is_ok() {
+                        acc += o.first().map(|v| v.to_bits()).unwrap_or(0) as u64;
+                    }
+                }
+            }
+        }
+        if let Ok(v) = t.as_vector() {
+            acc += v.get(0).map(f32::to_bits).unwrap_or(0) as u64;
+        }
+    }
+    let mut q = [0u8; q4_0::BLOCK_BYTES * 8];
+    let _ = q4_0::quantize_into(&x, &mut q);
+    acc
+}
+
 /// Every entry point of the core that takes outside data, on `bytes` and numbers derived
 /// from them. Returns a value that depends on every result, so nothing is optimised away.
 fn audit(bytes: &[u8], grids: &mut [BevOccupancy; HORIZON], scratch: &mut Scratch) -> u64 {
-    let mut acc = 0u64;
+    let mut acc = audit_container(bytes);
     let text = core::str::from_utf8(bytes).unwrap_or("");
     if let Ok(b) = Behavior::parse_sentence(text) {
         acc += b.index() as u64;
@@ -115,7 +156,7 @@ mod device_main {
     use cortex_m_semihosting::debug;
     use panic_never as _;
 
-    static INPUT: [u8; 256] = [0; 256];
+    static INPUT: [u8; 4096] = [0; 4096];
     static mut SCRATCH: Scratch = Scratch::new();
     static mut GRIDS: [BevOccupancy; HORIZON] = [const { BevOccupancy::new() }; HORIZON];
 

@@ -7,8 +7,9 @@
 
 #![cfg_attr(target_os = "none", no_std, no_main)]
 
+use drivelm_core::workload::kernels::{run_kernel_workload, KernelScratch, KERNEL_SEED};
 use drivelm_core::workload::{run_workload, Scratch, REFERENCE_CASES, REFERENCE_SEED};
-use drivelm_firmware::report::{write_foundation, CountUnit};
+use drivelm_firmware::report::{write_foundation, write_kernels, CountUnit};
 
 #[cfg(target_os = "none")]
 mod device_main {
@@ -27,6 +28,7 @@ mod device_main {
     }
 
     static mut SCRATCH: Scratch = Scratch::new();
+    static mut KERNEL_SCRATCH: KernelScratch = KernelScratch::new();
 
     #[entry]
     fn main() -> ! {
@@ -49,19 +51,31 @@ mod device_main {
         // SAFETY: the only reference to SCRATCH, taken once in the single thread of main.
         let scratch = unsafe { &mut *core::ptr::addr_of_mut!(SCRATCH) };
         let summary = run_workload(REFERENCE_SEED, REFERENCE_CASES, &mut clock, scratch);
-        let ok = write_foundation(
+        let mut ok = write_foundation(
             &mut out,
             &summary,
             CountUnit::Instructions,
             INSTRUCTIONS_PER_TICK,
         )
         .is_ok();
+        // SAFETY: as above, for KERNEL_SCRATCH.
+        let kscratch = unsafe { &mut *core::ptr::addr_of_mut!(KERNEL_SCRATCH) };
+        let kernels = run_kernel_workload(KERNEL_SEED, &mut clock, kscratch);
+        ok &= write_kernels(
+            &mut out,
+            &kernels,
+            CountUnit::Instructions,
+            INSTRUCTIONS_PER_TICK,
+        )
+        .is_ok();
         let _ = writeln!(out, "selftest: done");
-        debug::exit(if ok && summary.parse_failures == 0 {
-            debug::EXIT_SUCCESS
-        } else {
-            debug::EXIT_FAILURE
-        });
+        debug::exit(
+            if ok && summary.parse_failures == 0 && kernels.mismatches == 0 {
+                debug::EXIT_SUCCESS
+            } else {
+                debug::EXIT_FAILURE
+            },
+        );
         loop {}
     }
 }
@@ -87,11 +101,14 @@ fn main() {
     let mut scratch = Box::new(Scratch::new());
     let mut clock = WallClock(Instant::now());
     let summary = run_workload(REFERENCE_SEED, REFERENCE_CASES, &mut clock, &mut scratch);
+    let mut kscratch = Box::new(KernelScratch::new());
+    let kernels = run_kernel_workload(KERNEL_SEED, &mut clock, &mut kscratch);
     let mut out = Out(String::new());
     write_foundation(&mut out, &summary, CountUnit::Nanoseconds, 1).expect("format report");
+    write_kernels(&mut out, &kernels, CountUnit::Nanoseconds, 1).expect("format report");
     print!("{}", out.0);
     println!("selftest: done");
-    if summary.parse_failures != 0 {
+    if summary.parse_failures != 0 || kernels.mismatches != 0 {
         std::process::exit(1);
     }
 }

@@ -1,10 +1,7 @@
-//! A deterministic workload over every core primitive, and a digest of all its outputs.
-//!
-//! The same seed yields the same cases on every target (integer PRNG, `f32` arithmetic and
-//! `libm`), and the digest is a CRC-32 over the bytes of every intermediate result. The
-//! Cortex-M test firmware and a host test both run it; equal digests prove bit-identical
-//! behaviour of the core on both. Timings are taken through [`Clock`] and never digested.
+//! The foundation workload: generated trajectories through behaviour bins and sentences,
+//! the tokenizer round trip, the collision checks, the UniAD grid and the metrics.
 
+use super::{below, generator, uniform, Clock, CRC32};
 use crate::behavior::{Behavior, BehaviorAccuracy, BehaviorThresholds};
 use crate::collision::uniad::{rasterize_forecasts, uniad_collisions, BevOccupancy, UniadEgoBox};
 use crate::collision::{check_collisions, AgentForecast, EgoFootprint, OrientedBox};
@@ -12,7 +9,6 @@ use crate::geom::Vec2;
 use crate::metrics::{PlanningAccumulator, PlanningFrame, PlanningReport};
 use crate::tokenizer::{EncodedTrajectory, TrajectoryTokenizer};
 use crate::trajectory::{Trajectory, HORIZON, STEP_SECONDS};
-use rand_core::{Rng, SeedableRng};
 use rand_pcg::Pcg32;
 
 /// Most agents a generated case has.
@@ -21,9 +17,6 @@ pub const MAX_WORKLOAD_AGENTS: usize = 6;
 pub const REFERENCE_SEED: u64 = 0x0D21_7E1A;
 /// Cases in the reference run.
 pub const REFERENCE_CASES: u32 = 1000;
-
-/// The CRC used for digests (CRC-32/ISO-HDLC, the zlib polynomial).
-pub const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
 
 /// One generated case: a ground-truth trajectory and the agents around it.
 #[derive(Clone, Debug, PartialEq)]
@@ -72,22 +65,6 @@ impl Stage {
     }
 }
 
-/// A monotonic counter (cycles on a device, nanoseconds on a host, or nothing).
-pub trait Clock {
-    /// Current count.
-    fn now(&mut self) -> u64;
-}
-
-/// A clock that does not count, for runs that only need the digest.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct NoClock;
-
-impl Clock for NoClock {
-    fn now(&mut self) -> u64 {
-        0
-    }
-}
-
 /// What a workload run produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WorkloadSummary {
@@ -107,17 +84,6 @@ pub struct WorkloadSummary {
     pub planning: Option<PlanningReport>,
     /// Behaviour of decoded plans against the truth's behaviour.
     pub behavior: BehaviorAccuracy,
-}
-
-/// Uniform `f32` in `[lo, hi)` from 24 random bits (exact and portable).
-fn uniform(rng: &mut Pcg32, lo: f32, hi: f32) -> f32 {
-    let unit = (rng.next_u32() >> 8) as f32 / 16_777_216.0;
-    lo + (hi - lo) * unit
-}
-
-fn below(rng: &mut Pcg32, n: u32) -> u32 {
-    // Lemire's multiply-shift: unbiased enough for test data and branch-free.
-    ((u64::from(rng.next_u32()) * u64::from(n)) >> 32) as u32
 }
 
 /// A straight line whose mean step lies exactly on, or one ulp beside, a behaviour
@@ -210,11 +176,6 @@ pub fn generate_case(rng: &mut Pcg32) -> WorkloadCase {
     };
     let agents = agents_around(rng, &truth);
     WorkloadCase { truth, agents }
-}
-
-/// The generator of a seed.
-pub fn generator(seed: u64) -> Pcg32 {
-    Pcg32::seed_from_u64(seed)
 }
 
 fn feed_points<const N: usize>(d: &mut crc::Digest<'_, u32>, t: &Trajectory<N>) {
@@ -405,6 +366,7 @@ pub fn run_workload<C: Clock>(
 
 #[cfg(test)]
 mod tests {
+    use super::super::NoClock;
     use super::*;
 
     #[test]

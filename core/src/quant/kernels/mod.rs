@@ -1,0 +1,192 @@
+//! Quantized dot products: Q8_0 x Q8_0 and Q4_0 x Q8_0, by a selectable [`Kernel`].
+//!
+//! Every kernel computes the same sum in the same order (see [`reference`](self)), so the
+//! choice changes speed only: results are bit-identical across kernels and targets.
+
+mod reference;
+
+#[cfg(drivelm_cortex_m_dsp)]
+mod cortex_m;
+#[cfg(target_arch = "x86_64")]
+mod x86;
+
+use super::{q4_0, q8_0, DType, QuantError, QuantizedActivation};
+
+/// An implementation of the quantized dot products.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Kernel {
+    /// Portable Rust (software FMA): the definition.
+    Reference,
+    /// x86-64 AVX2 integer products + FMA lanes (chosen at run time when the CPU has them).
+    Avx2Fma,
+    /// x86-64 AVX-512 VNNI (`vpdpbusd`) integer products + FMA lanes, eight rows at a time.
+    Avx512Vnni,
+    /// Cortex-M4F / M7 DSP multiply-accumulate + FPv4 FMA (thumbv7em-none-eabihf).
+    CortexMDsp,
+}
+
+impl Kernel {
+    /// Every kernel, available here or not.
+    pub const ALL: [Kernel; 4] = [
+        Kernel::Reference,
+        Kernel::Avx2Fma,
+        Kernel::Avx512Vnni,
+        Kernel::CortexMDsp,
+    ];
+
+    /// Short name for reports.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Kernel::Reference => "reference",
+            Kernel::Avx2Fma => "avx2-fma",
+            Kernel::Avx512Vnni => "avx512-vnni",
+            Kernel::CortexMDsp => "cortex-m-dsp",
+        }
+    }
+
+    /// Whether this kernel runs on this target and CPU.
+    pub fn is_available(self) -> bool {
+        match self {
+            Kernel::Reference => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2Fma => x86::avx2_available(),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512Vnni => x86::avx512_available(),
+            #[cfg(drivelm_cortex_m_dsp)]
+            Kernel::CortexMDsp => true,
+            #[allow(unreachable_patterns)]
+            _ => false,
+        }
+    }
+
+    /// The fastest kernel available here.
+    pub fn best() -> Kernel {
+        [Kernel::CortexMDsp, Kernel::Avx512Vnni, Kernel::Avx2Fma]
+            .into_iter()
+            .find(|k| k.is_available())
+            .unwrap_or(Kernel::Reference)
+    }
+
+    /// A kernel that can run here: `self`, or the reference when `self` is unavailable.
+    pub(crate) fn usable(self) -> Kernel {
+        if self.is_available() {
+            self
+        } else {
+            Kernel::Reference
+        }
+    }
+}
+
+/// Dot product of one quantized weight row (`Q8_0` or `Q4_0` bytes, as many blocks as the
+/// activation) with a quantized activation.
+pub fn dot(
+    kernel: Kernel,
+    dtype: DType,
+    weights: &[u8],
+    x: &QuantizedActivation<'_>,
+) -> Result<f32, QuantError> {
+    let blocks = x.blocks();
+    let per_block = match dtype {
+        DType::Q8_0 => q8_0::BLOCK_BYTES,
+        DType::Q4_0 => q4_0::BLOCK_BYTES,
+        other => return Err(QuantError::Unsupported(other)),
+    };
+    super::expect_len(weights.len(), blocks * per_block)?;
+    Ok(dot_unchecked(
+        kernel.usable(),
+        dtype,
+        weights,
+        x.bytes(),
+        blocks,
+    ))
+}
+
+/// [`dot`] once lengths are known to match (`weights` and `x` hold `blocks` blocks) and the
+/// kernel is available.
+pub(crate) fn dot_unchecked(
+    kernel: Kernel,
+    dtype: DType,
+    w: &[u8],
+    x: &[u8],
+    blocks: usize,
+) -> f32 {
+    if blocks == 0 {
+        return 0.0;
+    }
+    match (kernel, dtype) {
+        // The AVX-512 CPUs this runs on all have AVX2: the single-row product uses it.
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        // SAFETY: `usable()` checked the CPU features; callers checked the lengths.
+        (Kernel::Avx2Fma | Kernel::Avx512Vnni, DType::Q8_0) => unsafe {
+            x86::dot_q8_0(w, x, blocks)
+        },
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        // SAFETY: as above.
+        (Kernel::Avx2Fma | Kernel::Avx512Vnni, DType::Q4_0) => unsafe {
+            x86::dot_q4_0(w, x, blocks)
+        },
+        #[cfg(drivelm_cortex_m_dsp)]
+        #[allow(unsafe_code)]
+        // SAFETY: the target has DSP + FPv4; callers checked the lengths; blocks >= 1.
+        (Kernel::CortexMDsp, DType::Q8_0) => unsafe { cortex_m::dot_q8_0(w, x, blocks) },
+        #[cfg(drivelm_cortex_m_dsp)]
+        #[allow(unsafe_code)]
+        // SAFETY: as above.
+        (Kernel::CortexMDsp, DType::Q4_0) => unsafe { cortex_m::dot_q4_0(w, x, blocks) },
+        (_, DType::Q4_0) => reference::dot_q4_0(w, x),
+        _ => reference::dot_q8_0(w, x),
+    }
+}
+
+/// `out[r] = row_r . x` over `rows` rows (lengths checked by the caller, kernel usable).
+pub(crate) fn matvec_unchecked(
+    kernel: Kernel,
+    dtype: DType,
+    w: &[u8],
+    rows: usize,
+    x: &[u8],
+    blocks: usize,
+    out: &mut [f32],
+) {
+    // Row offsets are gathered as i32: matrices must stay below 2 GiB for the fast path.
+    #[cfg(target_arch = "x86_64")]
+    if matches!(kernel, Kernel::Avx2Fma | Kernel::Avx512Vnni)
+        && (1..=x86::MAX_PREPARED_BLOCKS).contains(&blocks)
+        && out.len() >= rows
+        && w.len() < i32::MAX as usize
+    {
+        #[allow(unsafe_code)]
+        // SAFETY: `usable()` checked the CPU features; the caller checked the lengths.
+        unsafe {
+            x86::matvec(kernel == Kernel::Avx512Vnni, dtype, w, rows, x, blocks, out)
+        };
+        return;
+    }
+    let row_bytes = w.len() / rows.max(1);
+    if row_bytes == 0 {
+        return;
+    }
+    for (o, row) in out.iter_mut().zip(w.chunks_exact(row_bytes)) {
+        *o = dot_unchecked(kernel, dtype, row, x, blocks);
+    }
+}
+
+/// Quantizes an activation (a whole number of blocks, `out` sized to match) to Q8_0 with
+/// the fastest exact implementation here.
+pub(crate) fn quantize_activation_into(x: &[f32], out: &mut [u8]) -> Result<(), QuantError> {
+    #[cfg(target_arch = "x86_64")]
+    if x86::avx2_available() {
+        let blocks = super::blocks_of(x.len())?;
+        super::expect_len(out.len(), blocks * q8_0::BLOCK_BYTES)?;
+        #[allow(unsafe_code)]
+        // SAFETY: AVX2 is present; both lengths were checked above.
+        unsafe {
+            x86::quantize_q8_0(x, out, blocks)
+        };
+        return Ok(());
+    }
+    q8_0::quantize_into(x, out)
+}

@@ -1,0 +1,224 @@
+//! Zero-copy views of weight matrices and vectors stored as bytes (in flash on a device),
+//! and matrix-vector products.
+
+use super::kernels::{matvec_unchecked, Kernel};
+use super::{activation, f16_bits_to_f32, q4_0, q8_0, DType, QuantError, QuantizedActivation};
+
+/// A `rows x cols` row-major matrix of `dtype`, borrowed as bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MatrixView<'a> {
+    dtype: DType,
+    rows: usize,
+    cols: usize,
+    data: &'a [u8],
+}
+
+/// A vector of `dtype`, borrowed as bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VectorView<'a> {
+    dtype: DType,
+    len: usize,
+    data: &'a [u8],
+}
+
+fn element(dtype: DType, data: &[u8], i: usize) -> Option<f32> {
+    match dtype {
+        DType::F32 => crate::bytes::f32_le(data, i.checked_mul(4)?),
+        DType::F16 => crate::bytes::u16_le(data, i.checked_mul(2)?).map(f16_bits_to_f32),
+        DType::Q8_0 => {
+            let block = data.get(i / 32 * q8_0::BLOCK_BYTES..)?;
+            let d = f16_bits_to_f32(u16::from_le_bytes([*block.first()?, *block.get(1)?]));
+            Some(f32::from(*block.get(2 + i % 32)? as i8) * d)
+        }
+        DType::Q4_0 => {
+            let block = data.get(i / 32 * q4_0::BLOCK_BYTES..)?;
+            let d = f16_bits_to_f32(u16::from_le_bytes([*block.first()?, *block.get(1)?]));
+            let j = i % 32;
+            let byte = *block.get(2 + j % 16)?;
+            let nibble = if j < 16 { byte & 0x0F } else { byte >> 4 };
+            Some(f32::from(nibble as i8 - 8) * d)
+        }
+    }
+}
+
+impl<'a> VectorView<'a> {
+    /// A view of `len` values; `data` must hold exactly that many.
+    pub fn new(dtype: DType, len: usize, data: &'a [u8]) -> Result<Self, QuantError> {
+        let need = dtype
+            .bytes_for(len)
+            .ok_or(QuantError::NotBlockAligned { len })?;
+        super::expect_len(data.len(), need)?;
+        Ok(VectorView { dtype, len, data })
+    }
+
+    /// Element type.
+    pub fn dtype(&self) -> DType {
+        self.dtype
+    }
+
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True for an empty vector.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Value `i`, dequantized.
+    pub fn get(&self, i: usize) -> Option<f32> {
+        (i < self.len)
+            .then(|| element(self.dtype, self.data, i))
+            .flatten()
+    }
+
+    /// Dequantizes every value into `out` (`len` values).
+    pub fn to_f32(&self, out: &mut [f32]) -> Result<(), QuantError> {
+        super::expect_len(out.len(), self.len)?;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = element(self.dtype, self.data, i).unwrap_or(0.0);
+        }
+        Ok(())
+    }
+}
+
+impl<'a> MatrixView<'a> {
+    /// A view of a `rows x cols` matrix; `data` must hold exactly that, and quantized rows
+    /// must be whole blocks.
+    pub fn new(dtype: DType, rows: usize, cols: usize, data: &'a [u8]) -> Result<Self, QuantError> {
+        if rows == 0 || cols == 0 {
+            return Err(QuantError::BadShape);
+        }
+        let row_bytes = dtype
+            .bytes_for(cols)
+            .ok_or(QuantError::NotBlockAligned { len: cols })?;
+        let need = row_bytes.checked_mul(rows).ok_or(QuantError::BadShape)?;
+        super::expect_len(data.len(), need)?;
+        Ok(MatrixView {
+            dtype,
+            rows,
+            cols,
+            data,
+        })
+    }
+
+    /// Element type.
+    pub fn dtype(&self) -> DType {
+        self.dtype
+    }
+
+    /// Number of rows (outputs of a product).
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Number of columns (inputs of a product).
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// The raw bytes.
+    pub fn bytes(&self) -> &'a [u8] {
+        self.data
+    }
+
+    fn row_bytes(&self) -> usize {
+        self.data.len() / self.rows
+    }
+
+    /// Row `r` as a vector view.
+    pub fn row(&self, r: usize) -> Option<VectorView<'a>> {
+        let n = self.row_bytes();
+        let data = self
+            .data
+            .get(r.checked_mul(n)?..r.checked_mul(n)?.checked_add(n)?)?;
+        Some(VectorView {
+            dtype: self.dtype,
+            len: self.cols,
+            data,
+        })
+    }
+
+    /// Scratch bytes [`MatrixView::matvec`] needs to quantize its input.
+    pub fn scratch_bytes(&self) -> usize {
+        if self.dtype.is_quantized() {
+            activation::activation_bytes(self.cols)
+        } else {
+            0
+        }
+    }
+
+    /// `out = self x x` with the fastest kernel here. Quantized matrices quantize `x` to
+    /// Q8_0 in `scratch` first ([`MatrixView::scratch_bytes`]), as ggml does; F32 and F16
+    /// matrices accumulate in f32, left to right.
+    pub fn matvec(&self, x: &[f32], scratch: &mut [u8], out: &mut [f32]) -> Result<(), QuantError> {
+        self.matvec_with(Kernel::best(), x, scratch, out)
+    }
+
+    /// [`MatrixView::matvec`] with a chosen kernel (the reference when it is unavailable).
+    pub fn matvec_with(
+        &self,
+        kernel: Kernel,
+        x: &[f32],
+        scratch: &mut [u8],
+        out: &mut [f32],
+    ) -> Result<(), QuantError> {
+        super::expect_len(x.len(), self.cols)?;
+        super::expect_len(out.len(), self.rows)?;
+        if self.dtype.is_quantized() {
+            let xq = super::quantize_activation(x, scratch)?;
+            self.matvec_quantized(kernel, &xq, out)
+        } else {
+            for (r, o) in out.iter_mut().enumerate() {
+                let mut acc = 0.0f32;
+                for (c, v) in x.iter().enumerate() {
+                    acc += element(self.dtype, self.data, r * self.cols + c).unwrap_or(0.0) * v;
+                }
+                *o = acc;
+            }
+            Ok(())
+        }
+    }
+
+    /// `out = self x xq` for a quantized matrix and an already quantized input (reuse one
+    /// quantized input for several matrices of the same width).
+    pub fn matvec_quantized(
+        &self,
+        kernel: Kernel,
+        xq: &QuantizedActivation<'_>,
+        out: &mut [f32],
+    ) -> Result<(), QuantError> {
+        if !self.dtype.is_quantized() {
+            return Err(QuantError::Unsupported(self.dtype));
+        }
+        super::expect_len(xq.len(), self.cols)?;
+        super::expect_len(out.len(), self.rows)?;
+        matvec_unchecked(
+            kernel.usable(),
+            self.dtype,
+            self.data,
+            self.rows,
+            xq.bytes(),
+            xq.blocks(),
+            out,
+        );
+        Ok(())
+    }
+
+    /// The float reference: dequantized weights times the unquantized `x`, accumulated in
+    /// f64 (the figure quantization error is measured against).
+    pub fn matvec_f64_reference(&self, x: &[f32], out: &mut [f64]) -> Result<(), QuantError> {
+        super::expect_len(x.len(), self.cols)?;
+        super::expect_len(out.len(), self.rows)?;
+        for (r, o) in out.iter_mut().enumerate() {
+            let mut acc = 0.0f64;
+            for (c, v) in x.iter().enumerate() {
+                let w = element(self.dtype, self.data, r * self.cols + c).unwrap_or(0.0);
+                acc += f64::from(w) * f64::from(*v);
+            }
+            *o = acc;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,110 @@
+//! Q8_0: blocks of 32 values stored as an f16 scale `d` (little-endian) followed by 32
+//! signed bytes; value = q x d. Quantization follows ggml's reference `quantize_row_q8_0`
+//! (as candle-core implements it): d = max|x| / 127, q = round(x / d), halves away from 0.
+
+use super::f16::{f16_bits_to_f32, f32_to_f16_bits};
+use super::{blocks_of, expect_len, QuantError, BLOCK};
+
+/// Bytes per block: 2 (f16 scale) + 32.
+pub const BLOCK_BYTES: usize = 2 + BLOCK;
+
+/// Quantizes one block of 32 values.
+pub fn quantize_block(x: &[f32; BLOCK]) -> [u8; BLOCK_BYTES] {
+    let amax = abs_max(x);
+    let d = amax / 127.0;
+    // The inverse comes from the f32 scale, not from its f16 rounding (as ggml does).
+    let id = if d != 0.0 { 1.0 / d } else { 0.0 };
+    let mut out = [0u8; BLOCK_BYTES];
+    let [d0, d1] = f32_to_f16_bits(d).to_le_bytes();
+    out[0] = d0;
+    out[1] = d1;
+    for (q, v) in out.iter_mut().skip(2).zip(x.iter()) {
+        *q = round_to_i8(*v * id) as u8;
+    }
+    out
+}
+
+/// `roundf(p) as i8`: round half away from zero (C's `roundf`, Rust's `f32::round`), then
+/// the saturating cast (NaN to 0). Computed from the truncation, which is exact: for
+/// |p| < 2^23 both `t` and `p - t` are exact, and above that `p` is already an integer.
+/// About three times cheaper than a software `roundf` on targets without a rounding
+/// instruction (a test checks equality with `libm::roundf` on every class of input).
+#[inline]
+pub(crate) fn round_to_i8(p: f32) -> i8 {
+    let t = p as i32; // truncation toward zero; saturates; NaN gives 0
+    let frac = p - t as f32;
+    let r = if frac >= 0.5 {
+        t.saturating_add(1)
+    } else if frac <= -0.5 {
+        t.saturating_sub(1)
+    } else {
+        t
+    };
+    r.clamp(-128, 127) as i8
+}
+
+/// `max |x|` over a block, NaNs ignored (as `f32::max` does), starting from 0. Eight
+/// independent partial maxima instead of one chain: `max` is exact and, ignoring NaN,
+/// order-independent, so the result is the sequential fold's while the loop vectorises.
+pub(crate) fn abs_max(x: &[f32; BLOCK]) -> f32 {
+    let mut part = [0.0f32; 8];
+    for chunk in x.chunks_exact(8) {
+        for (p, v) in part.iter_mut().zip(chunk) {
+            *p = p.max(v.abs());
+        }
+    }
+    part.iter().fold(0.0f32, |a, v| a.max(*v))
+}
+
+/// The scale of a block.
+pub fn scale(block: &[u8; BLOCK_BYTES]) -> f32 {
+    f16_bits_to_f32(u16::from_le_bytes([block[0], block[1]]))
+}
+
+/// Dequantizes one block.
+pub fn dequantize_block(block: &[u8; BLOCK_BYTES]) -> [f32; BLOCK] {
+    let d = scale(block);
+    let mut out = [0.0f32; BLOCK];
+    for (o, q) in out.iter_mut().zip(block.iter().skip(2)) {
+        *o = f32::from(*q as i8) * d;
+    }
+    out
+}
+
+/// Quantizes `x` (a whole number of blocks) into `out` (34 bytes per block).
+pub fn quantize_into(x: &[f32], out: &mut [u8]) -> Result<(), QuantError> {
+    let blocks = blocks_of(x.len())?;
+    expect_len(out.len(), blocks * BLOCK_BYTES)?;
+    for (src, dst) in x.chunks_exact(BLOCK).zip(out.chunks_exact_mut(BLOCK_BYTES)) {
+        if let (Ok(src), Ok(dst)) = (
+            <&[f32; BLOCK]>::try_from(src),
+            <&mut [u8; BLOCK_BYTES]>::try_from(dst),
+        ) {
+            *dst = quantize_block(src);
+        }
+    }
+    Ok(())
+}
+
+/// Dequantizes `bytes` (34 per block) into `out` (32 values per block).
+pub fn dequantize_into(bytes: &[u8], out: &mut [f32]) -> Result<(), QuantError> {
+    if !bytes.len().is_multiple_of(BLOCK_BYTES) {
+        return Err(QuantError::Length {
+            expected: bytes.len() / BLOCK_BYTES * BLOCK_BYTES,
+            found: bytes.len(),
+        });
+    }
+    expect_len(out.len(), bytes.len() / BLOCK_BYTES * BLOCK)?;
+    for (src, dst) in bytes
+        .chunks_exact(BLOCK_BYTES)
+        .zip(out.chunks_exact_mut(BLOCK))
+    {
+        if let (Ok(src), Ok(dst)) = (
+            <&[u8; BLOCK_BYTES]>::try_from(src),
+            <&mut [f32; BLOCK]>::try_from(dst),
+        ) {
+            *dst = dequantize_block(src);
+        }
+    }
+    Ok(())
+}
