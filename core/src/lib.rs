@@ -37,6 +37,7 @@ pub mod collision;
 pub mod container;
 pub mod geom;
 pub mod metrics;
+pub mod motion;
 pub mod quant;
 pub mod tokenizer;
 pub mod trajectory;

@@ -34,6 +34,7 @@ mod error;
 mod parse;
 mod write;
 
+pub(crate) use error::name_buf;
 pub use error::{ContainerError, NameBuf};
 pub use parse::{Container, Param, ParamValue, TensorInfo};
 pub use write::{encoded_len, write_container, ParamSpec, TensorSpec};

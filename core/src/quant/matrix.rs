@@ -140,6 +140,21 @@ impl<'a> MatrixView<'a> {
         })
     }
 
+    /// The `count` rows starting at row `start`, as a matrix (rows are contiguous).
+    pub fn rows_view(&self, start: usize, count: usize) -> Option<MatrixView<'a>> {
+        let n = self.row_bytes();
+        let end = start
+            .checked_add(count)
+            .filter(|e| *e <= self.rows && count > 0)?;
+        let data = self.data.get(start * n..end * n)?;
+        Some(MatrixView {
+            dtype: self.dtype,
+            rows: count,
+            cols: self.cols,
+            data,
+        })
+    }
+
     /// Scratch bytes [`MatrixView::matvec`] needs to quantize its input.
     pub fn scratch_bytes(&self) -> usize {
         if self.dtype.is_quantized() {

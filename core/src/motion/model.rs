@@ -1,0 +1,313 @@
+//! The motion model's weights, as views into a validated container, and one transformer
+//! step. Everything is plain f32 arithmetic around the quantized matrix-vector products,
+//! with `libm` for `sqrt` and `exp`, so a step gives identical bits on every target.
+
+use super::arena::{byte_len, f32_len, Parts};
+use super::config::{
+    layer_tensor_name, ConfigError, LayerTensor, MotionConfig, FINAL_NORM, MAX_LAYERS,
+    POS_EMBEDDINGS, TOK_EMBEDDINGS,
+};
+use super::vocab;
+use crate::container::{Container, ContainerError, NameBuf};
+
+use crate::quant::{Kernel, MatrixView, QuantError, VectorView};
+use crate::tokenizer::TrajectoryTokenizer;
+use crate::trajectory::Axis;
+
+/// Why a model cannot be loaded or run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ModelError {
+    /// The container is invalid or lacks a tensor or parameter.
+    Container(ContainerError),
+    /// The configuration is invalid.
+    Config(ConfigError),
+    /// A tensor's shape does not match the configuration.
+    Shape {
+        /// The tensor.
+        tensor: NameBuf,
+        /// What the configuration needs.
+        expected: &'static str,
+    },
+    /// The tokenizer's ids do not start where the vocabulary puts them.
+    TokenizerOffset(u32),
+    /// The arena is smaller than the model needs.
+    ArenaTooSmall {
+        /// f32 entries needed.
+        f32_len: usize,
+        /// Bytes needed.
+        byte_len: usize,
+    },
+    /// A quantized product failed (a shape bug, never input data).
+    Quant(QuantError),
+    /// A token or position outside the model's range.
+    OutOfRange,
+}
+
+impl From<ContainerError> for ModelError {
+    fn from(e: ContainerError) -> Self {
+        ModelError::Container(e)
+    }
+}
+
+impl From<QuantError> for ModelError {
+    fn from(e: QuantError) -> Self {
+        ModelError::Quant(e)
+    }
+}
+
+impl core::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ModelError::Container(e) => write!(f, "{e}"),
+            ModelError::Config(e) => write!(f, "{e}"),
+            ModelError::Shape { tensor, expected } => {
+                write!(f, "tensor `{tensor}` must be {expected}")
+            }
+            ModelError::TokenizerOffset(o) => write!(
+                f,
+                "tokenizer ids start at {o}, the motion vocabulary puts them at {}",
+                vocab::TRAJECTORY_OFFSET
+            ),
+            ModelError::ArenaTooSmall { f32_len, byte_len } => {
+                write!(
+                    f,
+                    "arena too small: {f32_len} f32 and {byte_len} bytes needed"
+                )
+            }
+            ModelError::Quant(e) => write!(f, "{e}"),
+            ModelError::OutOfRange => f.write_str("token or position out of range"),
+        }
+    }
+}
+
+/// One layer's weights.
+#[derive(Clone, Copy, Debug)]
+struct Layer<'a> {
+    attn_norm: VectorView<'a>,
+    wqkv: MatrixView<'a>,
+    wo: MatrixView<'a>,
+    mlp_norm: VectorView<'a>,
+    w1: MatrixView<'a>,
+    w2: MatrixView<'a>,
+}
+
+/// A loaded motion model: configuration, tokenizer and weight views (nothing copied).
+#[derive(Clone, Debug)]
+pub struct MotionModel<'a> {
+    cfg: MotionConfig,
+    tokenizer: TrajectoryTokenizer,
+    tok: MatrixView<'a>,
+    pos: MatrixView<'a>,
+    layers: heapless::Vec<Layer<'a>, MAX_LAYERS>,
+    final_norm: VectorView<'a>,
+    kernel: Kernel,
+}
+
+fn matrix<'a>(
+    c: &Container<'a>,
+    name: &str,
+    rows: usize,
+    cols: usize,
+    what: &'static str,
+) -> Result<MatrixView<'a>, ModelError> {
+    let m = c.tensor(name)?.as_matrix()?;
+    if m.rows() != rows || m.cols() != cols {
+        return Err(ModelError::Shape {
+            tensor: crate::container::name_buf(name),
+            expected: what,
+        });
+    }
+    Ok(m)
+}
+
+fn vector<'a>(c: &Container<'a>, name: &str, len: usize) -> Result<VectorView<'a>, ModelError> {
+    let v = c.tensor(name)?.as_vector()?;
+    if v.len() != len {
+        return Err(ModelError::Shape {
+            tensor: crate::container::name_buf(name),
+            expected: "a d_model vector",
+        });
+    }
+    Ok(v)
+}
+
+/// `out = x / sqrt(mean(x^2) + eps) * w`.
+fn rms_norm(x: &[f32], w: &VectorView<'_>, eps: f32, out: &mut [f32]) {
+    let mut ss = 0.0f32;
+    for v in x {
+        ss += v * v;
+    }
+    let norm = libm::sqrtf(ss / x.len().max(1) as f32 + eps);
+    for (i, (o, v)) in out.iter_mut().zip(x).enumerate() {
+        *o = v / norm * w.get(i).unwrap_or(0.0);
+    }
+}
+
+fn add_assign(x: &mut [f32], y: &[f32]) {
+    for (a, b) in x.iter_mut().zip(y) {
+        *a += b;
+    }
+}
+
+impl<'a> MotionModel<'a> {
+    /// Loads a model from a container: reads the configuration, checks every tensor's
+    /// presence and shape, and picks the fastest kernel of this target.
+    pub fn from_container(c: &Container<'a>) -> Result<Self, ModelError> {
+        let cfg = MotionConfig::from_container(c)?;
+        cfg.validate().map_err(ModelError::Config)?;
+        let tokenizer = c.tokenizer();
+        if tokenizer.layout().offset != vocab::TRAJECTORY_OFFSET {
+            return Err(ModelError::TokenizerOffset(tokenizer.layout().offset));
+        }
+        let d = cfg.d_model;
+        let vocab_size = (vocab::TRAJECTORY_OFFSET + tokenizer.layout().len()) as usize;
+        let tok = matrix(c, TOK_EMBEDDINGS, vocab_size, d, "vocab x d_model")?;
+        let pos = matrix(c, POS_EMBEDDINGS, cfg.positions(), d, "positions x d_model")?;
+        let mut layers = heapless::Vec::new();
+        for l in 0..cfg.n_layers {
+            let n = |t| layer_tensor_name(l, t);
+            let layer = Layer {
+                attn_norm: vector(c, &n(LayerTensor::AttnNorm), d)?,
+                wqkv: matrix(c, &n(LayerTensor::Wqkv), 3 * d, d, "3 d_model x d_model")?,
+                wo: matrix(c, &n(LayerTensor::Wo), d, d, "d_model x d_model")?,
+                mlp_norm: vector(c, &n(LayerTensor::MlpNorm), d)?,
+                w1: matrix(c, &n(LayerTensor::W1), cfg.d_ff, d, "d_ff x d_model")?,
+                w2: matrix(c, &n(LayerTensor::W2), d, cfg.d_ff, "d_model x d_ff")?,
+            };
+            let _ = layers.push(layer);
+        }
+        let final_norm = vector(c, FINAL_NORM, d)?;
+        Ok(MotionModel {
+            cfg,
+            tokenizer,
+            tok,
+            pos,
+            layers,
+            final_norm,
+            kernel: Kernel::best(),
+        })
+    }
+
+    /// Uses `kernel` for the quantized products (results are identical; speed differs).
+    pub fn with_kernel(mut self, kernel: Kernel) -> Self {
+        self.kernel = kernel;
+        self
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &MotionConfig {
+        &self.cfg
+    }
+
+    /// The trajectory tokenizer.
+    pub fn tokenizer(&self) -> &TrajectoryTokenizer {
+        &self.tokenizer
+    }
+
+    /// The larger tokenizer axis (the logits buffer's size).
+    pub fn max_bins(&self) -> usize {
+        let l = self.tokenizer.layout();
+        usize::from(l.x_bins.max(l.y_bins))
+    }
+
+    /// Arena sizes this model needs: (f32 entries, bytes).
+    pub fn arena_len(&self) -> (usize, usize) {
+        (f32_len(&self.cfg, self.max_bins()), byte_len(&self.cfg))
+    }
+
+    /// Feeds `token` at position `pos`: the KV cache gains the position and `parts.x` holds
+    /// the residual stream after the last layer.
+    pub(crate) fn step(&self, token: u32, pos: usize, p: &mut Parts<'_>) -> Result<(), ModelError> {
+        let d = self.cfg.d_model;
+        let positions = self.cfg.positions();
+        if pos >= positions {
+            return Err(ModelError::OutOfRange);
+        }
+        self.tok
+            .row(token as usize)
+            .ok_or(ModelError::OutOfRange)?
+            .to_f32(p.x)?;
+        self.pos
+            .row(pos)
+            .ok_or(ModelError::OutOfRange)?
+            .to_f32(p.o)?;
+        add_assign(p.x, p.o);
+        let dh = self.cfg.head_dim();
+        let scale = 1.0 / libm::sqrtf(dh as f32);
+        for (l, layer) in self.layers.iter().enumerate() {
+            rms_norm(p.x, &layer.attn_norm, self.cfg.rms_eps, p.h);
+            layer.wqkv.matvec_with(self.kernel, p.h, p.scratch, p.qkv)?;
+            let cache = (l * positions + pos) * d;
+            let (q, kv) = p.qkv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
+            let (k, v) = kv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
+            p.k.get_mut(cache..cache + d)
+                .ok_or(ModelError::OutOfRange)?
+                .copy_from_slice(k);
+            p.v.get_mut(cache..cache + d)
+                .ok_or(ModelError::OutOfRange)?
+                .copy_from_slice(v);
+            for head in 0..self.cfg.n_heads {
+                let hs = head * dh;
+                let qh = q.get(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
+                let mut max = f32::NEG_INFINITY;
+                for j in 0..=pos {
+                    let at = (l * positions + j) * d + hs;
+                    let kh = p.k.get(at..at + dh).ok_or(ModelError::OutOfRange)?;
+                    let mut s = 0.0f32;
+                    for (a, b) in qh.iter().zip(kh) {
+                        s += a * b;
+                    }
+                    let s = s * scale;
+                    if let Some(slot) = p.scores.get_mut(j) {
+                        *slot = s;
+                    }
+                    max = max.max(s);
+                }
+                let mut sum = 0.0f32;
+                for s in p.scores.iter_mut().take(pos + 1) {
+                    *s = libm::expf(*s - max);
+                    sum += *s;
+                }
+                let out = p.att.get_mut(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
+                out.fill(0.0);
+                for j in 0..=pos {
+                    let w = p.scores.get(j).copied().unwrap_or(0.0) / sum;
+                    let at = (l * positions + j) * d + hs;
+                    let vh = p.v.get(at..at + dh).ok_or(ModelError::OutOfRange)?;
+                    for (o, vv) in out.iter_mut().zip(vh) {
+                        *o += w * vv;
+                    }
+                }
+            }
+            layer.wo.matvec_with(self.kernel, p.att, p.scratch, p.o)?;
+            add_assign(p.x, p.o);
+            rms_norm(p.x, &layer.mlp_norm, self.cfg.rms_eps, p.h);
+            layer.w1.matvec_with(self.kernel, p.h, p.scratch, p.ff)?;
+            for v in p.ff.iter_mut() {
+                *v = v.max(0.0);
+            }
+            layer.w2.matvec_with(self.kernel, p.ff, p.scratch, p.o)?;
+            add_assign(p.x, p.o);
+        }
+        Ok(())
+    }
+
+    /// Logits of the bins of `axis` from the current residual stream: the final norm, then
+    /// the tied head (the bins' embedding rows). Returns them in `parts.logits`.
+    pub(crate) fn head(&self, axis: Axis, p: &mut Parts<'_>) -> Result<usize, ModelError> {
+        rms_norm(p.x, &self.final_norm, self.cfg.rms_eps, p.h);
+        let layout = self.tokenizer.layout();
+        let (first, count) = match axis {
+            Axis::X => (layout.x_token(0), usize::from(layout.x_bins)),
+            Axis::Y => (layout.y_token(0), usize::from(layout.y_bins)),
+        };
+        let rows = self
+            .tok
+            .rows_view(first as usize, count)
+            .ok_or(ModelError::OutOfRange)?;
+        let logits = p.logits.get_mut(..count).ok_or(ModelError::OutOfRange)?;
+        rows.matvec_with(self.kernel, p.h, p.scratch, logits)?;
+        Ok(count)
+    }
+}

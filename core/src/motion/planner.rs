@@ -1,0 +1,120 @@
+//! One planning request end to end: conditioning tokens, constrained decoding, the
+//! detokenizer, then the guard.
+
+use super::arena::{Arena, Parts};
+use super::decode::{decode, TOKENS};
+use super::guard::{guard, GuardConfig, GuardFlags};
+use super::model::{ModelError, MotionModel};
+use super::prefix::prefix;
+use super::request::{MotionRequest, MAX_AGENTS};
+use crate::behavior::Behavior;
+use crate::collision::{AgentForecast, Collision};
+use crate::trajectory::{Trajectory, HORIZON};
+
+/// Why a plan could not be made.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum MotionError {
+    /// The model or its arena.
+    Model(ModelError),
+}
+
+impl From<ModelError> for MotionError {
+    fn from(e: ModelError) -> Self {
+        MotionError::Model(e)
+    }
+}
+
+impl core::fmt::Display for MotionError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            MotionError::Model(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// A plan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct MotionPlan {
+    /// The model's tokens: SOT, 12 bins, EOT.
+    pub tokens: [u32; TOKENS],
+    /// The model's trajectory (bin centres).
+    pub model_trajectory: Trajectory<HORIZON>,
+    /// The trajectory to drive (the model's, or the guard's fallback).
+    pub trajectory: Trajectory<HORIZON>,
+    /// Behaviour bins of the model's trajectory.
+    pub behavior: Behavior,
+    /// What the guard found and did.
+    pub flags: GuardFlags,
+    /// The model trajectory's first predicted collision.
+    pub collision: Option<Collision>,
+}
+
+/// A model with its guard.
+#[derive(Clone, Debug)]
+pub struct MotionPlanner<'a> {
+    model: MotionModel<'a>,
+    guard: GuardConfig,
+}
+
+impl<'a> MotionPlanner<'a> {
+    /// A planner with the default guard.
+    pub fn new(model: MotionModel<'a>) -> Self {
+        MotionPlanner {
+            model,
+            guard: GuardConfig::default(),
+        }
+    }
+
+    /// Replaces the guard's parameters.
+    pub fn with_guard(mut self, guard: GuardConfig) -> Self {
+        self.guard = guard;
+        self
+    }
+
+    /// The model.
+    pub fn model(&self) -> &MotionModel<'a> {
+        &self.model
+    }
+
+    /// Plans for `req` in `arena` (sized by [`MotionModel::arena_len`]).
+    pub fn plan(
+        &self,
+        req: &MotionRequest,
+        arena: &mut Arena<'_>,
+    ) -> Result<MotionPlan, MotionError> {
+        let cfg = self.model.config();
+        let (f, b) = self.model.arena_len();
+        let mut parts =
+            Parts::cut(arena, cfg, self.model.max_bins()).ok_or(ModelError::ArenaTooSmall {
+                f32_len: f,
+                byte_len: b,
+            })?;
+        let pre = prefix(cfg, req);
+        let (tokens, bins) = decode(&self.model, &pre, &mut parts)?;
+        let model_trajectory = self.model.tokenizer().decode_bins(&bins);
+        let mut forecasts: heapless::Vec<AgentForecast<HORIZON>, MAX_AGENTS> = heapless::Vec::new();
+        for a in &req.agents {
+            // Validated when the request was built; a failure here cannot happen.
+            if let Ok(fc) = a.forecast() {
+                let _ = forecasts.push(fc);
+            }
+        }
+        let outcome = guard(
+            &self.guard,
+            &cfg.footprint,
+            req,
+            &forecasts,
+            &model_trajectory,
+        );
+        Ok(MotionPlan {
+            tokens,
+            model_trajectory,
+            trajectory: outcome.trajectory,
+            behavior: self.guard.thresholds.classify(&model_trajectory),
+            flags: outcome.flags,
+            collision: outcome.collision,
+        })
+    }
+}

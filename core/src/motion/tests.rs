@@ -1,0 +1,346 @@
+extern crate std;
+
+use super::config::{layer_tensor_name, LayerTensor, FINAL_NORM, POS_EMBEDDINGS, TOK_EMBEDDINGS};
+use super::*;
+use crate::container::{encoded_len, write_container, Container, ParamSpec, TensorSpec};
+use crate::quant::{q4_0, q8_0, DType, Kernel};
+use crate::tokenizer::{AxisBins, TrajectoryTokenizer};
+use proptest::prelude::*;
+use std::string::String;
+use std::vec;
+use std::vec::Vec;
+
+fn tokenizer() -> TrajectoryTokenizer {
+    TrajectoryTokenizer::new(
+        AxisBins::new(-16.0, 16.0, 256).unwrap(),
+        AxisBins::new(-4.0, 64.0, 256).unwrap(),
+        vocab::TRAJECTORY_OFFSET,
+    )
+    .unwrap()
+}
+
+/// A container with seeded random weights in the given matrix type.
+pub(crate) fn random_model(cfg: &MotionConfig, dtype: DType, seed: u64) -> Vec<u8> {
+    random_model_with(cfg, cfg, dtype, seed)
+}
+
+/// Tensors shaped for `shapes`, parameters stating `params`.
+fn random_model_with(
+    params_cfg: &MotionConfig,
+    cfg: &MotionConfig,
+    dtype: DType,
+    seed: u64,
+) -> Vec<u8> {
+    let mut s = seed | 1;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.4
+    };
+    let d = cfg.d_model;
+    let enc = |dt: DType, v: &[f32]| -> Vec<u8> {
+        let mut out = vec![0u8; dt.bytes_for(v.len()).unwrap()];
+        match dt {
+            DType::Q8_0 => q8_0::quantize_into(v, &mut out).unwrap(),
+            DType::Q4_0 => q4_0::quantize_into(v, &mut out).unwrap(),
+            _ => {
+                for (o, x) in out.chunks_exact_mut(4).zip(v) {
+                    o.copy_from_slice(&x.to_le_bytes());
+                }
+            }
+        }
+        out
+    };
+    let vocab = vocab::VOCAB_SIZE as usize;
+    let mut owned: Vec<(String, DType, Vec<u32>, Vec<u8>)> = Vec::new();
+    let mut mat = |name: String, rows: usize, cols: usize, dt: DType, owned: &mut Vec<_>| {
+        let v: Vec<f32> = (0..rows * cols).map(|_| rnd()).collect();
+        owned.push((name, dt, vec![rows as u32, cols as u32], enc(dt, &v)));
+    };
+    mat(TOK_EMBEDDINGS.into(), vocab, d, DType::Q8_0, &mut owned);
+    mat(
+        POS_EMBEDDINGS.into(),
+        cfg.positions(),
+        d,
+        DType::F32,
+        &mut owned,
+    );
+    for l in 0..cfg.n_layers {
+        let n = |t| String::from(layer_tensor_name(l, t).as_str());
+        let ones: Vec<u8> = (0..d).flat_map(|_| 1.0f32.to_le_bytes()).collect();
+        owned.push((
+            n(LayerTensor::AttnNorm),
+            DType::F32,
+            vec![d as u32],
+            ones.clone(),
+        ));
+        mat(n(LayerTensor::Wqkv), 3 * d, d, dtype, &mut owned);
+        mat(n(LayerTensor::Wo), d, d, dtype, &mut owned);
+        owned.push((n(LayerTensor::MlpNorm), DType::F32, vec![d as u32], ones));
+        mat(n(LayerTensor::W1), cfg.d_ff, d, dtype, &mut owned);
+        mat(n(LayerTensor::W2), d, cfg.d_ff, dtype, &mut owned);
+    }
+    let ones: Vec<u8> = (0..d).flat_map(|_| 1.0f32.to_le_bytes()).collect();
+    owned.push((FINAL_NORM.into(), DType::F32, vec![d as u32], ones));
+    let specs: Vec<TensorSpec<'_>> = owned
+        .iter()
+        .map(|(n, dt, s, b)| TensorSpec {
+            name: n,
+            dtype: *dt,
+            shape: s,
+            data: b,
+        })
+        .collect();
+    let params: Vec<ParamSpec<'_>> = params_cfg
+        .params()
+        .iter()
+        .map(|(n, v)| ParamSpec { name: n, value: *v })
+        .collect();
+    let mut out = vec![0u8; encoded_len(&specs, &params).unwrap()];
+    write_container(&mut out, &specs, &params, &tokenizer()).unwrap();
+    out
+}
+
+fn agent(class: u8, x: f32, y: f32, vx: f32, vy: f32) -> RawAgent {
+    RawAgent {
+        class,
+        x,
+        y,
+        yaw: core::f32::consts::FRAC_PI_2,
+        vx,
+        vy,
+        length: 4.5,
+        width: 1.9,
+    }
+}
+
+fn plan_with(bytes: &[u8], kernel: Kernel, req: &MotionRequest) -> MotionPlan {
+    let c = Container::parse(bytes).unwrap();
+    let model = MotionModel::from_container(&c).unwrap().with_kernel(kernel);
+    let (fl, bl) = model.arena_len();
+    let mut f = vec![0.0f32; fl];
+    let mut b = vec![0u8; bl];
+    MotionPlanner::new(model)
+        .plan(req, &mut Arena::new(&mut f, &mut b))
+        .unwrap()
+}
+
+#[test]
+fn plans_parse_and_are_kernel_independent() {
+    let cfg = MotionConfig::DEFAULT;
+    for dtype in [DType::Q8_0, DType::Q4_0] {
+        let bytes = random_model(&cfg, dtype, 7);
+        let req =
+            MotionRequest::from_raw(Some((1, 2)), Some(8.0), 3, &[agent(0, 0.5, 30.0, 0.0, 5.0)])
+                .unwrap();
+        let a = plan_with(&bytes, Kernel::Reference, &req);
+        for k in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
+            assert_eq!(plan_with(&bytes, k, &req), a, "{k:?}");
+        }
+        let decoded = tokenizer().decode::<6>(&a.tokens).unwrap();
+        assert_eq!(
+            decoded, a.model_trajectory,
+            "the tokens are a valid trajectory sequence"
+        );
+    }
+}
+
+#[test]
+fn arena_is_sized_by_the_model() {
+    let cfg = MotionConfig::DEFAULT;
+    let bytes = random_model(&cfg, DType::Q8_0, 1);
+    let c = Container::parse(&bytes).unwrap();
+    let model = MotionModel::from_container(&c).unwrap();
+    let (fl, bl) = model.arena_len();
+    assert_eq!((fl, bl), (arena::f32_len(&cfg, 256), arena::byte_len(&cfg)));
+    let mut f = vec![0.0f32; fl - 1];
+    let mut b = vec![0u8; bl];
+    let req = MotionRequest::from_raw(None, None, 0, &[]).unwrap();
+    assert!(matches!(
+        MotionPlanner::new(model).plan(&req, &mut Arena::new(&mut f, &mut b)),
+        Err(MotionError::Model(ModelError::ArenaTooSmall { .. }))
+    ));
+}
+
+#[test]
+fn model_loading_checks_shapes() {
+    let cfg = MotionConfig::DEFAULT;
+    let other = MotionConfig { d_ff: 96, ..cfg };
+    assert!(MotionModel::from_container(
+        &Container::parse(&random_model(&other, DType::Q8_0, 1)).unwrap()
+    )
+    .is_ok());
+    // Parameters say d_ff = 96 while the matrices were made for 128: refused, naming w1.
+    let bytes = random_model_with(&other, &cfg, DType::Q8_0, 1);
+    let c = Container::parse(&bytes).unwrap();
+    match MotionModel::from_container(&c).unwrap_err() {
+        ModelError::Shape { tensor, .. } => assert_eq!(tensor.as_str(), "layers.0.w1"),
+        other => panic!("{other:?}"),
+    }
+    // Parameters of a model with more layers than stored: the missing tensor is named.
+    let deeper = MotionConfig { n_layers: 3, ..cfg };
+    let bytes = random_model_with(&deeper, &cfg, DType::Q8_0, 1);
+    let c = Container::parse(&bytes).unwrap();
+    let err = MotionModel::from_container(&c).unwrap_err();
+    match err {
+        ModelError::Container(crate::container::ContainerError::MissingTensor(n)) => {
+            assert_eq!(n.as_str(), "layers.2.attn_norm")
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn requests_are_validated() {
+    use RequestError::*;
+    let a = agent(0, 1.0, 10.0, 0.0, 0.0);
+    assert!(matches!(
+        MotionRequest::from_raw(Some((5, 0)), None, 0, &[]),
+        Err(UnknownBehavior { speed: 5, .. })
+    ));
+    assert!(matches!(
+        MotionRequest::from_raw(None, Some(f32::NAN), 0, &[]),
+        Err(NonFinite {
+            field: "ego_speed",
+            ..
+        })
+    ));
+    assert!(matches!(
+        MotionRequest::from_raw(None, Some(-1.0), 0, &[]),
+        Err(OutOfRange { .. })
+    ));
+    assert!(matches!(
+        MotionRequest::from_raw(None, None, 9, &[]),
+        Err(UnknownCommand(9))
+    ));
+    assert!(matches!(
+        MotionRequest::from_raw(None, None, 0, &[a; 17]),
+        Err(TooManyAgents { count: 17 })
+    ));
+    let bad = RawAgent {
+        vy: f32::INFINITY,
+        ..a
+    };
+    assert!(matches!(
+        MotionRequest::from_raw(None, None, 0, &[a, bad]),
+        Err(NonFinite {
+            field: "vy",
+            agent: Some(1)
+        })
+    ));
+    let bad = RawAgent { class: 7, ..a };
+    assert!(matches!(
+        MotionRequest::from_raw(None, None, 0, &[bad]),
+        Err(UnknownClass { agent: 0, class: 7 })
+    ));
+    let bad = RawAgent { length: 0.0, ..a };
+    assert!(matches!(
+        MotionRequest::from_raw(None, None, 0, &[bad]),
+        Err(BadBox { agent: 0, .. })
+    ));
+    assert!(MotionRequest::from_raw(Some((4, 4)), Some(0.0), 3, &[a; 16]).is_ok());
+}
+
+#[test]
+fn prefix_layout() {
+    let cfg = MotionConfig::DEFAULT;
+    let far = agent(2, 20.0, 80.0, 0.0, 0.0); // a pedestrian off the grid, clamped to its corner
+    let near = agent(0, -1.0, 9.0, 0.1, -6.0); // an oncoming vehicle
+    let req = MotionRequest::from_raw(Some((1, 3)), Some(12.4), 1, &[far, near]).unwrap();
+    let p = prefix::prefix(&cfg, &req);
+    assert_eq!(p.len(), cfg.prefix_len());
+    assert_eq!(p[0], vocab::SPEED_BINS + 1);
+    assert_eq!(p[1], vocab::STEER_BINS + 3);
+    assert_eq!(p[2], vocab::COMMANDS + 1);
+    assert_eq!(p[3], vocab::EGO_SPEED + 12);
+    // Nearest first: the vehicle (kind 0 x 4 + oncoming 2), cell x 2 (-1 m), y 2 (9 m).
+    assert_eq!(p[4], vocab::AGENT_KIND + 2);
+    assert_eq!(p[5], vocab::AGENT_CELL + 2 * 8 + 2);
+    assert_eq!(p[6], vocab::AGENT_KIND + 8);
+    assert_eq!(p[7], vocab::AGENT_CELL + 5 * 8 + 7);
+    assert_eq!((p[8], p[9]), (vocab::AGENT_NONE, vocab::AGENT_NONE));
+    let blind = MotionConfig {
+        use_ego_state: false,
+        ..cfg
+    };
+    assert_eq!(prefix::prefix(&blind, &req)[3], vocab::EGO_SPEED_UNKNOWN);
+    assert!(p.iter().all(|t| *t < vocab::TRAJECTORY_OFFSET));
+}
+
+#[test]
+fn guard_brakes_for_a_predicted_collision() {
+    use crate::collision::{check_collisions, EgoFootprint};
+    use crate::geom::Vec2;
+    let fp = EgoFootprint::NUSCENES;
+    let cruise = crate::trajectory::Trajectory::<6>::new(core::array::from_fn(|i| {
+        Vec2::new(0.0, 5.0 * (i as f32 + 1.0))
+    }))
+    .unwrap();
+    let stopped_car = agent(0, 0.0, 22.0, 0.0, 0.0);
+    let req = MotionRequest::from_raw(Some((1, 2)), Some(10.0), 3, &[stopped_car]).unwrap();
+    let fc: Vec<_> = req.agents.iter().map(|a| a.forecast().unwrap()).collect();
+    let out = guard::guard(&GuardConfig::default(), &fp, &req, &fc, &cruise);
+    assert!(out.flags.has(GuardFlags::COLLISION_PREDICTED) && out.flags.intervened());
+    assert!(!out.flags.has(GuardFlags::FALLBACK_COLLIDES));
+    assert!(check_collisions(&out.trajectory, &fp, &fc)
+        .unwrap()
+        .first
+        .is_none());
+    // Braking: monotone, decelerating, never beyond the stop distance v^2 / 2a (~16.7 m).
+    let ys: Vec<f32> = out.trajectory.points().iter().map(|p| p.y).collect();
+    assert!(ys.windows(2).all(|w| w[1] >= w[0]), "{ys:?}");
+    assert!(ys[5] <= 10.0 * 10.0 / (2.0 * 3.0) + 1e-3, "{ys:?}");
+    // The speed bin mismatch is flagged (fast_1 commanded, cruise at 5 m/step is fast_2).
+    assert!(out.flags.has(GuardFlags::SPEED_MISMATCH));
+    // A wall right in front: even hard braking collides, and says so.
+    let wall = agent(3, 0.0, 4.0, 0.0, 0.0);
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[wall]).unwrap();
+    let fc: Vec<_> = req.agents.iter().map(|a| a.forecast().unwrap()).collect();
+    let out = guard::guard(&GuardConfig::default(), &fp, &req, &fc, &cruise);
+    assert!(out.flags.has(GuardFlags::FALLBACK_COLLIDES));
+}
+
+fn raw_agent() -> impl Strategy<Value = RawAgent> {
+    let num = prop_oneof![8 => -60.0f32..60.0, 1 => any::<u32>().prop_map(f32::from_bits)];
+    (
+        0u8..6,
+        num.clone(),
+        num.clone(),
+        num.clone(),
+        num.clone(),
+        num.clone(),
+        num.clone(),
+        num,
+    )
+        .prop_map(|(class, x, y, yaw, vx, vy, length, width)| RawAgent {
+            class,
+            x,
+            y,
+            yaw,
+            vx,
+            vy,
+            length,
+            width,
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// Random requests: a typed error, or a plan whose tokens parse; never a panic.
+    #[test]
+    fn random_requests_never_panic(
+        behavior in proptest::option::of((0u8..7, 0u8..7)),
+        speed in proptest::option::of(prop_oneof![-5.0f32..80.0, any::<u32>().prop_map(f32::from_bits)]),
+        command in 0u8..6,
+        agents in prop::collection::vec(raw_agent(), 0..20),
+    ) {
+        static MODEL: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+        let bytes = MODEL.get_or_init(|| random_model(&MotionConfig::DEFAULT, DType::Q4_0, 3));
+        if let Ok(req) = MotionRequest::from_raw(behavior, speed, command, &agents) {
+            let plan = plan_with(bytes, Kernel::best(), &req);
+            prop_assert!(tokenizer().decode::<6>(&plan.tokens).is_ok());
+        }
+    }
+}
