@@ -54,6 +54,8 @@ pub enum TrajectoryError {
     },
 }
 
+impl core::error::Error for TrajectoryError {}
+
 impl core::fmt::Display for TrajectoryError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

@@ -184,6 +184,8 @@ pub enum ThresholdError {
     NotDecreasing,
 }
 
+impl core::error::Error for ThresholdError {}
+
 impl core::fmt::Display for ThresholdError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(match self {

@@ -107,6 +107,8 @@ pub enum BehaviorParseError {
     },
 }
 
+impl core::error::Error for BehaviorParseError {}
+
 impl core::fmt::Display for BehaviorParseError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         use BehaviorParseError::*;

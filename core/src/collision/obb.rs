@@ -50,6 +50,8 @@ pub enum BoxError {
     BadExtent,
 }
 
+impl core::error::Error for BoxError {}
+
 impl core::fmt::Display for BoxError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

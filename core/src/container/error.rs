@@ -121,6 +121,8 @@ pub enum ContainerError {
     InvalidSpec(&'static str),
 }
 
+impl core::error::Error for ContainerError {}
+
 impl core::fmt::Display for ContainerError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         use ContainerError::*;

@@ -53,6 +53,8 @@ pub enum ConfigError {
     BadFootprint,
 }
 
+impl core::error::Error for ConfigError {}
+
 impl core::fmt::Display for ConfigError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

@@ -56,6 +56,8 @@ impl From<QuantError> for ModelError {
     }
 }
 
+impl core::error::Error for ModelError {}
+
 impl core::fmt::Display for ModelError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

@@ -25,6 +25,8 @@ impl From<ModelError> for MotionError {
     }
 }
 
+impl core::error::Error for MotionError {}
+
 impl core::fmt::Display for MotionError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

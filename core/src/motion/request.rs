@@ -183,6 +183,8 @@ pub enum RequestError {
     },
 }
 
+impl core::error::Error for RequestError {}
+
 impl core::fmt::Display for RequestError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match *self {

@@ -48,6 +48,8 @@ pub enum QuantError {
     BadShape,
 }
 
+impl core::error::Error for QuantError {}
+
 impl core::fmt::Display for QuantError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {

@@ -19,6 +19,8 @@ pub enum AxisError {
     NoSamples,
 }
 
+impl core::error::Error for AxisError {}
+
 impl core::fmt::Display for AxisError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(match self {

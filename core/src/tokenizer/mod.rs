@@ -70,6 +70,8 @@ pub enum TokenError {
     Axis(AxisError),
 }
 
+impl core::error::Error for TokenError {}
+
 impl core::fmt::Display for TokenError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         use TokenError::*;

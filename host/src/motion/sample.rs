@@ -1,0 +1,178 @@
+//! Training and evaluation samples of the motion stage: what the planner is asked (a
+//! [`MotionRequest`] built exactly as onboard) and the ground-truth future, plus what the
+//! metrics need (agents' true future boxes).
+
+use drivelm_core::collision::{AgentForecast, EgoFootprint, OrientedBox};
+use drivelm_core::motion::prefix::prefix;
+use drivelm_core::motion::{vocab, MotionConfig, MotionRequest, RawAgent, RouteCommand};
+use drivelm_core::tokenizer::{AxisBins, TrajectoryTokenizer, DEFAULT_BINS};
+use drivelm_core::{Behavior, Trajectory, HORIZON};
+
+/// One frame for the motion stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionSample {
+    /// Where the sample comes from (scene/frame), for reports.
+    pub id: String,
+    /// Behaviour of the ground-truth future (the paper's B*).
+    pub behavior: Behavior,
+    /// Ego speed now, m/s.
+    pub ego_speed: f32,
+    /// Route command.
+    pub command: RouteCommand,
+    /// Agents now (validated into the request).
+    pub agents: Vec<RawAgent>,
+    /// Ground-truth future of the ego.
+    pub future: Trajectory<HORIZON>,
+    /// Ground-truth future boxes of the agents (for collision metrics).
+    pub agent_futures: Vec<AgentForecast<HORIZON>>,
+    /// The ego's footprint.
+    pub footprint: EgoFootprint,
+    /// Whether a pedestrian crosses the ego's path (the `ped` split).
+    pub pedestrian_crossing: bool,
+}
+
+/// With or without the behaviour as context.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BehaviorContext {
+    /// The ground-truth behaviour (the paper's B*).
+    GroundTruth,
+    /// No behaviour (the BLIP-RT-2 analogue).
+    None,
+}
+
+impl MotionSample {
+    /// The request the planner gets for this sample.
+    pub fn request(
+        &self,
+        ctx: BehaviorContext,
+    ) -> Result<MotionRequest, drivelm_core::motion::RequestError> {
+        let behavior = match ctx {
+            BehaviorContext::GroundTruth => Some((
+                self.behavior.speed.index() as u8,
+                self.behavior.steer.index() as u8,
+            )),
+            BehaviorContext::None => None,
+        };
+        MotionRequest::from_raw(
+            behavior,
+            Some(self.ego_speed),
+            self.command as u8,
+            &self.agents,
+        )
+    }
+
+    /// Agents' true future boxes, for the collision metrics (boxes that left the scene are
+    /// held at their last known position).
+    pub fn truth_boxes(&self) -> &[AgentForecast<HORIZON>] {
+        &self.agent_futures
+    }
+}
+
+/// A training sequence: `positions()` input tokens and the 12 target bins (alternating x,
+/// y) predicted from the last 12 inputs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Sequence {
+    /// Input token ids: prefix, SOT, x0, y0, ..., x5 (the last bin is never an input).
+    pub inputs: Vec<u32>,
+    /// Target bins: x0, y0, ..., x5, y5.
+    pub targets: [u16; 2 * HORIZON],
+}
+
+/// Builds the training sequence of `req` with target `future`.
+pub fn sequence(
+    cfg: &MotionConfig,
+    tok: &TrajectoryTokenizer,
+    req: &MotionRequest,
+    future: &Trajectory<HORIZON>,
+) -> Sequence {
+    let enc = tok.encode(future);
+    let layout = tok.layout();
+    let mut inputs: Vec<u32> = prefix(cfg, req).iter().copied().collect();
+    inputs.push(layout.sot());
+    let mut targets = [0u16; 2 * HORIZON];
+    for (i, [bx, by]) in enc.bins.iter().enumerate() {
+        targets[2 * i] = *bx;
+        targets[2 * i + 1] = *by;
+        inputs.push(layout.x_token(*bx));
+        if i + 1 < HORIZON {
+            inputs.push(layout.y_token(*by));
+        }
+    }
+    debug_assert_eq!(inputs.len(), cfg.positions());
+    Sequence { inputs, targets }
+}
+
+/// A tokenizer whose ranges cover the training futures (plus a 5 % margin), 256 bins per
+/// axis, ids at the motion vocabulary's trajectory offset.
+pub fn fit_tokenizer(samples: &[MotionSample]) -> anyhow::Result<TrajectoryTokenizer> {
+    let xs = samples
+        .iter()
+        .flat_map(|s| s.future.points().iter().map(|p| p.x));
+    let ys = samples
+        .iter()
+        .flat_map(|s| s.future.points().iter().map(|p| p.y));
+    let x =
+        AxisBins::fit(xs, DEFAULT_BINS, 0.05).map_err(|e| anyhow::anyhow!("lateral range: {e}"))?;
+    let y = AxisBins::fit(ys, DEFAULT_BINS, 0.05)
+        .map_err(|e| anyhow::anyhow!("longitudinal range: {e}"))?;
+    TrajectoryTokenizer::new(x, y, vocab::TRAJECTORY_OFFSET).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// An agent of a sample from its class name and box, in the core's terms.
+pub fn raw_agent(
+    class: &str,
+    current: [f64; 3],
+    velocity: [f64; 2],
+    length: f64,
+    width: f64,
+) -> Option<RawAgent> {
+    use drivelm_core::motion::AgentClass;
+    let class = match class {
+        "car" | "van" | "truck" => AgentClass::Vehicle,
+        "bicycle" | "motorcycle" => AgentClass::Cyclist,
+        "pedestrian" => AgentClass::Pedestrian,
+        _ => AgentClass::Static,
+    };
+    Some(RawAgent {
+        class: class as u8,
+        x: current[0] as f32,
+        y: current[1] as f32,
+        yaw: current[2] as f32,
+        vx: velocity[0] as f32,
+        vy: velocity[1] as f32,
+        length: length as f32,
+        width: width as f32,
+    })
+}
+
+/// An agent's true future as boxes (steps it is absent repeat the last known box).
+pub fn future_boxes(
+    current: [f64; 3],
+    future: &[Option<[f64; 3]>],
+    length: f64,
+    width: f64,
+) -> Option<AgentForecast<HORIZON>> {
+    let mk = |p: [f64; 3]| {
+        OrientedBox::from_yaw(
+            drivelm_core::Vec2::new(p[0] as f32, p[1] as f32),
+            p[2] as f32,
+            length as f32,
+            width as f32,
+        )
+        .ok()
+    };
+    let mut last = mk(current)?;
+    let mut boxes = [last; HORIZON];
+    for (slot, f) in boxes
+        .iter_mut()
+        .zip(future.iter().chain(std::iter::repeat(&None)))
+    {
+        if let Some(p) = f {
+            if let Some(b) = mk(*p) {
+                last = b;
+            }
+        }
+        *slot = last;
+    }
+    Some(AgentForecast { boxes })
+}
