@@ -17,6 +17,7 @@ pub mod atomic;
 pub mod commands;
 pub mod dataset;
 pub mod json;
+pub mod sim;
 pub mod trajectory_file;
 
 pub use drivelm_core as core;

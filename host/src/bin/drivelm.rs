@@ -17,12 +17,15 @@ enum Command {
     /// Behaviour sentence, trajectory tokens and collisions of each plan in a trajectory
     /// file, and planning metrics against ground truth where it is given.
     Analyze(commands::analyze::AnalyzeArgs),
+    /// Drive the expert over seeded routes and report its driving quality.
+    SimEval(commands::sim_eval::SimEvalArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Analyze(args) => commands::analyze::run(args),
+        Command::SimEval(args) => commands::sim_eval::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,3 +1,4 @@
 //! The subcommands of `drivelm`: each module holds its arguments (clap) and its `run`.
 
 pub mod analyze;
+pub mod sim_eval;
