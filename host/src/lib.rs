@@ -16,6 +16,7 @@ pub mod analyze;
 pub mod atomic;
 pub mod commands;
 pub mod dataset;
+pub mod gvqa_gen;
 pub mod json;
 pub mod sim;
 pub mod trajectory_file;

@@ -17,6 +17,9 @@ enum Command {
     /// Behaviour sentence, trajectory tokens and collisions of each plan in a trajectory
     /// file, and planning metrics against ground truth where it is given.
     Analyze(commands::analyze::AnalyzeArgs),
+    /// Generate a DriveLM data split (graph QA, bird's-eye images, trajectories) with the
+    /// built-in simulator and expert.
+    Generate(commands::generate::GenerateArgs),
     /// Drive the expert over seeded routes and report its driving quality.
     SimEval(commands::sim_eval::SimEvalArgs),
 }
@@ -25,6 +28,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Analyze(args) => commands::analyze::run(args),
+        Command::Generate(args) => commands::generate::run(args),
         Command::SimEval(args) => commands::sim_eval::run(args),
     };
     match result {

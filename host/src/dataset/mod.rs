@@ -4,9 +4,10 @@
 //!
 //! Every struct keeps the fields it does not know in `extra` and writes them back, and the
 //! order of scenes, frames and objects is preserved, so reading and rewriting a file loses
-//! nothing.
+//! nothing. [`motion`] is the generator's per-key-frame extension for the motion stage.
 
 mod frame;
+pub mod motion;
 mod predictions;
 
 pub use frame::{DriveLmData, KeyFrame, ObjectInfo, Qa, QaSet, Scene, Stage};

@@ -9,7 +9,8 @@ pub const BRAKE_DEADBAND: f64 = 0.4;
 
 /// `(throttle, brake)` for speed `v` and `target`; `hazard` brakes fully.
 pub fn pedals(v: f64, target: f64, hazard: bool) -> (f64, f64) {
-    if hazard || target < 1e-5 {
+    // Standing with only a creeping target: hold the brake (no brake flicker at a stop).
+    if hazard || target < 1e-5 || (v < 0.05 && target < 0.5) {
         return (0.0, 1.0);
     }
     let a_des = (target - v) / DT;
