@@ -142,3 +142,44 @@ fn dataset_files_round_trip_byte_for_byte() {
     let preds = drivelm::dataset::read_predictions(&shared().join("output.json")).unwrap();
     assert_eq!(preds.len(), 66);
 }
+
+/// Generated data has the structure of the official sample: the same keys in the same order
+/// at every level (scene, frame, object, QA, cameras), read with the project's reader.
+#[test]
+fn generated_split_has_the_structure_of_the_official_sample() {
+    let sample = load("train_sample.json");
+    let dir = std::env::temp_dir().join(format!("drivelm-generated-{}", std::process::id()));
+    drivelm::gvqa_gen::generate::generate(
+        drivelm::gvqa_gen::splits::Split::Train,
+        1,
+        9,
+        &dir,
+        |_| {},
+    )
+    .unwrap();
+    let path = dir.join("train.json");
+    let data = drivelm::dataset::read_dataset(&path).unwrap_or_else(|e| panic!("{e}"));
+    let generated: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(!data.is_empty());
+    let keys = |v: &Value| v.as_object().unwrap().keys().cloned().collect::<Vec<_>>();
+    let first = |v: &Value| v.as_object().unwrap().values().next().unwrap().clone();
+    let (s_scene, g_scene) = (first(&sample), first(&generated));
+    assert!(keys(&g_scene).starts_with(&keys(&s_scene)));
+    let (s_frame, g_frame) = (first(&s_scene["key_frames"]), first(&g_scene["key_frames"]));
+    assert_eq!(keys(&g_frame)[..3], keys(&s_frame)[..]);
+    assert_eq!(keys(&g_frame["QA"]), keys(&s_frame["QA"]));
+    assert_eq!(keys(&g_frame["image_paths"]), keys(&s_frame["image_paths"]));
+    let (s_obj, g_obj) = (
+        first(&s_frame["key_object_infos"]),
+        first(&g_frame["key_object_infos"]),
+    );
+    assert_eq!(keys(&g_obj), keys(&s_obj));
+    let s_qa = &s_frame["QA"]["perception"][0];
+    let g_qa = &g_frame["QA"]["perception"][0];
+    assert!(keys(g_qa).starts_with(&keys(s_qa)));
+    assert_eq!(
+        g_frame["QA"]["behavior"][0]["Q"],
+        s_frame["QA"]["behavior"][0]["Q"]
+    );
+}

@@ -29,11 +29,24 @@ pub struct GenerateArgs {
 
 /// Runs `drivelm generate`.
 pub fn run(args: &GenerateArgs) -> Result<()> {
-    let bar = if args.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(args.scenes) };
-    bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenes {elapsed_precise} (eta {eta})")?);
-    let stats = generate(args.split, args.scenes, args.seed, &args.out, |n| bar.inc(n))?;
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(args.scenes)
+    };
+    bar.set_style(indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} scenes {elapsed_precise} (eta {eta})",
+    )?);
+    let stats = generate(args.split, args.scenes, args.seed, &args.out, |n| {
+        bar.inc(n)
+    })?;
     bar.finish_and_clear();
     print!("{}", stats.render());
-    println!("wrote {}", args.out.join(format!("{}.json", args.split.name())).display());
+    println!(
+        "wrote {}",
+        args.out
+            .join(format!("{}.json", args.split.name()))
+            .display()
+    );
     Ok(())
 }

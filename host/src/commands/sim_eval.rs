@@ -24,25 +24,56 @@ pub struct SimEvalArgs {
 /// Runs `drivelm sim-eval`.
 pub fn run(args: &SimEvalArgs) -> Result<()> {
     let bar = indicatif::ProgressBar::new(args.routes);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} routes {elapsed_precise} (eta {eta})")?,
-    );
+    bar.set_style(indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} routes {elapsed_precise} (eta {eta})",
+    )?);
     let (sum, reports) = evaluate(args.seed, args.routes, args.pedestrians, || bar.inc(1));
     bar.finish_and_clear();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"summary": sum, "routes": reports}))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({"summary": sum, "routes": reports}))?
+        );
         return Ok(());
     }
-    println!("expert driving over {} seeded routes (seed {}{})", sum.routes, args.seed, if args.pedestrians { ", crossing pedestrians" } else { "" });
+    println!(
+        "expert driving over {} seeded routes (seed {}{})",
+        sum.routes,
+        args.seed,
+        if args.pedestrians {
+            ", crossing pedestrians"
+        } else {
+            ""
+        }
+    );
     println!("  collisions            {}", sum.collisions);
-    println!("  red-light violations  {} (of {} lights passed)", sum.red_light_violations, sum.lights_passed);
-    println!("  stop-sign violations  {} (of {} stop signs passed)", sum.stop_sign_violations, sum.stop_signs_passed);
-    println!("  route completion      {:.2} % mean, {:.2} % worst, {} of {} routes complete", 100.0 * sum.mean_completion, 100.0 * sum.min_completion, sum.routes_completed, sum.routes);
-    println!("  driven                {:.1} km in {:.2} simulated hours", sum.km_driven, sum.hours);
+    println!(
+        "  red-light violations  {} (of {} lights passed)",
+        sum.red_light_violations, sum.lights_passed
+    );
+    println!(
+        "  stop-sign violations  {} (of {} stop signs passed)",
+        sum.stop_sign_violations, sum.stop_signs_passed
+    );
+    println!(
+        "  route completion      {:.2} % mean, {:.2} % worst, {} of {} routes complete",
+        100.0 * sum.mean_completion,
+        100.0 * sum.min_completion,
+        sum.routes_completed,
+        sum.routes
+    );
+    println!(
+        "  driven                {:.1} km in {:.2} simulated hours",
+        sum.km_driven, sum.hours
+    );
     println!("  max route deviation   {:.2} m", sum.max_route_deviation);
     for r in &reports {
         let o = &r.outcome;
-        if o.collisions > 0 || o.red_light_violations > 0 || o.stop_sign_violations > 0 || o.completion < 1.0 {
+        if o.collisions > 0
+            || o.red_light_violations > 0
+            || o.stop_sign_violations > 0
+            || o.completion < 1.0
+        {
             println!(
                 "  route {:>4} seed {:#018x}: completion {:.1} %, collisions {} {:?}, red {}, stop {}{}",
                 r.index, r.scene_seed, 100.0 * o.completion, o.collisions, o.collided_with, o.red_light_violations, o.stop_sign_violations,

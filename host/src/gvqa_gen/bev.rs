@@ -6,7 +6,9 @@
 use super::view::{light_position, FrameView};
 use crate::sim::actor::{ActorClass, ActorState, PAINTS};
 use crate::sim::geometry::{EgoFrame, P2};
-use crate::sim::network::{Control, LightState, Network, CROSSWALK_WIDTH, LANE_WIDTH, SIDEWALK_WIDTH};
+use crate::sim::network::{
+    Control, LightState, Network, CROSSWALK_WIDTH, LANE_WIDTH, SIDEWALK_WIDTH,
+};
 
 /// Image side, pixels.
 pub const IMAGE_SIZE: usize = 256;
@@ -26,7 +28,10 @@ const EGO_FILL: [u8; 3] = [0, 110, 255];
 
 /// Pixel `(column, row)` of an ego-frame point.
 pub fn to_pixel(p: [f64; 2]) -> (f64, f64) {
-    (EGO_COLUMN + p[0] / METRES_PER_PIXEL, EGO_ROW - p[1] / METRES_PER_PIXEL)
+    (
+        EGO_COLUMN + p[0] / METRES_PER_PIXEL,
+        EGO_ROW - p[1] / METRES_PER_PIXEL,
+    )
 }
 
 /// Outline colour of a class.
@@ -125,7 +130,9 @@ impl Canvas {
     }
 
     fn disc(&mut self, c: P2, r: f64, rgb: [u8; 3]) {
-        let poly: Vec<P2> = (0..12).map(|k| c + P2::from_angle(k as f64 * std::f64::consts::TAU / 12.0) * r).collect();
+        let poly: Vec<P2> = (0..12)
+            .map(|k| c + P2::from_angle(k as f64 * std::f64::consts::TAU / 12.0) * r)
+            .collect();
         self.fill(&poly, rgb);
     }
 
@@ -192,7 +199,15 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
             }
             let h = j.stop_dist + if pass == 0 { SIDEWALK_WIDTH } else { 0.0 };
             let c = j.center;
-            cv.fill(&[c + P2::new(-h, -h), c + P2::new(h, -h), c + P2::new(h, h), c + P2::new(-h, h)], if pass == 0 { SIDEWALK } else { ASPHALT });
+            cv.fill(
+                &[
+                    c + P2::new(-h, -h),
+                    c + P2::new(h, -h),
+                    c + P2::new(h, h),
+                    c + P2::new(-h, h),
+                ],
+                if pass == 0 { SIDEWALK } else { ASPHALT },
+            );
         }
     }
     // Lane markings.
@@ -276,8 +291,13 @@ pub fn render(v: &FrameView) -> Canvas {
             continue;
         }
         let fill = match a.class {
-            ActorClass::Pedestrian | ActorClass::TrafficCone | ActorClass::ConstructionWarning => class_colour(a.class),
-            _ => PAINTS.get(a.paint as usize).map(|p| p.rgb).unwrap_or([128, 128, 128]),
+            ActorClass::Pedestrian | ActorClass::TrafficCone | ActorClass::ConstructionWarning => {
+                class_colour(a.class)
+            }
+            _ => PAINTS
+                .get(a.paint as usize)
+                .map(|p| p.rgb)
+                .unwrap_or([128, 128, 128]),
         };
         cv.agent(a, fill);
     }

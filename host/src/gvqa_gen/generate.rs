@@ -67,7 +67,10 @@ impl SplitStats {
             }
             if let Ok(Some(m)) = crate::dataset::motion::motion_of(f) {
                 self.behaviour[m.ego.behavior.speed.index()][m.ego.behavior.steer.index()] += 1;
-                let c = crate::sim::route::Command::ALL.iter().position(|c| c.name() == m.ego.command).unwrap_or(3);
+                let c = crate::sim::route::Command::ALL
+                    .iter()
+                    .position(|c| c.name() == m.ego.command)
+                    .unwrap_or(3);
                 self.commands[c] += 1;
             }
         }
@@ -129,13 +132,24 @@ impl SplitStats {
 
 /// Generates `scenes` scenes of `split` from `seed` into `out`; `progress` is called per
 /// scene. The output is byte-identical for the same arguments.
-pub fn generate(split: Split, scenes: u64, seed: u64, out: &Path, progress: impl Fn(u64) + Sync) -> anyhow::Result<SplitStats> {
-    std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("{}: cannot create folder: {e}", out.display()))?;
+pub fn generate(
+    split: Split,
+    scenes: u64,
+    seed: u64,
+    out: &Path,
+    progress: impl Fn(u64) + Sync,
+) -> anyhow::Result<SplitStats> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| anyhow::anyhow!("{}: cannot create folder: {e}", out.display()))?;
     let staging = tempfile::Builder::new()
         .prefix(&format!(".drivelm-{}-", split.name()))
         .tempdir_in(out)
         .map_err(|e| anyhow::anyhow!("{}: cannot create a staging folder: {e}", out.display()))?;
-    let mut stats = SplitStats { split: split.name().to_string(), seed, ..SplitStats::default() };
+    let mut stats = SplitStats {
+        split: split.name().to_string(),
+        seed,
+        ..SplitStats::default()
+    };
     let json_path = out.join(format!("{}.json", split.name()));
     let staged_json = staging.path().join("data.json");
     crate::atomic::write_atomic(&staged_json, |w| {
@@ -153,7 +167,8 @@ pub fn generate(split: Split, scenes: u64, seed: u64, out: &Path, progress: impl
                         if let Some(dir) = p.parent() {
                             std::fs::create_dir_all(dir)?;
                         }
-                        std::fs::write(&p, bytes).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+                        std::fs::write(&p, bytes)
+                            .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
                     }
                     progress(1);
                     Ok(s)
@@ -185,10 +200,20 @@ pub fn generate(split: Split, scenes: u64, seed: u64, out: &Path, progress: impl
     std::fs::create_dir_all(&new_images)?;
     let old = staging.path().join("old");
     if images_dir.exists() {
-        std::fs::rename(&images_dir, &old).map_err(|e| anyhow::anyhow!("{}: cannot move aside: {e}", images_dir.display()))?;
+        std::fs::rename(&images_dir, &old)
+            .map_err(|e| anyhow::anyhow!("{}: cannot move aside: {e}", images_dir.display()))?;
     }
-    std::fs::rename(&new_images, &images_dir).map_err(|e| anyhow::anyhow!("{}: cannot move into place: {e}", images_dir.display()))?;
-    std::fs::rename(&staged_json, &json_path).map_err(|e| anyhow::anyhow!("{}: cannot replace: {e}", json_path.display()))?;
-    crate::atomic::write_json_atomic(&out.join(format!("{}.stats.json", split.name())), &stats)?;
+    std::fs::rename(&new_images, &images_dir)
+        .map_err(|e| anyhow::anyhow!("{}: cannot move into place: {e}", images_dir.display()))?;
+    std::fs::rename(&staged_json, &json_path)
+        .map_err(|e| anyhow::anyhow!("{}: cannot replace: {e}", json_path.display()))?;
+    let stats_path = out.join(format!("{}.stats.json", split.name()));
+    crate::atomic::write_json_atomic(&stats_path, &stats)?;
+    // Temporary files are private (0600); a data set is for everyone to read.
+    #[cfg(unix)]
+    for p in [&json_path, &stats_path] {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o644))?;
+    }
     Ok(stats)
 }

@@ -8,9 +8,12 @@
 use crate::dataset::{Qa, Stage};
 use serde_json::{json, Value};
 
+/// A node id `(chain, layer)`.
+pub type NodeId = (u8, u8);
+
 /// Edges `down -> up` between node ids, from DriveLM-CARLA's link table plus the nodes
 /// this generator adds (0,1), (0,2), (3,10), (3,11), (4,4)-(4,8), (6,1), (6,2), (7,0).
-pub const EDGES: &[((u8, u8), (u8, u8))] = &[
+pub const EDGES: &[(NodeId, NodeId)] = &[
     ((3, 0), (1, 0)),
     ((3, 0), (2, 0)),
     ((3, 0), (3, 1)),
@@ -115,8 +118,16 @@ pub fn link(nodes: &[Node]) -> Vec<(Stage, Qa)> {
     nodes
         .iter()
         .map(|n| {
-            let ups = nodes.iter().filter(|u| linked(n, u)).map(|u| (u.chain, u.layer)).collect();
-            let downs = nodes.iter().filter(|d| linked(d, n)).map(|d| (d.chain, d.layer)).collect();
+            let ups = nodes
+                .iter()
+                .filter(|u| linked(n, u))
+                .map(|u| (u.chain, u.layer))
+                .collect();
+            let downs = nodes
+                .iter()
+                .filter(|d| linked(d, n))
+                .map(|d| (d.chain, d.layer))
+                .collect();
             let mut qa = Qa::new(n.q.clone(), n.a.clone());
             qa.con_up = links(ups);
             qa.con_down = links(downs);

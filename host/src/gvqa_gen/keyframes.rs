@@ -15,9 +15,23 @@ pub const FUTURE_FRAMES: usize = 12;
 /// Share of frames taken at random.
 pub const RANDOM_SHARE: f64 = 0.05;
 
-fn flags(f: &FrameLog) -> (bool, bool, bool, bool, Option<crate::sim::network::LightState>) {
+fn flags(
+    f: &FrameLog,
+) -> (
+    bool,
+    bool,
+    bool,
+    bool,
+    Option<crate::sim::network::LightState>,
+) {
     let d = &f.decision;
-    (d.vehicle_hazard, d.light_hazard, d.walker_hazard, d.stop_sign_hazard, d.light)
+    (
+        d.vehicle_hazard,
+        d.light_hazard,
+        d.walker_hazard,
+        d.stop_sign_hazard,
+        d.light,
+    )
 }
 
 /// Indices of the key frames of a log.

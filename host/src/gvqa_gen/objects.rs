@@ -89,7 +89,10 @@ fn capitalised(s: &str) -> String {
 }
 
 fn colour(a: &ActorState) -> &'static str {
-    PAINTS.get(a.paint as usize).map(|p| p.name).unwrap_or("grey")
+    PAINTS
+        .get(a.paint as usize)
+        .map(|p| p.name)
+        .unwrap_or("grey")
 }
 
 /// Selects and tags the important objects of a frame.
@@ -110,13 +113,24 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
             _ => false,
         };
         if consider && inside(p) {
-            let rank = if a.id == cause_id { -1.0 } else { (p[0] * p[0] + p[1] * p[1]).sqrt() };
+            let rank = if a.id == cause_id {
+                -1.0
+            } else {
+                (p[0] * p[0] + p[1] * p[1]).sqrt()
+            };
             picked.push((rank, ObjectKind::Actor(*a), p, a.footprint().corners()));
         }
     }
     picked.sort_by(|a, b| a.0.total_cmp(&b.0));
     picked.truncate(4);
-    let square = |c: P2, h: f64| [c + P2::new(-h, -h), c + P2::new(h, -h), c + P2::new(h, h), c + P2::new(-h, h)];
+    let square = |c: P2, h: f64| {
+        [
+            c + P2::new(-h, -h),
+            c + P2::new(h, -h),
+            c + P2::new(h, h),
+            c + P2::new(-h, h),
+        ]
+    };
     if let Some((state, dist, pos)) = v.light {
         let p = ef.point(pos);
         if dist < 45.0 && inside(p) {
@@ -132,7 +146,12 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
     for o in &v.obstacles {
         let p = ef.point(o.pose.pos);
         if inside(p) {
-            picked.push((0.0, ObjectKind::Construction(*o), p, o.footprint().corners()));
+            picked.push((
+                0.0,
+                ObjectKind::Construction(*o),
+                p,
+                o.footprint().corners(),
+            ));
         }
     }
     picked.truncate(MAX_OBJECTS);
@@ -141,28 +160,63 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
         .enumerate()
         .map(|(i, (_, kind, p, corners))| {
             let (cx, cy) = to_pixel(p);
-            let mut bbox = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+            let mut bbox = [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ];
             for c in corners {
                 let (x, y) = to_pixel(ef.point(c));
-                bbox = [bbox[0].min(x), bbox[1].min(y), bbox[2].max(x), bbox[3].max(y)];
+                bbox = [
+                    bbox[0].min(x),
+                    bbox[1].min(y),
+                    bbox[2].max(x),
+                    bbox[3].max(y),
+                ];
             }
             let max = IMAGE_SIZE as f64 - 0.1;
             let clamp = |x: f64| (x.clamp(0.0, max) * 10.0).round() / 10.0;
-            let bbox = [clamp(bbox[0]), clamp(bbox[1]), clamp(bbox[2]), clamp(bbox[3])];
+            let bbox = [
+                clamp(bbox[0]),
+                clamp(bbox[1]),
+                clamp(bbox[2]),
+                clamp(bbox[3]),
+            ];
             let tag = format!("<c{},CAM_FRONT,{:.1},{:.1}>", i + 1, clamp(cx), clamp(cy));
             let (description, phrase) = match &kind {
-                ObjectKind::Actor(a) if a.class == ActorClass::Pedestrian => {
-                    ("Pedestrian.".to_string(), format!("the pedestrian that is {} of the ego vehicle", position_words(p)))
-                }
+                ObjectKind::Actor(a) if a.class == ActorClass::Pedestrian => (
+                    "Pedestrian.".to_string(),
+                    format!(
+                        "the pedestrian that is {} of the ego vehicle",
+                        position_words(p)
+                    ),
+                ),
                 ObjectKind::Actor(a) => {
                     let d = format!("{} {}", colour(a), a.class.noun());
-                    (format!("{}.", capitalised(&d)), format!("the {d} that is {} of the ego vehicle", position_words(p)))
+                    (
+                        format!("{}.", capitalised(&d)),
+                        format!("the {d} that is {} of the ego vehicle", position_words(p)),
+                    )
                 }
-                ObjectKind::Light(s) => (format!("{} light.", capitalised(s.name())), "the traffic light".to_string()),
+                ObjectKind::Light(s) => (
+                    format!("{} light.", capitalised(s.name())),
+                    "the traffic light".to_string(),
+                ),
                 ObjectKind::StopSign(_) => ("Stop sign.".to_string(), "the stop sign".to_string()),
-                ObjectKind::Construction(_) => ("Construction warning.".to_string(), "the construction warning".to_string()),
+                ObjectKind::Construction(_) => (
+                    "Construction warning.".to_string(),
+                    "the construction warning".to_string(),
+                ),
             };
-            Object { tag, kind, pos: p, bbox, description, phrase }
+            Object {
+                tag,
+                kind,
+                pos: p,
+                bbox,
+                description,
+                phrase,
+            }
         })
         .collect()
 }

@@ -19,7 +19,14 @@ use serde_json::{json, Map};
 
 /// The six camera keys of DriveLM-nuScenes, in file order; only `CAM_FRONT` (the
 /// bird's-eye image) is set.
-pub const CAMERAS: [&str; 6] = ["CAM_FRONT", "CAM_FRONT_LEFT", "CAM_FRONT_RIGHT", "CAM_BACK", "CAM_BACK_LEFT", "CAM_BACK_RIGHT"];
+pub const CAMERAS: [&str; 6] = [
+    "CAM_FRONT",
+    "CAM_FRONT_LEFT",
+    "CAM_FRONT_RIGHT",
+    "CAM_BACK",
+    "CAM_BACK_LEFT",
+    "CAM_BACK_RIGHT",
+];
 
 /// A 32-hex token from a seed (like nuScenes tokens).
 pub fn token(seed: u64, salt: u64) -> String {
@@ -63,21 +70,33 @@ pub fn is_ped_frame(ep: &Episode, i: usize) -> bool {
     let crossing = f.crossing.iter().any(|id| {
         (0..=6).any(|k| {
             v.actor_at(*id, k).is_some_and(|w| {
-                let (s, lat) = route.path.project(w.pose.pos, s_front.min(route.length()), (s_front + 40.0).min(route.length()));
+                let (s, lat) = route.path.project(
+                    w.pose.pos,
+                    s_front.min(route.length()),
+                    (s_front + 40.0).min(route.length()),
+                );
                 s > s_front && s < s_front + 40.0 && lat.abs() < 2.8
             })
         })
     });
-    let stops = (f.ego.speed < 0.1 || v.future_speeds.iter().any(|s| *s < 0.1)) && v.future_speeds[5] < 0.5;
+    let stops =
+        (f.ego.speed < 0.1 || v.future_speeds.iter().any(|s| *s < 0.1)) && v.future_speeds[5] < 0.5;
     crossing && stops
 }
 
 /// Generates scene `index` of a split from its scene seed.
 pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutput> {
-    let ep = run(build_world(scene_seed, SceneKind { crossing_pedestrians: split.pedestrians() }));
+    let ep = run(build_world(
+        scene_seed,
+        SceneKind {
+            crossing_pedestrians: split.pedestrians(),
+        },
+    ));
     let scene_token = token(scene_seed, 0);
     let candidates: Vec<usize> = if split == Split::Ped {
-        (WARM_UP_FRAMES..ep.frames.len().saturating_sub(FUTURE_FRAMES)).filter(|i| is_ped_frame(&ep, *i)).collect()
+        (WARM_UP_FRAMES..ep.frames.len().saturating_sub(FUTURE_FRAMES))
+            .filter(|i| is_ped_frame(&ep, *i))
+            .collect()
     } else {
         select(&ep.frames, scene_seed)
     };
@@ -99,8 +118,22 @@ pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutp
             .iter()
             .map(|o| {
                 let (category, status) = match o.actor() {
-                    Some(a) if a.class == ActorClass::Pedestrian => ("Pedestrian", Some(if a.speed > 0.2 { "Moving" } else { "Stationary" })),
-                    Some(a) if a.class.is_vehicle() => ("Vehicle", Some(if a.speed > 0.2 { "Moving" } else { "Stationary" })),
+                    Some(a) if a.class == ActorClass::Pedestrian => (
+                        "Pedestrian",
+                        Some(if a.speed > 0.2 {
+                            "Moving"
+                        } else {
+                            "Stationary"
+                        }),
+                    ),
+                    Some(a) if a.class.is_vehicle() => (
+                        "Vehicle",
+                        Some(if a.speed > 0.2 {
+                            "Moving"
+                        } else {
+                            "Stationary"
+                        }),
+                    ),
                     _ => ("Traffic element", None),
                 };
                 (
@@ -124,15 +157,30 @@ pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutp
         let mut extra = Map::new();
         extra.insert(MOTION_KEY.to_string(), serde_json::to_value(v.motion())?);
         images.push((path, encode_png(&render(&v))?));
-        key_frames.insert(frame_token, KeyFrame { key_object_infos: Some(infos), qa, image_paths: Some(cams), extra });
+        key_frames.insert(
+            frame_token,
+            KeyFrame {
+                key_object_infos: Some(infos),
+                qa,
+                image_paths: Some(cams),
+                extra,
+            },
+        );
     }
     let _ = Stage::ALL;
     let description = describe(&ep);
     let mut extra = Map::new();
-    extra.insert("scene_seed".to_string(), json!(format!("{scene_seed:#018x}")));
+    extra.insert(
+        "scene_seed".to_string(),
+        json!(format!("{scene_seed:#018x}")),
+    );
     Ok(SceneOutput {
         token: scene_token,
-        scene: Scene { scene_description: Some(description), key_frames, extra },
+        scene: Scene {
+            scene_description: Some(description),
+            key_frames,
+            extra,
+        },
         images,
         dropped_behaviours: dropped,
         outcome: ep.outcome,

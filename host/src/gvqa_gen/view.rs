@@ -96,7 +96,8 @@ impl<'a> FrameView<'a> {
             pts[k] = v2(ego_frame.point(f.ego.rear.pos));
             speeds[k] = f.ego.speed;
         }
-        let future = Trajectory::new(pts).unwrap_or_else(|_| Trajectory::new([Vec2::ZERO; 6]).expect("zeros are valid"));
+        let future = Trajectory::new(pts)
+            .unwrap_or_else(|_| Trajectory::new([Vec2::ZERO; 6]).expect("zeros are valid"));
         let behavior = BehaviorThresholds::DRIVELM.classify(&future);
         let world = &ep.world;
         let route = &world.route;
@@ -107,11 +108,17 @@ impl<'a> FrameView<'a> {
         let next = route.junctions.iter().find(|rj| rj.exit_s > s_c);
         let junction = match (rp.junction, next) {
             (Some(_), _) => JunctionPlace::Inside,
-            (None, Some(rj)) if rj.stop_s - s_front < 25.0 => JunctionPlace::Before(rj.stop_s - s_front),
+            (None, Some(rj)) if rj.stop_s - s_front < 25.0 => {
+                JunctionPlace::Before(rj.stop_s - s_front)
+            }
             _ => JunctionPlace::Away,
         };
         let lane = match net.lanes[rp.lane].kind {
-            LaneKind::Road { road, forward, index } => {
+            LaneKind::Road {
+                road,
+                forward,
+                index,
+            } => {
                 let r = &net.roads[road];
                 // A lane change nearby: the lane the route is in 30 m ahead.
                 let ahead = route.point_at(s_c + 30.0);
@@ -141,8 +148,14 @@ impl<'a> FrameView<'a> {
             _ => None,
         };
         let stop_sign = match (d.stop_sign_distance, next) {
-            (Some(dist), Some(rj)) if matches!(net.junctions[rj.junction].control, Control::Stop) => {
-                Some((dist, d.stop_sign_cleared, light_position(&net.lanes[rj.from_lane])))
+            (Some(dist), Some(rj))
+                if matches!(net.junctions[rj.junction].control, Control::Stop) =>
+            {
+                Some((
+                    dist,
+                    d.stop_sign_cleared,
+                    light_position(&net.lanes[rj.from_lane]),
+                ))
             }
             _ => None,
         };
@@ -153,7 +166,12 @@ impl<'a> FrameView<'a> {
                 .filter(|a| a.class == ActorClass::ConstructionWarning)
                 .filter(|a| {
                     let p = ego_frame.point(a.pose.pos);
-                    p[1] > 0.0 && p[1] < 40.0 && net.statics.iter().any(|o| o.id == a.id && o.road == lc.road)
+                    p[1] > 0.0
+                        && p[1] < 40.0
+                        && net
+                            .statics
+                            .iter()
+                            .any(|o| o.id == a.id && o.road == lc.road)
                 })
                 .copied()
                 .collect(),
@@ -180,7 +198,12 @@ impl<'a> FrameView<'a> {
 
     /// An actor's state `k` future steps ahead (0.5 s each), if it still exists.
     pub fn actor_at(&self, id: u32, k: usize) -> Option<&ActorState> {
-        self.ep.frames.get(self.index + 2 * k)?.actors.iter().find(|a| a.id == id)
+        self.ep
+            .frames
+            .get(self.index + 2 * k)?
+            .actors
+            .iter()
+            .find(|a| a.id == id)
     }
 
     /// `[x, y, yaw]` of a box in the ego frame.
@@ -213,7 +236,9 @@ impl<'a> FrameView<'a> {
                     let v = self.ego_frame.vector(a.velocity());
                     [round(v[0], 3), round(v[1], 3)]
                 },
-                future: (1..=6).map(|k| self.actor_at(a.id, k).map(|b| round3(self.ego_box(b)))).collect(),
+                future: (1..=6)
+                    .map(|k| self.actor_at(a.id, k).map(|b| round3(self.ego_box(b))))
+                    .collect(),
             })
             .collect();
         MotionFrame {
@@ -221,7 +246,11 @@ impl<'a> FrameView<'a> {
             timestamp: round(f.t, 3),
             ego: EgoMotion {
                 reference_point: "rear_axle_center".to_string(),
-                footprint: Footprint { length: EGO_LENGTH as f32, width: EGO_WIDTH as f32, center_offset: EGO_REAR_TO_CENTER as f32 },
+                footprint: Footprint {
+                    length: EGO_LENGTH as f32,
+                    width: EGO_WIDTH as f32,
+                    center_offset: EGO_REAR_TO_CENTER as f32,
+                },
                 speed: round(f.ego.speed, 3),
                 acceleration: round(f.decision.controls.accel, 3),
                 yaw_rate: round(f.ego.yaw_rate, 4),

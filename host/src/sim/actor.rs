@@ -3,7 +3,9 @@
 use super::geometry::{Pose, WorldBox, P2};
 
 /// Class of a road user.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ActorClass {
     /// Passenger car.
@@ -42,7 +44,11 @@ impl ActorClass {
     pub fn is_vehicle(self) -> bool {
         matches!(
             self,
-            ActorClass::Car | ActorClass::Van | ActorClass::Truck | ActorClass::Bicycle | ActorClass::Motorcycle
+            ActorClass::Car
+                | ActorClass::Van
+                | ActorClass::Truck
+                | ActorClass::Bicycle
+                | ActorClass::Motorcycle
         )
     }
     /// Two-wheelers, handled like bicycles by the expert's box check.
@@ -51,7 +57,10 @@ impl ActorClass {
     }
     /// Static objects.
     pub fn is_static(self) -> bool {
-        matches!(self, ActorClass::TrafficCone | ActorClass::ConstructionWarning)
+        matches!(
+            self,
+            ActorClass::TrafficCone | ActorClass::ConstructionWarning
+        )
     }
     /// Typical `(length, width, wheelbase)` in metres.
     pub fn dimensions(self) -> (f64, f64, f64) {
@@ -79,16 +88,46 @@ pub struct Paint {
 
 /// Paints vehicles are drawn from.
 pub const PAINTS: [Paint; 10] = [
-    Paint { name: "white", rgb: [235, 235, 235] },
-    Paint { name: "black", rgb: [25, 25, 25] },
-    Paint { name: "silver", rgb: [170, 172, 178] },
-    Paint { name: "red", rgb: [200, 30, 30] },
-    Paint { name: "blue", rgb: [30, 70, 200] },
-    Paint { name: "dark green", rgb: [20, 90, 40] },
-    Paint { name: "yellow", rgb: [230, 200, 40] },
-    Paint { name: "orange", rgb: [235, 120, 20] },
-    Paint { name: "brown", rgb: [120, 75, 40] },
-    Paint { name: "grey", rgb: [110, 110, 115] },
+    Paint {
+        name: "white",
+        rgb: [235, 235, 235],
+    },
+    Paint {
+        name: "black",
+        rgb: [25, 25, 25],
+    },
+    Paint {
+        name: "silver",
+        rgb: [170, 172, 178],
+    },
+    Paint {
+        name: "red",
+        rgb: [200, 30, 30],
+    },
+    Paint {
+        name: "blue",
+        rgb: [30, 70, 200],
+    },
+    Paint {
+        name: "dark green",
+        rgb: [20, 90, 40],
+    },
+    Paint {
+        name: "yellow",
+        rgb: [230, 200, 40],
+    },
+    Paint {
+        name: "orange",
+        rgb: [235, 120, 20],
+    },
+    Paint {
+        name: "brown",
+        rgb: [120, 75, 40],
+    },
+    Paint {
+        name: "grey",
+        rgb: [110, 110, 115],
+    },
 ];
 
 /// The controls an actor applied in its last step, held constant by the expert's forecast.
@@ -132,7 +171,12 @@ pub struct ActorState {
 impl ActorState {
     /// Footprint.
     pub fn footprint(&self) -> WorldBox {
-        WorldBox { center: self.pose.pos, yaw: self.pose.yaw, length: self.length, width: self.width }
+        WorldBox {
+            center: self.pose.pos,
+            yaw: self.pose.yaw,
+            length: self.length,
+            width: self.width,
+        }
     }
     /// Velocity vector.
     pub fn velocity(&self) -> P2 {

@@ -37,7 +37,12 @@ pub struct Ego {
 impl Ego {
     /// The ego standing at `rear`.
     pub fn new(rear: Pose) -> Ego {
-        Ego { rear, speed: 0.0, controls: Controls::default(), yaw_rate: 0.0 }
+        Ego {
+            rear,
+            speed: 0.0,
+            controls: Controls::default(),
+            yaw_rate: 0.0,
+        }
     }
 
     /// Box centre.
@@ -56,7 +61,10 @@ impl Ego {
             id: 0,
             class: ActorClass::Car,
             paint: 0,
-            pose: Pose { pos: self.center(), yaw: self.rear.yaw },
+            pose: Pose {
+                pos: self.center(),
+                yaw: self.rear.yaw,
+            },
             length: EGO_LENGTH,
             width: EGO_WIDTH,
             wheelbase: EGO_WHEELBASE,
@@ -86,18 +94,41 @@ impl Ego {
         self.rear = pose;
         self.speed = v;
         self.yaw_rate = yaw_rate;
-        self.controls = Controls { steer, throttle, brake, accel: a };
+        self.controls = Controls {
+            steer,
+            throttle,
+            brake,
+            accel: a,
+        };
     }
 }
 
 /// One step of the kinematic bicycle model about the rear axle: steering (positive right)
 /// turns clockwise; speed never goes negative. Returns the new pose, speed and yaw rate.
-pub fn bicycle_step(pose: Pose, v: f64, steer: f64, accel: f64, wheelbase: f64, dt: f64) -> (Pose, f64, f64) {
+pub fn bicycle_step(
+    pose: Pose,
+    v: f64,
+    steer: f64,
+    accel: f64,
+    wheelbase: f64,
+    dt: f64,
+) -> (Pose, f64, f64) {
     let delta = -steer * MAX_WHEEL_ANGLE;
     let v_new = (v + accel * dt).max(0.0);
     let v_mid = 0.5 * (v + v_new);
-    let yaw_rate = if wheelbase > 0.0 { v_mid / wheelbase * delta.tan() } else { 0.0 };
+    let yaw_rate = if wheelbase > 0.0 {
+        v_mid / wheelbase * delta.tan()
+    } else {
+        0.0
+    };
     let yaw_mid = pose.yaw + 0.5 * yaw_rate * dt;
     let pos = pose.pos + P2::from_angle(yaw_mid) * (v_mid * dt);
-    (Pose { pos, yaw: super::geometry::wrap_angle(pose.yaw + yaw_rate * dt) }, v_new, yaw_rate)
+    (
+        Pose {
+            pos,
+            yaw: super::geometry::wrap_angle(pose.yaw + yaw_rate * dt),
+        },
+        v_new,
+        yaw_rate,
+    )
 }

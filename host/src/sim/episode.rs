@@ -72,7 +72,15 @@ pub fn build_world(seed: u64, kind: SceneKind) -> World {
     let route = route.expect("a 3x3 grid always has a route");
     let density = rng.random_range(1.0 / 90.0..1.0 / 40.0);
     let world_seed = rng.random();
-    let mut world = World::new(net, route, world_seed, WorldParams { density, inflow: 0.08 });
+    let mut world = World::new(
+        net,
+        route,
+        world_seed,
+        WorldParams {
+            density,
+            inflow: 0.08,
+        },
+    );
     if kind.crossing_pedestrians {
         place_crossings(&mut world, &mut rng);
     }
@@ -81,7 +89,7 @@ pub fn build_world(seed: u64, kind: SceneKind) -> World {
 
 fn place_crossings(world: &mut World, rng: &mut Pcg64) {
     let route_len = world.route.length();
-    let mut s = rng.random_range(45.0..70.0);
+    let mut s = rng.random_range(40.0..60.0);
     let mut placed = 0;
     while s < route_len - 40.0 && placed < 3 {
         let on_crosswalk = rng.random_bool(0.35);
@@ -94,17 +102,26 @@ fn place_crossings(world: &mut World, rng: &mut Pcg64) {
             s
         };
         let p = world.route.point_at(cross_s);
-        let straight = (-20..=20).all(|k| world.route.path.curvature_at(cross_s + k as f64).abs() < 0.01);
-        let clear_of_junction = on_crosswalk
-            || world.route.junctions.iter().all(|rj| (rj.stop_s - cross_s).abs() > 25.0 && (cross_s - rj.exit_s).abs() > 20.0);
+        let straight =
+            (-15..=15).all(|k| world.route.path.curvature_at(cross_s + k as f64).abs() < 0.02);
+        let clear_of_junction =
+            on_crosswalk
+                || world.route.junctions.iter().all(|rj| {
+                    (rj.stop_s - cross_s).abs() > 25.0 && (cross_s - rj.exit_s).abs() > 20.0
+                });
         let lane = if on_crosswalk {
-            world.route.junctions.iter().find(|rj| rj.stop_s > s).map(|rj| rj.from_lane)
+            world
+                .route
+                .junctions
+                .iter()
+                .find(|rj| rj.stop_s > s)
+                .map(|rj| rj.from_lane)
         } else {
             Some(p.lane)
         };
         let road = lane.and_then(|l| world.net.road_of(l));
         if !(straight && clear_of_junction) || road.is_none() || p.lane_change {
-            s += 15.0;
+            s += 8.0;
             continue;
         }
         let (road, _, _) = road.unwrap_or((0, true, 0));
@@ -153,12 +170,20 @@ pub fn run(mut world: World) -> Episode {
         }
     }
     let outcome = referee.outcome(&world);
-    Episode { world, frames, outcome }
+    Episode {
+        world,
+        frames,
+        outcome,
+    }
 }
 
 fn log_frame(world: &World, decision: &Decision) -> FrameLog {
     let c = world.ego.center();
-    let actors: Vec<ActorState> = world.others().filter(|a| a.pose.pos.dist(c) < 120.0).copied().collect();
+    let actors: Vec<ActorState> = world
+        .others()
+        .filter(|a| a.pose.pos.dist(c) < 120.0)
+        .copied()
+        .collect();
     let lanes = world
         .npcs
         .iter()
@@ -171,7 +196,10 @@ fn log_frame(world: &World, decision: &Decision) -> FrameLog {
         .filter(|w| w.phase == super::walker::WalkerPhase::Crossing)
         .map(|w| w.state.id)
         .collect();
-    let command = world.route.point_at(world.ego_s + super::ego::EGO_REAR_TO_CENTER).command;
+    let command = world
+        .route
+        .point_at(world.ego_s + super::ego::EGO_REAR_TO_CENTER)
+        .command;
     FrameLog {
         tick: world.tick,
         t: world.t,

@@ -48,17 +48,35 @@ pub struct DrivingSummary {
 
 /// Drives `routes` seeded routes (with crossing pedestrians when `pedestrians`), in
 /// parallel; the result does not depend on the number of threads.
-pub fn evaluate(seed: u64, routes: u64, pedestrians: bool, progress: impl Fn() + Sync) -> (DrivingSummary, Vec<RouteReport>) {
+pub fn evaluate(
+    seed: u64,
+    routes: u64,
+    pedestrians: bool,
+    progress: impl Fn() + Sync,
+) -> (DrivingSummary, Vec<RouteReport>) {
     let reports: Vec<RouteReport> = (0..routes)
         .into_par_iter()
         .map(|i| {
             let s = scene_seed(SeedSpace::Eval, seed, i);
-            let ep = run(build_world(s, SceneKind { crossing_pedestrians: pedestrians }));
+            let ep = run(build_world(
+                s,
+                SceneKind {
+                    crossing_pedestrians: pedestrians,
+                },
+            ));
             progress();
-            RouteReport { index: i, scene_seed: s, outcome: ep.outcome }
+            RouteReport {
+                index: i,
+                scene_seed: s,
+                outcome: ep.outcome,
+            }
         })
         .collect();
-    let mut sum = DrivingSummary { routes: reports.len(), min_completion: 1.0, ..DrivingSummary::default() };
+    let mut sum = DrivingSummary {
+        routes: reports.len(),
+        min_completion: 1.0,
+        ..DrivingSummary::default()
+    };
     for r in &reports {
         let o = &r.outcome;
         sum.collisions += o.collisions;

@@ -27,21 +27,32 @@ pub fn forecast_vehicle(a: &ActorState, near_lane_change: bool) -> Vec<WorldBox>
     let mut out = Vec::with_capacity(FORECAST_STEPS);
     // The model turns about the rear axle; the box centre sits half a wheelbase ahead of it.
     let half_wb = 0.5 * a.wheelbase;
-    let mut rear = Pose { pos: pose.pos - pose.dir() * half_wb, yaw: pose.yaw };
+    let mut rear = Pose {
+        pos: pose.pos - pose.dir() * half_wb,
+        yaw: pose.yaw,
+    };
     let n = FORECAST_STEPS as f64;
     for i in 1..=FORECAST_STEPS {
         let accel = if a.parked { 0.0 } else { a.controls.accel };
         let (r, vn, _) = bicycle_step(rear, v, a.controls.steer, accel, a.wheelbase.max(0.5), dt);
         rear = r;
         v = vn;
-        pose = Pose { pos: rear.pos + rear.dir() * half_wb, yaw: rear.yaw };
+        pose = Pose {
+            pos: rear.pos + rear.dir() * half_wb,
+            yaw: rear.yaw,
+        };
         let (lf, wf) = if v < 1.0 {
             (1.0, 1.0)
         } else {
             let s: f64 = if near_lane_change { 2.0 } else { 1.2 };
             (s.max(1.2 * i as f64 / n), (1.3 * i as f64 / n).max(1.0))
         };
-        out.push(WorldBox { center: pose.pos, yaw: pose.yaw, length: a.length * lf, width: a.width * wf });
+        out.push(WorldBox {
+            center: pose.pos,
+            yaw: pose.yaw,
+            length: a.length * lf,
+            width: a.width * wf,
+        });
     }
     out
 }

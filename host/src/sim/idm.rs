@@ -18,10 +18,15 @@ pub struct IdmParams {
 /// The IDM acceleration for speed `v`, desired speed `v0`, and an optional leader at gap
 /// `gap` (metres) moving at `v_lead`.
 pub fn idm_accel(p: &IdmParams, v: f64, v0: f64, leader: Option<(f64, f64)>) -> f64 {
-    let free = if v0 > 1e-6 { 1.0 - (v / v0).powf(p.delta) } else { -1.0 };
+    let free = if v0 > 1e-6 {
+        1.0 - (v / v0).powf(p.delta)
+    } else {
+        -1.0
+    };
     let interaction = match leader {
         Some((gap, v_lead)) => {
-            let s_star = p.min_gap + (v * p.headway + v * (v - v_lead) / (2.0 * (p.accel * p.decel).sqrt())).max(0.0);
+            let s_star = p.min_gap
+                + (v * p.headway + v * (v - v_lead) / (2.0 * (p.accel * p.decel).sqrt())).max(0.0);
             let s = gap.max(0.1);
             (s_star / s).powi(2)
         }
@@ -61,7 +66,13 @@ pub fn idm_target_speed(p: &IdmParams, v: f64, v0: f64, gap0: f64, v_lead: f64, 
 mod tests {
     use super::*;
 
-    const P: IdmParams = IdmParams { accel: 24.0, decel: 3.72, min_gap: 6.0, headway: 0.1, delta: 4.0 };
+    const P: IdmParams = IdmParams {
+        accel: 24.0,
+        decel: 3.72,
+        min_gap: 6.0,
+        headway: 0.1,
+        delta: 4.0,
+    };
 
     #[test]
     fn free_road_accelerates_and_obstacle_brakes() {

@@ -4,7 +4,7 @@
 //! marked by cones. Boundary junctions get stub roads to the map edge, where traffic enters
 //! and leaves.
 
-use super::geometry::{P2, WorldBox};
+use super::geometry::{WorldBox, P2};
 use super::polyline::Polyline;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
@@ -422,7 +422,12 @@ impl Network {
                     } else {
                         0.0
                     };
-                    protos.push(Proto { a: (j, 0), b: Some((jid(r, c + 1), 2)), lanes, bump });
+                    protos.push(Proto {
+                        a: (j, 0),
+                        b: Some((jid(r, c + 1), 2)),
+                        lanes,
+                        bump,
+                    });
                 }
                 if r + 1 < rows {
                     let lanes = pick_lanes(&mut rng);
@@ -431,14 +436,29 @@ impl Network {
                     } else {
                         0.0
                     };
-                    protos.push(Proto { a: (j, 1), b: Some((jid(r + 1, c), 3)), lanes, bump });
+                    protos.push(Proto {
+                        a: (j, 1),
+                        b: Some((jid(r + 1, c), 3)),
+                        lanes,
+                        bump,
+                    });
                 }
                 // Stubs on the boundary.
-                let boundary = [(c + 1 == cols, 0), (r + 1 == rows, 1), (c == 0, 2), (r == 0, 3)];
+                let boundary = [
+                    (c + 1 == cols, 0),
+                    (r + 1 == rows, 1),
+                    (c == 0, 2),
+                    (r == 0, 3),
+                ];
                 for (on_edge, arm) in boundary {
                     if on_edge {
                         let lanes = pick_lanes(&mut rng).min(2);
-                        protos.push(Proto { a: (j, arm), b: None, lanes, bump: 0.0 });
+                        protos.push(Proto {
+                            a: (j, arm),
+                            b: None,
+                            lanes,
+                            bump: 0.0,
+                        });
                     }
                 }
             }
@@ -520,7 +540,11 @@ impl Network {
                 let id = lanes.len();
                 lanes.push(Lane {
                     id,
-                    kind: LaneKind::Road { road: road_id, forward: true, index: k },
+                    kind: LaneKind::Road {
+                        road: road_id,
+                        forward: true,
+                        index: k,
+                    },
                     path: center.offset(-off),
                     speed_limit: limit,
                     successors: Vec::new(),
@@ -532,7 +556,11 @@ impl Network {
                 let id = lanes.len();
                 lanes.push(Lane {
                     id,
-                    kind: LaneKind::Road { road: road_id, forward: false, index: k },
+                    kind: LaneKind::Road {
+                        road: road_id,
+                        forward: false,
+                        index: k,
+                    },
                     path: center.offset(off).reversed(),
                     speed_limit: limit,
                     successors: Vec::new(),
@@ -545,7 +573,11 @@ impl Network {
             // A closed stretch at the start of the rightmost lane of some multi-lane roads.
             if !stub && p.lanes >= 2 && rng.random_bool(0.3) {
                 let fwd = rng.random_bool(0.5);
-                let lane_id = if fwd { forward[p.lanes - 1] } else { backward[p.lanes - 1] };
+                let lane_id = if fwd {
+                    forward[p.lanes - 1]
+                } else {
+                    backward[p.lanes - 1]
+                };
                 let close = rng.random_range(25.0..45.0);
                 lanes[lane_id].closed_until = close;
                 let path = lanes[lane_id].path.clone();
@@ -585,7 +617,11 @@ impl Network {
                 }
                 let fwd = side == 0;
                 let off = p.lanes as f64 * LANE_WIDTH + 0.5 * PARKING_WIDTH;
-                let path = if fwd { center.offset(-off) } else { center.offset(off).reversed() };
+                let path = if fwd {
+                    center.offset(-off)
+                } else {
+                    center.offset(off).reversed()
+                };
                 let mut s = rng.random_range(12.0..25.0);
                 while s < path.length() - 15.0 {
                     if rng.random_bool(0.6) {
@@ -603,7 +639,10 @@ impl Network {
             }
             roads.push(Road {
                 id: road_id,
-                a: RoadEnd::Junction { junction: p.a.0, arm: p.a.1 },
+                a: RoadEnd::Junction {
+                    junction: p.a.0,
+                    arm: p.a.1,
+                },
                 b: match p.b {
                     Some((j, arm)) => RoadEnd::Junction { junction: j, arm },
                     None => RoadEnd::Edge,
@@ -634,14 +673,19 @@ impl Network {
         }
 
         // Connectors.
+        #[allow(clippy::needless_range_loop)]
         for j in 0..n_j {
             let mut connectors = Vec::new();
             for from in 0..4 {
                 for to in 0..4 {
-                    let (Some(a_in), Some(a_out)) = (&junctions[j].arms[from], &junctions[j].arms[to]) else {
+                    let (Some(a_in), Some(a_out)) =
+                        (&junctions[j].arms[from], &junctions[j].arms[to])
+                    else {
                         continue;
                     };
-                    let Some(turn) = Turn::between(from, to) else { continue };
+                    let Some(turn) = Turn::between(from, to) else {
+                        continue;
+                    };
                     let n_in = a_in.incoming.len();
                     let n_out = a_out.outgoing.len();
                     let pairs: Vec<(usize, usize)> = match turn {
@@ -664,7 +708,12 @@ impl Network {
                         let id = lanes.len();
                         lanes.push(Lane {
                             id,
-                            kind: LaneKind::Connector { junction: j, from_arm: from, to_arm: to, turn },
+                            kind: LaneKind::Connector {
+                                junction: j,
+                                from_arm: from,
+                                to_arm: to,
+                                turn,
+                            },
                             path: Polyline::resampled(&raw, PATH_STEP),
                             speed_limit: lanes[lin].speed_limit.min(lanes[lout].speed_limit),
                             successors: vec![lout],
@@ -681,7 +730,11 @@ impl Network {
         }
         // Closed lanes take no traffic: their connectors are dropped, unless a lane would be
         // left without any way on, in which case the closure is lifted.
-        let closed: Vec<LaneId> = lanes.iter().filter(|l| l.closed_until > 0.0).map(|l| l.id).collect();
+        let closed: Vec<LaneId> = lanes
+            .iter()
+            .filter(|l| l.closed_until > 0.0)
+            .map(|l| l.id)
+            .collect();
         for c in closed {
             let feeders: Vec<LaneId> = lanes
                 .iter()
@@ -689,22 +742,30 @@ impl Network {
                 .filter_map(|l| l.predecessor)
                 .collect();
             let strands = feeders.iter().any(|f| {
-                lanes[*f]
-                    .successors
-                    .iter()
-                    .all(|s| lanes[*s].successors.first().is_some_and(|o| lanes[*o].closed_until > 0.0))
+                lanes[*f].successors.iter().all(|s| {
+                    lanes[*s]
+                        .successors
+                        .first()
+                        .is_some_and(|o| lanes[*o].closed_until > 0.0)
+                })
             });
             if strands {
                 lanes[c].closed_until = 0.0;
                 statics.retain(|o| o.lane != c);
             }
         }
+        #[allow(clippy::needless_range_loop)]
         for j in 0..n_j {
             let keep: Vec<LaneId> = junctions[j]
                 .connectors
                 .iter()
                 .copied()
-                .filter(|c| lanes[*c].successors.first().is_some_and(|o| lanes[*o].closed_until == 0.0))
+                .filter(|c| {
+                    lanes[*c]
+                        .successors
+                        .first()
+                        .is_some_and(|o| lanes[*o].closed_until == 0.0)
+                })
                 .collect();
             for l in lanes.iter_mut() {
                 if l.end_junction == Some(j) {
@@ -723,9 +784,11 @@ impl Network {
                     if la.predecessor == lb.predecessor {
                         continue;
                     }
-                    let close = la.path.points().iter().any(|p| {
-                        lb.path.points().iter().any(|q| p.dist(*q) < 2.6)
-                    });
+                    let close = la
+                        .path
+                        .points()
+                        .iter()
+                        .any(|p| lb.path.points().iter().any(|q| p.dist(*q) < 2.6));
                     conflicts[a][b] = close;
                     conflicts[b][a] = close;
                 }
@@ -741,13 +804,24 @@ impl Network {
                 hi = P2::new(hi.x.max(p.x), hi.y.max(p.y));
             }
         }
-        Network { lanes, roads, junctions, statics, parking, bounds: [lo, hi] }
+        Network {
+            lanes,
+            roads,
+            junctions,
+            statics,
+            parking,
+            bounds: [lo, hi],
+        }
     }
 
     /// The road and direction of a road lane.
     pub fn road_of(&self, lane: LaneId) -> Option<(usize, bool, usize)> {
         match self.lanes[lane].kind {
-            LaneKind::Road { road, forward, index } => Some((road, forward, index)),
+            LaneKind::Road {
+                road,
+                forward,
+                index,
+            } => Some((road, forward, index)),
             LaneKind::Connector { .. } => None,
         }
     }
@@ -815,10 +889,18 @@ mod tests {
 
     #[test]
     fn light_plan_has_one_green_arm() {
-        let plan = LightPlan { order: vec![0, 1, 2, 3], green: 8.0, yellow: 3.0, all_red: 2.0, offset: 0.0 };
+        let plan = LightPlan {
+            order: vec![0, 1, 2, 3],
+            green: 8.0,
+            yellow: 3.0,
+            all_red: 2.0,
+            offset: 0.0,
+        };
         for k in 0..520 {
             let t = k as f64 * 0.1;
-            let green = (0..4).filter(|a| plan.state(*a, t) != LightState::Red).count();
+            let green = (0..4)
+                .filter(|a| plan.state(*a, t) != LightState::Red)
+                .count();
             assert!(green <= 1);
         }
         assert_eq!(plan.state(0, 1.0), LightState::Green);

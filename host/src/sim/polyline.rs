@@ -191,6 +191,9 @@ mod tests {
         assert!((p.curvature_at(mid) - 1.0 / r).abs() < 2e-3);
         let q = p.point_at(mid) * 1.1; // outside the circle: to the right of a CCW path
         let (s, lat) = p.project(q, 0.0, p.length());
-        assert!((s - mid).abs() < 0.1 && (lat + 2.0).abs() < 0.05, "{s} {lat}");
+        assert!(
+            (s - mid).abs() < 0.1 && (lat + 2.0).abs() < 0.05,
+            "{s} {lat}"
+        );
     }
 }

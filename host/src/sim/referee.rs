@@ -57,7 +57,10 @@ impl Referee {
             prev_front: world.ego_front_s(),
             min_speed_in_zone: vec![f64::INFINITY; world.route.junctions.len()],
             touched: BTreeSet::new(),
-            out: RouteOutcome { route_length: world.route.length(), ..RouteOutcome::default() },
+            out: RouteOutcome {
+                route_length: world.route.length(),
+                ..RouteOutcome::default()
+            },
             progress: 0.0,
         }
     }
@@ -105,7 +108,11 @@ impl Referee {
         }
         self.prev_front = front;
         self.progress = self.progress.max(world.ego_s);
-        let dev = world.route.path.point_at(world.ego_s).dist(world.ego.rear.pos);
+        let dev = world
+            .route
+            .path
+            .point_at(world.ego_s)
+            .dist(world.ego.rear.pos);
         self.out.max_route_deviation = self.out.max_route_deviation.max(dev);
     }
 
@@ -118,7 +125,11 @@ impl Referee {
     pub fn outcome(&self, world: &World) -> RouteOutcome {
         let mut out = self.out.clone();
         let reached = (self.progress + EGO_REAR_TO_CENTER + 6.0).min(out.route_length);
-        out.completion = if self.finished(world) { 1.0 } else { reached / out.route_length };
+        out.completion = if self.finished(world) {
+            1.0
+        } else {
+            reached / out.route_length
+        };
         out.seconds = world.t;
         out.timed_out = !self.finished(world);
         out

@@ -14,7 +14,9 @@ pub const ROUTE_STEP: f64 = 0.25;
 pub const COMMAND_DISTANCE: f64 = 40.0;
 
 /// The navigation command (the route's next manoeuvre).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Command {
     /// Turn left at the next junction.
@@ -29,7 +31,12 @@ pub enum Command {
 
 impl Command {
     /// All commands.
-    pub const ALL: [Command; 4] = [Command::Left, Command::Right, Command::Straight, Command::Follow];
+    pub const ALL: [Command; 4] = [
+        Command::Left,
+        Command::Right,
+        Command::Straight,
+        Command::Follow,
+    ];
     /// Lower-case name.
     pub fn name(self) -> &'static str {
         match self {
@@ -134,7 +141,10 @@ impl Route {
             let weights: Vec<f64> = options
                 .iter()
                 .map(|c| match net.lanes[*c].kind {
-                    LaneKind::Connector { turn: Turn::Straight, .. } => 1.0,
+                    LaneKind::Connector {
+                        turn: Turn::Straight,
+                        ..
+                    } => 1.0,
                     _ => 1.3,
                 })
                 .collect();
@@ -153,7 +163,9 @@ impl Route {
             current = net.lanes[chosen].successors[0];
             roads_lanes.push(current);
         }
-        let end_s = (net.lanes[current].path.length() * 0.6).max(30.0).min(net.lanes[current].path.length() - 5.0);
+        let end_s = (net.lanes[current].path.length() * 0.6)
+            .max(30.0)
+            .min(net.lanes[current].path.length() - 5.0);
         Some(Route::build(net, &roads_lanes, &connectors, start_s, end_s))
     }
 
@@ -161,7 +173,13 @@ impl Route {
     /// (the predecessor of `connectors[k]`), except the last one which is the final lane;
     /// the route starts in `road_lanes[0]`'s road on the lane it needs for the first
     /// manoeuvre, changing lanes where the next manoeuvre needs another lane.
-    fn build(net: &Network, road_lanes: &[LaneId], connectors: &[LaneId], start_s: f64, end_s: f64) -> Route {
+    fn build(
+        net: &Network,
+        road_lanes: &[LaneId],
+        connectors: &[LaneId],
+        start_s: f64,
+        end_s: f64,
+    ) -> Route {
         let mut raw: Vec<(P2, RoutePoint)> = Vec::new();
         let mut junctions = Vec::new();
         let mut lanes_order = Vec::new();
@@ -169,10 +187,18 @@ impl Route {
         let mut entry_lane = road_lanes[0];
         for k in 0..road_lanes.len() {
             let last = k + 1 == road_lanes.len();
-            let exit_lane = if last { road_lanes[k] } else { net.lanes[connectors[k]].predecessor.unwrap_or(entry_lane) };
+            let exit_lane = if last {
+                road_lanes[k]
+            } else {
+                net.lanes[connectors[k]].predecessor.unwrap_or(entry_lane)
+            };
             let entry = if k == 0 { exit_lane } else { entry_lane };
             let len = net.lanes[entry].path.length();
-            let s_begin = if k == 0 { start_s.max(net.lanes[entry].closed_until + 5.0) } else { 0.0 };
+            let s_begin = if k == 0 {
+                start_s.max(net.lanes[entry].closed_until + 5.0)
+            } else {
+                0.0
+            };
             let s_end = if last { end_s } else { len };
             let command_here = if last {
                 Command::Follow
@@ -194,7 +220,10 @@ impl Route {
                 let mut lane = entry;
                 let mut s = s_begin + 6.0;
                 let room = (s_end - 12.0 - s).max(0.0);
-                let change_len = (limit * 2.6).clamp(22.0, 40.0).min(room / n_changes as f64).max(12.0);
+                let change_len = (limit * 2.6)
+                    .clamp(22.0, 40.0)
+                    .min(room / n_changes as f64)
+                    .max(12.0);
                 for _ in 0..n_changes {
                     let next = net.neighbour(lane, step).unwrap_or(lane);
                     s = s.max(net.lanes[next].closed_until + 4.0);
@@ -213,7 +242,10 @@ impl Route {
                         if s < c0 + cl {
                             let u = (s - c0) / cl;
                             let w = u * u * (3.0 - 2.0 * u);
-                            pos = net.lanes[*a].path.point_at(s).lerp(net.lanes[*b].path.point_at(s), w);
+                            pos = net.lanes[*a]
+                                .path
+                                .point_at(s)
+                                .lerp(net.lanes[*b].path.point_at(s), w);
                             lane_change = true;
                         } else {
                             pos = net.lanes[*b].path.point_at(s);
@@ -221,10 +253,20 @@ impl Route {
                         lane_here = *b;
                     }
                 }
-                let command = if !last && s_end - s <= COMMAND_DISTANCE { command_here } else { Command::Follow };
+                let command = if !last && s_end - s <= COMMAND_DISTANCE {
+                    command_here
+                } else {
+                    Command::Follow
+                };
                 raw.push((
                     pos,
-                    RoutePoint { lane: lane_here, speed_limit: net.lanes[lane_here].speed_limit, junction: None, lane_change, command },
+                    RoutePoint {
+                        lane: lane_here,
+                        speed_limit: net.lanes[lane_here].speed_limit,
+                        junction: None,
+                        lane_change,
+                        command,
+                    },
                 ));
                 s += ROUTE_STEP;
             }
@@ -253,7 +295,14 @@ impl Route {
                     ));
                     cs += ROUTE_STEP;
                 }
-                junctions.push(RouteJunction { junction: j, connector: c, from_lane: exit_lane, stop_s: 0.0, exit_s: 0.0, turn });
+                junctions.push(RouteJunction {
+                    junction: j,
+                    connector: c,
+                    from_lane: exit_lane,
+                    stop_s: 0.0,
+                    exit_s: 0.0,
+                    turn,
+                });
                 lanes_order.push(c);
                 entry_lane = net.lanes[c].successors[0];
             }
@@ -279,7 +328,12 @@ impl Route {
                 rj.exit_s = arc[(l + 1).min(arc.len() - 1)];
             }
         }
-        Route { path, points: attrs, junctions, lanes: lanes_order }
+        Route {
+            path,
+            points: attrs,
+            junctions,
+            lanes: lanes_order,
+        }
     }
 
     /// Index of the sample at or before arc length `s`.

@@ -46,11 +46,19 @@ mod tests {
     fn spaces_never_overlap() {
         for seed in [0u64, 1, 42, u64::MAX] {
             for i in 0..100 {
-                for space in [SeedSpace::Train, SeedSpace::Val, SeedSpace::Ped, SeedSpace::Eval] {
+                for space in [
+                    SeedSpace::Train,
+                    SeedSpace::Val,
+                    SeedSpace::Ped,
+                    SeedSpace::Eval,
+                ] {
                     assert_eq!(space_of(scene_seed(space, seed, i)), space);
                 }
             }
         }
-        assert_ne!(scene_seed(SeedSpace::Train, 1, 0), scene_seed(SeedSpace::Train, 1, 1));
+        assert_ne!(
+            scene_seed(SeedSpace::Train, 1, 0),
+            scene_seed(SeedSpace::Train, 1, 1)
+        );
     }
 }

@@ -41,7 +41,14 @@ pub struct Npc {
 
 impl Npc {
     /// A vehicle of `class` on `lane` at `s` moving at `speed`.
-    pub fn new(id: u32, class: ActorClass, rng: &mut Pcg64, lane: LaneId, s: f64, speed: f64) -> Npc {
+    pub fn new(
+        id: u32,
+        class: ActorClass,
+        rng: &mut Pcg64,
+        lane: LaneId,
+        s: f64,
+        speed: f64,
+    ) -> Npc {
         let (l, w, wb) = class.dimensions();
         let jitter = rng.random_range(0.95..1.05);
         let idm = IdmParams {
@@ -103,7 +110,15 @@ impl Npc {
                 let allowed: Vec<LaneId> = succ
                     .iter()
                     .copied()
-                    .filter(|c| !matches!(net.lanes[*c].kind, super::network::LaneKind::Connector { turn: super::network::Turn::Left, .. }))
+                    .filter(|c| {
+                        !matches!(
+                            net.lanes[*c].kind,
+                            super::network::LaneKind::Connector {
+                                turn: super::network::Turn::Left,
+                                ..
+                            }
+                        )
+                    })
                     .collect();
                 if allowed.is_empty() {
                     succ[rng.random_range(0..succ.len())]
@@ -120,7 +135,10 @@ impl Npc {
     /// Places the box on its lane.
     pub fn update_pose(&mut self, net: &Network) {
         let path = &net.lanes[self.lane].path;
-        self.state.pose = Pose { pos: path.point_at(self.s), yaw: path.yaw_at(self.s) };
+        self.state.pose = Pose {
+            pos: path.point_at(self.s),
+            yaw: path.yaw_at(self.s),
+        };
     }
 
     /// The steering that keeps a vehicle on its lane's curvature (held by forecasts).
@@ -151,13 +169,17 @@ impl JunctionTraffic {
 
     /// Whether actor `me`, waiting since `arrival`, is first among waiting actors whose
     /// movements conflict with its own (earlier arrival first, then lower id).
-    pub fn first_in_line(&self, net: &Network, junction: usize, connector: LaneId, me: u32, arrival: f64) -> bool {
+    pub fn first_in_line(
+        &self,
+        net: &Network,
+        junction: usize,
+        connector: LaneId,
+        me: u32,
+        arrival: f64,
+    ) -> bool {
         let j = &net.junctions[junction];
         self.waiting.iter().all(|(jj, c, id, t)| {
-            *jj != junction
-                || *id == me
-                || !j.conflict(*c, connector)
-                || (*t, *id) > (arrival, me)
+            *jj != junction || *id == me || !j.conflict(*c, connector) || (*t, *id) > (arrival, me)
         })
     }
 }
@@ -176,7 +198,12 @@ pub fn point_box_distance(p: P2, b: &ActorState) -> f64 {
 /// The nearest obstacle in a corridor along `samples` (points 1 m apart starting at the
 /// vehicle's centre): `(gap, speed along the corridor)` for the first sample whose
 /// distance to `other` is below `half_width`.
-pub fn corridor_hit(samples: &[(P2, P2)], other: &ActorState, half_width: f64, own_half_length: f64) -> Option<(f64, f64)> {
+pub fn corridor_hit(
+    samples: &[(P2, P2)],
+    other: &ActorState,
+    half_width: f64,
+    own_half_length: f64,
+) -> Option<(f64, f64)> {
     for (k, (p, dir)) in samples.iter().enumerate() {
         if point_box_distance(*p, other) < half_width {
             let along = other.velocity().dot(*dir);
@@ -211,15 +238,27 @@ fn corridor(net: &Network, path_lanes: &[(LaneId, f64)], look: f64) -> Vec<(P2, 
 /// Like [`corridor_hit`], but sweeping the vehicle's own box (`length` x `width` plus a
 /// margin) along the samples with the path's heading and testing it against `other` with
 /// the core's oriented-box test: it sees the overhang of a long vehicle in a tight turn.
-pub fn swept_hit(samples: &[(P2, P2)], length: f64, width: f64, other: &ActorState) -> Option<(f64, f64)> {
+pub fn swept_hit(
+    samples: &[(P2, P2)],
+    length: f64,
+    width: f64,
+    other: &ActorState,
+) -> Option<(f64, f64)> {
     let origin = other.pose.pos;
     let ob = other.footprint().to_core(origin)?;
-    let reach = 0.5 * (length * length + width * width).sqrt() + 0.5 * (other.length * other.length + other.width * other.width).sqrt() + 0.6;
+    let reach = 0.5 * (length * length + width * width).sqrt()
+        + 0.5 * (other.length * other.length + other.width * other.width).sqrt()
+        + 0.6;
     for (k, (p, dir)) in samples.iter().enumerate() {
         if p.dist(origin) > reach {
             continue;
         }
-        let b = super::geometry::WorldBox { center: *p, yaw: dir.angle(), length: length + 0.6, width: width + 0.6 };
+        let b = super::geometry::WorldBox {
+            center: *p,
+            yaw: dir.angle(),
+            length: length + 0.6,
+            width: width + 0.6,
+        };
         if b.to_core(origin).is_some_and(|mb| mb.intersects(&ob)) {
             let along = other.velocity().dot(*dir).max(0.0);
             return Some(((k as f64 - 0.3).max(0.0), along));
@@ -298,7 +337,10 @@ pub fn npc_accel(ctx: &TrafficContext, i: usize) -> (f64, bool) {
             if d > 60.0 {
                 break;
             }
-            let vc = ctx.curve_caps[*l].get((s / 2.0) as usize).copied().unwrap_or(f64::INFINITY);
+            let vc = ctx.curve_caps[*l]
+                .get((s / 2.0) as usize)
+                .copied()
+                .unwrap_or(f64::INFINITY);
             let vl = me.desired_speed(ln.speed_limit).min(vc);
             v0 = v0.min((vl * vl + 2.0 * 2.0 * d.max(0.0)).sqrt());
             s += 2.0;
@@ -336,7 +378,11 @@ pub fn npc_accel(ctx: &TrafficContext, i: usize) -> (f64, bool) {
     let near = |o: &ActorState| o.pose.pos.dist(me.state.pose.pos) < look + 10.0;
     let on_connector = lane.is_connector();
     let needs_corridor = near(ctx.ego) || ctx.walkers.iter().any(near) || on_connector;
-    let samples = if needs_corridor { corridor(net, &path_lanes, look) } else { Vec::new() };
+    let samples = if needs_corridor {
+        corridor(net, &path_lanes, look)
+    } else {
+        Vec::new()
+    };
     if near(ctx.ego) {
         // The gap is measured between box positions: one sample = 1 m of travel.
         if let Some((gap, vl)) = swept_hit(&samples, me.state.length, me.state.width, ctx.ego) {
@@ -370,7 +416,12 @@ pub fn npc_accel(ctx: &TrafficContext, i: usize) -> (f64, bool) {
                         continue;
                     }
                     for &j in ctx.by_lane.get(*c).map(|v| v.as_slice()).unwrap_or(&[]) {
-                        if let Some((gap, vl)) = swept_hit(&samples, me.state.length, me.state.width, &ctx.npcs[j].state) {
+                        if let Some((gap, vl)) = swept_hit(
+                            &samples,
+                            me.state.length,
+                            me.state.width,
+                            &ctx.npcs[j].state,
+                        ) {
                             follow(gap, vl, &mut accel);
                         }
                     }
@@ -388,31 +439,39 @@ pub fn npc_accel(ctx: &TrafficContext, i: usize) -> (f64, bool) {
                 let signal_ok = match &j.control {
                     Control::Lights(_) => match net.light_for(me.lane, ctx.t) {
                         Some(LightState::Green) => true,
-                        Some(LightState::Yellow) => me.committed || d_line < v * v / (2.0 * NPC_COMFORT_DECEL) && d_line < v * 2.0,
+                        Some(LightState::Yellow) => {
+                            me.committed
+                                || d_line < v * v / (2.0 * NPC_COMFORT_DECEL) && d_line < v * 2.0
+                        }
                         _ => me.committed,
                     },
                     Control::Stop => me.stopped_at.is_some_and(|t0| {
-                        ctx.t - t0 >= 1.0 && ctx.junctions.first_in_line(net, jid, next, me.state.id, t0)
+                        ctx.t - t0 >= 1.0
+                            && ctx.junctions.first_in_line(net, jid, next, me.state.id, t0)
                     }),
                 };
                 let clear = ctx.junctions.clear_for(net, jid, next, me.state.id);
                 // Room on the exit lane for the whole vehicle.
                 let out = net.lanes[next].successors.first().copied();
                 let room = out.is_none_or(|o| {
-                    let first = ctx.by_lane.get(o).and_then(|l| l.first()).map(|&k| ctx.npcs[k].s - 0.5 * ctx.npcs[k].state.length);
-                    first.is_none_or(|s| s > me.state.length + 3.0)
-                        && {
-                            let op = &net.lanes[o].path;
-                            let probe: Vec<(P2, P2)> = (0..=((me.state.length + 3.0) as usize))
-                                .map(|k| (op.point_at(k as f64), P2::from_angle(op.yaw_at(k as f64))))
-                                .collect();
-                            corridor_hit(&probe, ctx.ego, hw, 0.0).is_none()
-                        }
+                    let first = ctx
+                        .by_lane
+                        .get(o)
+                        .and_then(|l| l.first())
+                        .map(|&k| ctx.npcs[k].s - 0.5 * ctx.npcs[k].state.length);
+                    first.is_none_or(|s| s > me.state.length + 3.0) && {
+                        let op = &net.lanes[o].path;
+                        let probe: Vec<(P2, P2)> = (0..=((me.state.length + 3.0) as usize))
+                            .map(|k| (op.point_at(k as f64), P2::from_angle(op.yaw_at(k as f64))))
+                            .collect();
+                        corridor_hit(&probe, ctx.ego, hw, 0.0).is_none()
+                    }
                 });
                 may_enter = me.committed || (signal_ok && clear && room);
                 // Latch the decision once inside the comfortable stopping distance, so that a
                 // light turning yellow does not make the vehicle brake hard on the line.
-                may_enter = may_enter && d_line < (v * v / (2.0 * NPC_COMFORT_DECEL)).max(2.0) || me.committed;
+                may_enter = may_enter && d_line < (v * v / (2.0 * NPC_COMFORT_DECEL)).max(2.0)
+                    || me.committed;
                 if !may_enter && signal_ok && clear && room {
                     // Allowed but not yet close: keep driving, decide again next tick.
                     return (accel.clamp(-NPC_MAX_BRAKE, me.idm.accel), false);

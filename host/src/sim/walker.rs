@@ -37,14 +37,24 @@ pub struct Walker {
 
 impl Walker {
     /// A pedestrian waiting at `from` to walk to `to`.
-    pub fn new(id: u32, from: P2, to: P2, walk_speed: f64, trigger_s: f64, on_crosswalk: bool) -> Walker {
+    pub fn new(
+        id: u32,
+        from: P2,
+        to: P2,
+        walk_speed: f64,
+        trigger_s: f64,
+        on_crosswalk: bool,
+    ) -> Walker {
         let (l, w, _) = ActorClass::Pedestrian.dimensions();
         Walker {
             state: ActorState {
                 id,
                 class: ActorClass::Pedestrian,
                 paint: 0,
-                pose: Pose { pos: from, yaw: (to - from).angle() },
+                pose: Pose {
+                    pos: from,
+                    yaw: (to - from).angle(),
+                },
                 length: l,
                 width: w,
                 wheelbase: 0.0,
@@ -67,6 +77,7 @@ impl Walker {
                 if ego_progress >= trigger_s {
                     self.phase = WalkerPhase::Crossing;
                     self.state.speed = self.walk_speed;
+                    self.state.pose.yaw = (self.to - self.from).angle();
                 }
             }
             WalkerPhase::Crossing => {

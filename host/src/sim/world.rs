@@ -71,14 +71,21 @@ impl World {
     /// A world on `net` with the ego standing at the start of `route`.
     pub fn new(net: Network, route: Route, seed: u64, params: WorldParams) -> World {
         let mut rng = Pcg64::seed_from_u64(seed ^ 0x7772_6c64);
-        let start = Pose { pos: route.path.point_at(0.0), yaw: route.path.yaw_at(0.0) };
+        let start = Pose {
+            pos: route.path.point_at(0.0),
+            yaw: route.path.yaw_at(0.0),
+        };
         let ego = Ego::new(start);
         let mut next_id = 1;
         let parked = net
             .parking
             .iter()
             .map(|p| {
-                let class = if rng.random_bool(0.8) { ActorClass::Car } else { ActorClass::Van };
+                let class = if rng.random_bool(0.8) {
+                    ActorClass::Car
+                } else {
+                    ActorClass::Van
+                };
                 let (l, w, wb) = class.dimensions();
                 let id = next_id;
                 next_id += 1;
@@ -91,7 +98,10 @@ impl World {
                     width: w,
                     wheelbase: wb,
                     speed: 0.0,
-                    controls: Controls { brake: 1.0, ..Controls::default() },
+                    controls: Controls {
+                        brake: 1.0,
+                        ..Controls::default()
+                    },
                     parked: true,
                 }
             })
@@ -106,7 +116,10 @@ impl World {
                     StaticKind::ConstructionWarning => ActorClass::ConstructionWarning,
                 },
                 paint: 0,
-                pose: Pose { pos: o.footprint.center, yaw: o.footprint.yaw },
+                pose: Pose {
+                    pos: o.footprint.center,
+                    yaw: o.footprint.yaw,
+                },
                 length: o.footprint.length,
                 width: o.footprint.width,
                 wheelbase: 0.0,
@@ -174,7 +187,9 @@ impl World {
         let mut npc = Npc::new(id, class, &mut self.rng, lane_id, s, 0.0);
         // Start at a speed from which the next stop line can be reached comfortably.
         let to_line = (lane.path.length() - s - 10.0).max(0.0);
-        let v = npc.desired_speed(lane.speed_limit).min((2.0 * 2.0 * to_line).sqrt());
+        let v = npc
+            .desired_speed(lane.speed_limit)
+            .min((2.0 * 2.0 * to_line).sqrt());
         npc.state.speed = v;
         npc.extend_plan(&self.net, &mut self.rng);
         npc.update_pose(&self.net);
@@ -201,7 +216,8 @@ impl World {
         let mut jt = JunctionTraffic::default();
         for n in &self.npcs {
             if let LaneKind::Connector { junction, .. } = self.net.lanes[n.lane].kind {
-                jt.occupied.push((junction, n.lane, n.state.id, n.entered_at));
+                jt.occupied
+                    .push((junction, n.lane, n.state.id, n.entered_at));
             } else if let (Some(t0), Some(next)) = (n.stopped_at, n.plan.first()) {
                 if let Some(j) = self.net.lanes[n.lane].end_junction {
                     jt.waiting.push((j, *next, n.state.id, t0));
@@ -280,7 +296,11 @@ impl World {
             let steer = n.lane_steer(&self.net);
             n.state.controls = Controls {
                 steer,
-                throttle: if a > 0.0 { (a / n.idm.accel).min(1.0) } else { 0.0 },
+                throttle: if a > 0.0 {
+                    (a / n.idm.accel).min(1.0)
+                } else {
+                    0.0
+                },
                 brake: if a < -0.5 { (-a / 8.0).min(1.0) } else { 0.0 },
                 accel: a,
             };
@@ -302,21 +322,37 @@ impl World {
             w.step(DT, progress);
         }
         // The ego.
-        self.ego.step(ego_controls.steer, ego_controls.throttle, ego_controls.brake, DT);
+        self.ego.step(
+            ego_controls.steer,
+            ego_controls.throttle,
+            ego_controls.brake,
+            DT,
+        );
         let window = (self.ego_s - 2.0, self.ego_s + 6.0);
-        self.ego_s = self.route.path.project(self.ego.rear.pos, window.0.max(0.0), window.1).0;
+        self.ego_s = self
+            .route
+            .path
+            .project(self.ego.rear.pos, window.0.max(0.0), window.1)
+            .0;
         self.t += DT;
         self.tick += 1;
         // Ego arrival at a stop line.
         let front = self.ego_front_s();
-        let k = self.route.junctions.iter().position(|rj| rj.exit_s > self.ego_s);
+        let k = self
+            .route
+            .junctions
+            .iter()
+            .position(|rj| rj.exit_s > self.ego_s);
         if let Some(k) = k {
             let rj = self.route.junctions[k];
             let stop = matches!(self.net.junctions[rj.junction].control, Control::Stop);
-            if stop && self.ego.speed < 0.1 && front < rj.stop_s && rj.stop_s - front < 3.0 {
-                if self.ego_stop_arrival.is_none_or(|(kk, _)| kk != k) {
-                    self.ego_stop_arrival = Some((k, self.t));
-                }
+            if stop
+                && self.ego.speed < 0.1
+                && front < rj.stop_s
+                && rj.stop_s - front < 3.0
+                && self.ego_stop_arrival.is_none_or(|(kk, _)| kk != k)
+            {
+                self.ego_stop_arrival = Some((k, self.t));
             }
         }
         // Inflow at the map edge.
@@ -327,7 +363,9 @@ impl World {
         let p = self.params.inflow * DT;
         for lane_id in 0..self.net.lanes.len() {
             let lane = &self.net.lanes[lane_id];
-            let LaneKind::Road { road, forward, .. } = lane.kind else { continue };
+            let LaneKind::Road { road, forward, .. } = lane.kind else {
+                continue;
+            };
             let r = &self.net.roads[road];
             // Stub lanes pointing into the town start at the edge (backward direction).
             if !r.stub || forward {
@@ -337,7 +375,10 @@ impl World {
                 continue;
             }
             let start = lane.path.point_at(5.0);
-            let free = self.npcs.iter().all(|n| n.state.pose.pos.dist(start) > 18.0);
+            let free = self
+                .npcs
+                .iter()
+                .all(|n| n.state.pose.pos.dist(start) > 18.0);
             if free {
                 let class = pick_class(&mut self.rng);
                 let rightmost = self.net.neighbour(lane_id, 1).is_none();
@@ -349,10 +390,18 @@ impl World {
     }
 
     /// Adds a pedestrian.
-    pub fn add_walker(&mut self, from: P2, to: P2, speed: f64, trigger_s: f64, on_crosswalk: bool) -> u32 {
+    pub fn add_walker(
+        &mut self,
+        from: P2,
+        to: P2,
+        speed: f64,
+        trigger_s: f64,
+        on_crosswalk: bool,
+    ) -> u32 {
         let id = self.next_id;
         self.next_id += 1;
-        self.walkers.push(Walker::new(id, from, to, speed, trigger_s, on_crosswalk));
+        self.walkers
+            .push(Walker::new(id, from, to, speed, trigger_s, on_crosswalk));
         id
     }
 }

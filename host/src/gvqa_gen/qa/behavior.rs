@@ -9,5 +9,12 @@ use crate::gvqa_gen::view::FrameView;
 pub const BEHAVIOR_QUESTION: &str = "Predict the behavior of the ego vehicle.";
 
 pub(super) fn add(v: &FrameView, out: &mut Vec<Node>) {
-    out.push(node(Stage::Behavior, 7, 0, BEHAVIOR_QUESTION, v.behavior.sentence().as_str(), vec![]));
+    out.push(node(
+        Stage::Behavior,
+        7,
+        0,
+        BEHAVIOR_QUESTION,
+        v.behavior.sentence().as_str(),
+        vec![],
+    ));
 }

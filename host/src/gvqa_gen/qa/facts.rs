@@ -48,7 +48,12 @@ fn ego_path_boxes(v: &FrameView) -> Vec<WorldBox> {
     for k in 0..=6 {
         let f = &v.ep.frames[v.index + 2 * k];
         let c = f.ego.center();
-        out.push(WorldBox { center: c, yaw: f.ego.rear.yaw, length: EGO_LENGTH + 0.6, width: EGO_WIDTH + 0.4 });
+        out.push(WorldBox {
+            center: c,
+            yaw: f.ego.rear.yaw,
+            length: EGO_LENGTH + 0.6,
+            width: EGO_WIDTH + 0.4,
+        });
     }
     // Fill between the samples so that fast motion leaves no gaps.
     let mut dense = Vec::with_capacity(out.len() * 4);
@@ -73,7 +78,9 @@ impl ObjectFacts {
         let cause_id = d.reduced_by.map(|r| r.1);
         match &o.kind {
             ObjectKind::Actor(a) | ObjectKind::Construction(a) => {
-                let future: Vec<ActorState> = (0..=6).filter_map(|k| v.actor_at(a.id, k).copied()).collect();
+                let future: Vec<ActorState> = (0..=6)
+                    .filter_map(|k| v.actor_at(a.id, k).copied())
+                    .collect();
                 let path = ego_path_boxes(v);
                 let origin = v.frame.ego.center();
                 let in_path = future.iter().any(|b| {
@@ -96,7 +103,9 @@ impl ObjectFacts {
                 } else {
                     "Going ahead."
                 };
-                let crossing = wrap_angle(a.pose.yaw - v.frame.ego.rear.yaw).abs() > std::f64::consts::FRAC_PI_4 && a.speed > 0.3;
+                let crossing = wrap_angle(a.pose.yaw - v.frame.ego.rear.yaw).abs()
+                    > std::f64::consts::FRAC_PI_4
+                    && a.speed > 0.3;
                 ObjectFacts {
                     speed: a.speed,
                     moving_status,
@@ -139,7 +148,14 @@ fn relation(v: &FrameView, a: &ActorState) -> Relation {
     };
     match (net.lanes[lane].kind, v.lane) {
         (LaneKind::Connector { .. }, _) => Relation::InJunction,
-        (LaneKind::Road { road, forward, index }, Some(me)) if road == me.road => {
+        (
+            LaneKind::Road {
+                road,
+                forward,
+                index,
+            },
+            Some(me),
+        ) if road == me.road => {
             if forward == me.forward {
                 Relation::SameDirection(index as i64 - me.index as i64)
             } else {

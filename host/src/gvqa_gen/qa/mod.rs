@@ -28,8 +28,22 @@ pub fn nodes(v: &FrameView, objects: &[Object]) -> Vec<Node> {
     out
 }
 
-fn node(stage: Stage, chain: u8, layer: u8, q: impl Into<String>, a: impl Into<String>, tags: Vec<String>) -> Node {
-    Node { stage, chain, layer, q: q.into(), a: a.into(), tags }
+fn node(
+    stage: Stage,
+    chain: u8,
+    layer: u8,
+    q: impl Into<String>,
+    a: impl Into<String>,
+    tags: Vec<String>,
+) -> Node {
+    Node {
+        stage,
+        chain,
+        layer,
+        q: q.into(),
+        a: a.into(),
+        tags,
+    }
 }
 
 /// "1 lane" / "2 lanes".

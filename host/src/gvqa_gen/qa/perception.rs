@@ -22,13 +22,23 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
     } else {
         let parts: Vec<String> = objects
             .iter()
-            .map(|o| format!("{} {} of the ego vehicle", with_article(&o.description), position_words(o.pos)))
+            .map(|o| {
+                format!(
+                    "{} {} of the ego vehicle",
+                    with_article(&o.description),
+                    position_words(o.pos)
+                )
+            })
             .collect();
         let ids = match tags.len() {
             1 => format!("The ID of this object is {}.", tags[0]),
             _ => format!("The IDs of these objects are {}.", tags.join(", ")),
         };
-        format!("There {} {}. {ids}", if objects.len() == 1 { "is" } else { "are" }, parts.join(", "))
+        format!(
+            "There {} {}. {ids}",
+            if objects.len() == 1 { "is" } else { "are" },
+            parts.join(", ")
+        )
     };
     out.push(node(
         P,
@@ -44,18 +54,51 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         JunctionPlace::Before(_) => "The ego vehicle is right before a junction.",
         JunctionPlace::Away => "No, the ego vehicle is not at a junction.",
     };
-    out.push(node(P, 3, 0, "Is the ego vehicle at a junction?", junction, vec![]));
+    out.push(node(
+        P,
+        3,
+        0,
+        "Is the ego vehicle at a junction?",
+        junction,
+        vec![],
+    ));
     let in_junction = "It is not possible to tell since the ego vehicle is in a junction.";
     let (same, opp, lane) = match v.lane {
         Some(l) => (
-            format!("There {} {} in the same direction.", if l.same == 1 { "is" } else { "are" }, count(l.same, "lane", "lanes")),
-            format!("There {} {} in the opposite direction.", if l.opposite == 1 { "is" } else { "are" }, count(l.opposite, "lane", "lanes")),
+            format!(
+                "There {} {} in the same direction.",
+                if l.same == 1 { "is" } else { "are" },
+                count(l.same, "lane", "lanes")
+            ),
+            format!(
+                "There {} {} in the opposite direction.",
+                if l.opposite == 1 { "is" } else { "are" },
+                count(l.opposite, "lane", "lanes")
+            ),
             format!("The ego vehicle is on lane {}.", l.index),
         ),
-        None => (in_junction.to_string(), in_junction.to_string(), in_junction.to_string()),
+        None => (
+            in_junction.to_string(),
+            in_junction.to_string(),
+            in_junction.to_string(),
+        ),
     };
-    out.push(node(P, 3, 2, "How many lanes are there in the same direction as the ego car?", same, vec![]));
-    out.push(node(P, 3, 10, "How many lanes are there in the opposite direction to the ego car?", opp, vec![]));
+    out.push(node(
+        P,
+        3,
+        2,
+        "How many lanes are there in the same direction as the ego car?",
+        same,
+        vec![],
+    ));
+    out.push(node(
+        P,
+        3,
+        10,
+        "How many lanes are there in the opposite direction to the ego car?",
+        opp,
+        vec![],
+    ));
     out.push(node(
         P,
         3,
@@ -74,16 +117,28 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                 };
                 format!("The lane marking on the {side} side of the ego car is a {kind} lane.")
             }
-            None => "There are no lane markings since the ego vehicle is in a junction.".to_string(),
+            None => {
+                "There are no lane markings since the ego vehicle is in a junction.".to_string()
+            }
         };
-        out.push(node(P, 3, layer, format!("What lane marking is on the {side} side of the ego car?"), a, vec![]));
+        out.push(node(
+            P,
+            3,
+            layer,
+            format!("What lane marking is on the {side} side of the ego car?"),
+            a,
+            vec![],
+        ));
     }
     out.push(node(
         P,
         3,
         7,
         "What is the current speed limit?",
-        format!("The current speed limit is {} km/h.", (v.speed_limit * 3.6).round() as i64),
+        format!(
+            "The current speed limit is {} km/h.",
+            (v.speed_limit * 3.6).round() as i64
+        ),
         vec![],
     ));
     let obstacle = if v.obstacles.is_empty() {
@@ -91,15 +146,37 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
     } else {
         "Yes, there is a construction site closing a lane on the current road.".to_string()
     };
-    let obstacle_tags = objects.iter().filter(|o| matches!(o.kind, ObjectKind::Construction(_))).map(|o| o.tag.clone()).collect();
-    out.push(node(P, 3, 9, "Is there an obstacle on the current road?", obstacle, obstacle_tags));
-    let light_tags: Vec<String> = objects.iter().filter(|o| matches!(o.kind, ObjectKind::Light(_))).map(|o| o.tag.clone()).collect();
+    let obstacle_tags = objects
+        .iter()
+        .filter(|o| matches!(o.kind, ObjectKind::Construction(_)))
+        .map(|o| o.tag.clone())
+        .collect();
+    out.push(node(
+        P,
+        3,
+        9,
+        "Is there an obstacle on the current road?",
+        obstacle,
+        obstacle_tags,
+    ));
+    let light_tags: Vec<String> = objects
+        .iter()
+        .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
+        .map(|o| o.tag.clone())
+        .collect();
     let affected = if v.light.is_some() {
         "Yes, the ego vehicle is affected by a traffic light."
     } else {
         "No, the ego vehicle is not affected by a traffic light."
     };
-    out.push(node(P, 2, 0, "Is the ego vehicle affected by a traffic light?", affected, light_tags));
+    out.push(node(
+        P,
+        2,
+        0,
+        "Is the ego vehicle affected by a traffic light?",
+        affected,
+        light_tags,
+    ));
     let peds: Vec<String> = objects
         .iter()
         .filter(|o| matches!(o.kind, ObjectKind::Actor(a) if a.class == ActorClass::Pedestrian))
@@ -115,17 +192,37 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
     for (o, f) in objects.iter().zip(facts) {
         let tag = vec![o.tag.clone()];
         if let ObjectKind::Actor(actor) = &o.kind {
-            out.push(node(P, 4, 4, format!("What is the moving status of object {}?", o.tag), f.moving_status, tag.clone()));
-            out.push(node(P, 4, 5, format!("What is the visual description of {}?", o.tag), o.description.clone(), tag.clone()));
+            out.push(node(
+                P,
+                4,
+                4,
+                format!("What is the moving status of object {}?", o.tag),
+                f.moving_status,
+                tag.clone(),
+            ));
+            out.push(node(
+                P,
+                4,
+                5,
+                format!("What is the visual description of {}?", o.tag),
+                o.description.clone(),
+                tag.clone(),
+            ));
             let d = o.description.trim_end_matches('.').to_lowercase();
             let a = if actor.class == ActorClass::Pedestrian {
                 let on_road = v.ep.world.net.roads.iter().any(|r| {
                     let (s, lat) = r.center.project(actor.pose.pos, 0.0, r.center.length());
-                    s > 0.0 && s < r.center.length() && lat.abs() < r.lanes_per_dir as f64 * crate::sim::network::LANE_WIDTH
+                    s > 0.0
+                        && s < r.center.length()
+                        && lat.abs() < r.lanes_per_dir as f64 * crate::sim::network::LANE_WIDTH
                 });
                 format!(
                     "The pedestrian is {} {} of the ego vehicle.",
-                    if on_road { "on the road" } else { "on the sidewalk" },
+                    if on_road {
+                        "on the road"
+                    } else {
+                        "on the sidewalk"
+                    },
                     position_words(o.pos)
                 )
             } else {
@@ -141,9 +238,23 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                     _ => format!("The {d} is on another road {} of the ego vehicle.", position_words(o.pos)),
                 }
             };
-            out.push(node(P, 4, 0, format!("Where on the road is {} located?", o.phrase), a, tag));
+            out.push(node(
+                P,
+                4,
+                0,
+                format!("Where on the road is {} located?", o.phrase),
+                a,
+                tag,
+            ));
         } else {
-            out.push(node(P, 4, 5, format!("What is the visual description of {}?", o.tag), o.description.clone(), tag));
+            out.push(node(
+                P,
+                4,
+                5,
+                format!("What is the visual description of {}?", o.tag),
+                o.description.clone(),
+                tag,
+            ));
         }
     }
 }

@@ -15,9 +15,16 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
     let d = &v.frame.decision;
     let speed = v.frame.ego.speed;
     let stops = v.future_speeds[5] < 0.5;
-    let lead = objects.iter().zip(facts).find(|(_, f)| f.is_leading && matches!(f.relation, Relation::SameDirection(0)));
+    let lead = objects
+        .iter()
+        .zip(facts)
+        .find(|(_, f)| f.is_leading && matches!(f.relation, Relation::SameDirection(0)));
     if let Some((_, cleared, _)) = v.stop_sign {
-        let tags = objects.iter().filter(|o| matches!(o.kind, ObjectKind::StopSign(_))).map(|o| o.tag.clone()).collect();
+        let tags = objects
+            .iter()
+            .filter(|o| matches!(o.kind, ObjectKind::StopSign(_)))
+            .map(|o| o.tag.clone())
+            .collect();
         let a = if cleared {
             "The ego vehicle can accelerate and continue driving if the intersection is clear because it has already stopped at the stop sign."
         } else if lead.is_some() {
@@ -27,10 +34,21 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         } else {
             "The ego vehicle should stop at the stop sign and wait until it may go."
         };
-        out.push(node(P, 1, 1, "What should the ego vehicle do based on the stop sign?", a, tags));
+        out.push(node(
+            P,
+            1,
+            1,
+            "What should the ego vehicle do based on the stop sign?",
+            a,
+            tags,
+        ));
     }
     if let Some((state, _, _)) = v.light {
-        let tags = objects.iter().filter(|o| matches!(o.kind, ObjectKind::Light(_))).map(|o| o.tag.clone()).collect();
+        let tags = objects
+            .iter()
+            .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
+            .map(|o| o.tag.clone())
+            .collect();
         let a = match (state, d.light_hazard) {
             (LightState::Green, _) => match lead {
                 Some(_) => "The ego vehicle can continue driving but should pay attention to the vehicle in front.",
@@ -44,7 +62,14 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                 (false, false) => "The ego vehicle should remain stopped at the traffic light.",
             },
         };
-        out.push(node(P, 2, 2, "What should the ego vehicle do based on the traffic light?", a, tags));
+        out.push(node(
+            P,
+            2,
+            2,
+            "What should the ego vehicle do based on the traffic light?",
+            a,
+            tags,
+        ));
     }
     let a = match v.lane.and_then(|l| l.changing_to.map(|t| (t, l.index))) {
         Some((t, i)) => format!(
@@ -69,7 +94,11 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                 P,
                 4,
                 3,
-                format!("The ego vehicle {}. Is {} potentially crossing the path of the ego vehicle?", command_clause(v), o.phrase),
+                format!(
+                    "The ego vehicle {}. Is {} potentially crossing the path of the ego vehicle?",
+                    command_clause(v),
+                    o.phrase
+                ),
                 crossing,
                 tag.clone(),
             ));
@@ -87,7 +116,17 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             } else {
                 "No such action will lead to a collision."
             };
-            out.push(node(P, 4, 8, format!("What actions taken by the ego vehicle can lead to a collision with {}?", o.tag), collide, tag.clone()));
+            out.push(node(
+                P,
+                4,
+                8,
+                format!(
+                    "What actions taken by the ego vehicle can lead to a collision with {}?",
+                    o.tag
+                ),
+                collide,
+                tag.clone(),
+            ));
             let _ = a;
         }
         let action = match &o.kind {
@@ -106,39 +145,78 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         out.push(node(P, 0, 2, "What is the priority of the objects that the ego vehicle should consider?(in descending order)", format!("{}.", tags.join(", ")), tags));
     }
     // The braking question, after DriveLM-CARLA's (6,0).
-    let cause_obj = d.reduced_by.and_then(|(_, id, _)| objects.iter().find(|o| o.actor().is_some_and(|a| a.id == id && id != 0)));
-    let braking = v.frame.decision.controls.brake > 0.0 || (d.target_speed < speed - 0.05 && d.reduced_by.is_some_and(|r| r.2 < 40.0));
+    let cause_obj = d.reduced_by.and_then(|(_, id, _)| {
+        objects
+            .iter()
+            .find(|o| o.actor().is_some_and(|a| a.id == id && id != 0))
+    });
+    let braking = v.frame.decision.controls.brake > 0.0
+        || (d.target_speed < speed - 0.05 && d.reduced_by.is_some_and(|r| r.2 < 40.0));
     let brake = if !braking {
         "There is no reason for the ego vehicle to brake.".to_string()
     } else {
         match d.reduced_by.map(|r| r.0) {
-            Some(Cause::TrafficLight) => "The ego vehicle should stop because of the traffic light that is not green.".to_string(),
-            Some(Cause::StopSign) => "The ego vehicle should stop because of the stop sign.".to_string(),
+            Some(Cause::TrafficLight) => {
+                "The ego vehicle should stop because of the traffic light that is not green."
+                    .to_string()
+            }
+            Some(Cause::StopSign) => {
+                "The ego vehicle should stop because of the stop sign.".to_string()
+            }
             Some(Cause::Pedestrian) => {
                 let near = d.reduced_by.is_some_and(|r| r.2 < 10.0);
                 format!("The ego vehicle should {} because of the pedestrian that is crossing the road.", if near || stops { "stop" } else { "slow down" })
             }
             Some(Cause::LeadingVehicle) => match cause_obj {
-                Some(o) if o.actor().is_some_and(|a| a.speed < 0.5) => format!("The ego vehicle should stop because of {}.", o.phrase),
-                Some(o) => format!("The ego vehicle should adjust its speed to the speed of {}.", o.phrase),
-                None => "The ego vehicle should adjust its speed to the vehicle in front.".to_string(),
+                Some(o) if o.actor().is_some_and(|a| a.speed < 0.5) => {
+                    format!("The ego vehicle should stop because of {}.", o.phrase)
+                }
+                Some(o) => format!(
+                    "The ego vehicle should adjust its speed to the speed of {}.",
+                    o.phrase
+                ),
+                None => {
+                    "The ego vehicle should adjust its speed to the vehicle in front.".to_string()
+                }
             },
             Some(Cause::CrossingVehicle) | Some(Cause::RightOfWay) => match cause_obj {
-                Some(o) => format!("The ego vehicle should {} because of {}, which could cross its path.", if stops { "stop" } else { "brake" }, o.phrase),
-                None => "The ego vehicle should yield because of a vehicle that could cross its path.".to_string(),
+                Some(o) => format!(
+                    "The ego vehicle should {} because of {}, which could cross its path.",
+                    if stops { "stop" } else { "brake" },
+                    o.phrase
+                ),
+                None => {
+                    "The ego vehicle should yield because of a vehicle that could cross its path."
+                        .to_string()
+                }
             },
-            Some(Cause::StaticObject) => "The ego vehicle should slow down because of an obstacle on its path.".to_string(),
+            Some(Cause::StaticObject) => {
+                "The ego vehicle should slow down because of an obstacle on its path.".to_string()
+            }
             Some(Cause::RoadAhead) | None => {
-                if v.next_turn.is_some_and(|(_, dist)| dist < 40.0) && !matches!(v.command, crate::sim::route::Command::Straight | crate::sim::route::Command::Follow) {
+                if v.next_turn.is_some_and(|(_, dist)| dist < 40.0)
+                    && !matches!(
+                        v.command,
+                        crate::sim::route::Command::Straight | crate::sim::route::Command::Follow
+                    )
+                {
                     "The ego vehicle should slow down for the turn ahead.".to_string()
                 } else {
-                    "The ego vehicle should brake because it is too fast for the road ahead.".to_string()
+                    "The ego vehicle should brake because it is too fast for the road ahead."
+                        .to_string()
                 }
             }
         }
     };
     let brake_tags = cause_obj.map(|o| vec![o.tag.clone()]).unwrap_or_default();
-    out.push(node(P, 6, 0, "Does the ego vehicle need to brake? Why?", brake, brake_tags));
+    out.push(node(
+        P,
+        6,
+        0,
+        "Does the ego vehicle need to brake? Why?",
+        brake,
+        brake_tags,
+    ));
     // Safe and dangerous actions from the expert's actual future.
     let b = v.behavior;
     use drivelm_core::behavior::{SpeedBin, SteerBin};
@@ -186,7 +264,21 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             None => String::new(),
         }
     };
-    out.push(node(P, 6, 1, "In this scenario, what are safe actions to take for the ego vehicle?", cap(safe), vec![]));
-    out.push(node(P, 6, 2, "In this scenario, what are dangerous actions to take for the ego vehicle?", cap(danger), vec![]));
+    out.push(node(
+        P,
+        6,
+        1,
+        "In this scenario, what are safe actions to take for the ego vehicle?",
+        cap(safe),
+        vec![],
+    ));
+    out.push(node(
+        P,
+        6,
+        2,
+        "In this scenario, what are dangerous actions to take for the ego vehicle?",
+        cap(danger),
+        vec![],
+    ));
     let _ = ActorClass::Car;
 }

@@ -10,22 +10,50 @@ use crate::sim::route::Command;
 
 const P: Stage = Stage::Prediction;
 
-const ORDINALS: [&str; 6] = ["Firstly", "Secondly", "Thirdly", "Fourthly", "Fifthly", "Sixthly"];
+const ORDINALS: [&str; 6] = [
+    "Firstly", "Secondly", "Thirdly", "Fourthly", "Fifthly", "Sixthly",
+];
 
 pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out: &mut Vec<Node>) {
-    let sign_tags: Vec<String> = objects.iter().filter(|o| matches!(o.kind, ObjectKind::StopSign(_))).map(|o| o.tag.clone()).collect();
+    let sign_tags: Vec<String> = objects
+        .iter()
+        .filter(|o| matches!(o.kind, ObjectKind::StopSign(_)))
+        .map(|o| o.tag.clone())
+        .collect();
     let a = match v.stop_sign {
-        Some((_, false, _)) => "Yes, the ego vehicle is affected by a stop sign, which has not been cleared yet.",
-        Some((_, true, _)) => "Yes, the ego vehicle was affected by a stop sign, which has already been cleared.",
+        Some((_, false, _)) => {
+            "Yes, the ego vehicle is affected by a stop sign, which has not been cleared yet."
+        }
+        Some((_, true, _)) => {
+            "Yes, the ego vehicle was affected by a stop sign, which has already been cleared."
+        }
         None => "No, the ego vehicle is not affected by a stop sign.",
     };
-    out.push(node(P, 1, 0, "Is the ego vehicle affected by a stop sign?", a, sign_tags));
-    let light_tags: Vec<String> = objects.iter().filter(|o| matches!(o.kind, ObjectKind::Light(_))).map(|o| o.tag.clone()).collect();
+    out.push(node(
+        P,
+        1,
+        0,
+        "Is the ego vehicle affected by a stop sign?",
+        a,
+        sign_tags,
+    ));
+    let light_tags: Vec<String> = objects
+        .iter()
+        .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
+        .map(|o| o.tag.clone())
+        .collect();
     let a = match v.light {
         Some((s, _, _)) => format!("The traffic light is {}.", s.name()),
         None => "There is no traffic light affecting the ego vehicle.".to_string(),
     };
-    out.push(node(P, 2, 1, "What is the state of the traffic light?", a, light_tags));
+    out.push(node(
+        P,
+        2,
+        1,
+        "What is the state of the traffic light?",
+        a,
+        light_tags,
+    ));
     let (wants, watch) = match v.command {
         Command::Left => (
             "go left at the next intersection",
@@ -45,7 +73,14 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             None => ("follow the road", "The ego vehicle should pay particular attention to its own lane and to vehicles changing into it."),
         },
     };
-    out.push(node(P, 3, 1, format!("The ego vehicle wants to {wants}. Which lanes are important to watch out for?"), watch, vec![]));
+    out.push(node(
+        P,
+        3,
+        1,
+        format!("The ego vehicle wants to {wants}. Which lanes are important to watch out for?"),
+        watch,
+        vec![],
+    ));
     let a = match v.lane {
         None => "The ego vehicle can not change lanes since it is in a junction.".to_string(),
         Some(l) => {
@@ -59,7 +94,14 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             }
         }
     };
-    out.push(node(P, 3, 5, "In which direction is the ego car allowed to change lanes?", a, vec![]));
+    out.push(node(
+        P,
+        3,
+        5,
+        "In which direction is the ego car allowed to change lanes?",
+        a,
+        vec![],
+    ));
     // The attention order over all important objects (names every c-tag).
     if !objects.is_empty() {
         let parts: Vec<String> = objects
@@ -79,13 +121,21 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                     },
                 };
                 let action = if f.is_cause {
-                    if v.future_speeds[5] < 0.5 { "stop" } else { "slow down" }
+                    if v.future_speeds[5] < 0.5 {
+                        "stop"
+                    } else {
+                        "slow down"
+                    }
                 } else if f.in_path {
                     "keep a safe distance"
                 } else {
                     "keep going at the same speed"
                 };
-                format!("{} notice that {}. The object is {state}, so the ego vehicle should {action}.", ORDINALS[i.min(5)], o.tag)
+                format!(
+                    "{} notice that {}. The object is {state}, so the ego vehicle should {action}.",
+                    ORDINALS[i.min(5)],
+                    o.tag
+                )
             })
             .collect();
         out.push(node(
@@ -101,12 +151,26 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         let tag = vec![o.tag.clone()];
         let ObjectKind::Actor(a) = &o.kind else {
             let yes = if f.in_path { "Yes." } else { "No." };
-            out.push(node(P, 4, 6, format!("Would {} be in the moving direction of the ego vehicle?", o.tag), yes, tag));
+            out.push(node(
+                P,
+                4,
+                6,
+                format!(
+                    "Would {} be in the moving direction of the ego vehicle?",
+                    o.tag
+                ),
+                yes,
+                tag,
+            ));
             continue;
         };
         let d = o.description.trim_end_matches('.').to_lowercase();
         let going = if a.class == ActorClass::Pedestrian {
-            if f.speed > 0.2 { "The pedestrian is walking across the road.".to_string() } else { "The pedestrian is standing still.".to_string() }
+            if f.speed > 0.2 {
+                "The pedestrian is walking across the road.".to_string()
+            } else {
+                "The pedestrian is standing still.".to_string()
+            }
         } else {
             let s = a.controls.steer;
             let w = if s < -0.1 {
@@ -122,18 +186,46 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             };
             format!("The {d} is {w}.")
         };
-        out.push(node(P, 4, 1, format!("Where is {} going?", o.phrase), going, tag.clone()));
+        out.push(node(
+            P,
+            4,
+            1,
+            format!("Where is {} going?", o.phrase),
+            going,
+            tag.clone(),
+        ));
         let status = if f.speed < 0.2 {
             "not moving"
         } else if f.speed < 5.0 {
-            if a.class.is_vehicle() && !a.class.is_two_wheeler() { "driving slowly" } else { "moving slowly" }
+            if a.class.is_vehicle() && !a.class.is_two_wheeler() {
+                "driving slowly"
+            } else {
+                "moving slowly"
+            }
         } else if a.class.is_two_wheeler() {
             "moving"
         } else {
             "driving"
         };
-        out.push(node(P, 4, 2, format!("What is the moving status of {}?", o.phrase), format!("The {d} is {status}."), tag.clone()));
+        out.push(node(
+            P,
+            4,
+            2,
+            format!("What is the moving status of {}?", o.phrase),
+            format!("The {d} is {status}."),
+            tag.clone(),
+        ));
         let yes = if f.in_path { "Yes." } else { "No." };
-        out.push(node(P, 4, 6, format!("Would {} be in the moving direction of the ego vehicle?", o.tag), yes, tag));
+        out.push(node(
+            P,
+            4,
+            6,
+            format!(
+                "Would {} be in the moving direction of the ego vehicle?",
+                o.tag
+            ),
+            yes,
+            tag,
+        ));
     }
 }

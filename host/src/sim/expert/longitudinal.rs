@@ -20,6 +20,9 @@ pub fn pedals(v: f64, target: f64, hazard: bool) -> (f64, f64) {
     } else if a_des > -BRAKE_DEADBAND {
         (0.0, 0.0)
     } else {
-        (0.0, ((-a_des - COAST_DECEL) / EGO_MAX_BRAKE).clamp(0.0, 1.0))
+        (
+            0.0,
+            ((-a_des - COAST_DECEL) / EGO_MAX_BRAKE).clamp(0.0, 1.0),
+        )
     }
 }

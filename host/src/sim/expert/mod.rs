@@ -167,7 +167,10 @@ impl Expert {
         initial = initial.min((2.0 * PROFILE_DECEL * (to_end - 3.0).max(0.0)).sqrt());
         d.initial_target = initial;
         let free = idm_target_speed(&idm(v, 0.0, 0.0), v, initial.max(0.1), 1e9, 0.0, DT);
-        let mut lim = Limiter { target: free.min(initial.max(free.min(initial))), cause: None };
+        let mut lim = Limiter {
+            target: free.min(initial.max(free.min(initial))),
+            cause: None,
+        };
         if initial < MAX_SPEED * 0.999 && initial < v {
             lim.cause = Some((Cause::RoadAhead, 0, 0.0));
         }
@@ -218,7 +221,8 @@ impl Expert {
             for (id, rs) in &leading {
                 if let Some(a) = vehicles.iter().find(|a| a.id == *id) {
                     let gap = (rs - s_c) - a.length;
-                    let t = idm_target_speed(&idm(v, 4.0, 0.25), v, initial.max(0.1), gap, a.speed, DT);
+                    let t =
+                        idm_target_speed(&idm(v, 4.0, 0.25), v, initial.max(0.1), gap, a.speed, DT);
                     lim.offer(t, Cause::LeadingVehicle, *id, rs - s_c);
                 }
             }
@@ -226,12 +230,20 @@ impl Expert {
         d.leading = leading.iter().map(|l| l.0).collect();
 
         // The next junction on the route: lights or stop sign.
-        let next = route.junctions.iter().enumerate().find(|(_, rj)| rj.stop_s > s_front - 0.3);
+        let next = route
+            .junctions
+            .iter()
+            .enumerate()
+            .find(|(_, rj)| rj.stop_s > s_front - 0.3);
         if let Some((jk, rj)) = next {
             let dist_line = rj.stop_s - s_front;
             match &world.net.junctions[rj.junction].control {
                 Control::Lights(plan) => {
-                    let arm = world.net.arrival_arm(rj.from_lane).map(|x| x.1).unwrap_or(0);
+                    let arm = world
+                        .net
+                        .arrival_arm(rj.from_lane)
+                        .map(|x| x.1)
+                        .unwrap_or(0);
                     let state = plan.state(arm, world.t);
                     if dist_line < 45.0 {
                         d.light = Some(state);
@@ -247,7 +259,14 @@ impl Expert {
                     }
                     let go = state == LightState::Green || self.yellow_go_for == Some(jk);
                     if !go {
-                        let t = idm_target_speed(&idm(v, 6.0, 0.1), v, initial.max(0.1), rj.stop_s - s_c, 0.0, DT);
+                        let t = idm_target_speed(
+                            &idm(v, 6.0, 0.1),
+                            v,
+                            initial.max(0.1),
+                            rj.stop_s - s_c,
+                            0.0,
+                            DT,
+                        );
                         if t < lim.target {
                             d.light_hazard = true;
                         }
@@ -274,7 +293,14 @@ impl Expert {
                     let cleared = self.stop_cleared_for == Some(jk);
                     d.stop_sign_cleared = cleared;
                     if !cleared {
-                        let t = idm_target_speed(&idm(v, 2.0, 0.1), v, initial.max(0.1), trigger, 0.0, DT);
+                        let t = idm_target_speed(
+                            &idm(v, 2.0, 0.1),
+                            v,
+                            initial.max(0.1),
+                            trigger,
+                            0.0,
+                            DT,
+                        );
                         if t < lim.target && dist_line < 40.0 {
                             d.stop_sign_hazard = true;
                         }
@@ -287,13 +313,18 @@ impl Expert {
                         let blocker = jt
                             .occupied
                             .iter()
-                            .find(|(jj, c, id, _)| *jj == rj.junction && *id != 0 && j.conflict(*c, rj.connector))
+                            .find(|(jj, c, id, _)| {
+                                *jj == rj.junction && *id != 0 && j.conflict(*c, rj.connector)
+                            })
                             .map(|x| x.2)
                             .or_else(|| {
                                 jt.waiting
                                     .iter()
                                     .find(|(jj, c, id, t)| {
-                                        *jj == rj.junction && *id != 0 && j.conflict(*c, rj.connector) && (*t, *id) < (arrival, 0)
+                                        *jj == rj.junction
+                                            && *id != 0
+                                            && j.conflict(*c, rj.connector)
+                                            && (*t, *id) < (arrival, 0)
                                     })
                                     .map(|x| x.2)
                             });
@@ -311,9 +342,18 @@ impl Expert {
             if o.pose.pos.dist(ego.center()) > 45.0 {
                 continue;
             }
-            let (os, lat) = route.path.project(o.pose.pos, s_c, (s_c + 40.0).min(route.length()));
+            let (os, lat) = route
+                .path
+                .project(o.pose.pos, s_c, (s_c + 40.0).min(route.length()));
             if os > s_c && lat.abs() < 0.5 * EGO_WIDTH + 0.5 * o.width.max(o.length) + 0.3 {
-                let t = idm_target_speed(&idm(v, 2.0, 0.1), v, initial.max(0.1), (os - s_c) - 0.5 * EGO_LENGTH, 0.0, DT);
+                let t = idm_target_speed(
+                    &idm(v, 2.0, 0.1),
+                    v,
+                    initial.max(0.1),
+                    (os - s_c) - 0.5 * EGO_LENGTH,
+                    0.0,
+                    DT,
+                );
                 lim.offer(t, Cause::StaticObject, o.id, os - s_front);
             }
         }
@@ -328,7 +368,11 @@ impl Expert {
             if !near_lc && (d.leading.contains(&a.id) || trailing.contains(&a.id)) {
                 continue;
             }
-            let boxes = if a.class == ActorClass::Pedestrian { forecast_walker(a) } else { forecast_vehicle(a, near_lc) };
+            let boxes = if a.class == ActorClass::Pedestrian {
+                forecast_walker(a)
+            } else {
+                forecast_vehicle(a, near_lc)
+            };
             let hit = ego_boxes.iter().zip(&boxes).position(|(e, o)| {
                 match (e.to_core(origin), o.to_core(origin)) {
                     (Some(e), Some(o)) => e.intersects(&o),
@@ -339,12 +383,26 @@ impl Expert {
             let c2c = a.pose.pos.dist(origin);
             match a.class {
                 ActorClass::Pedestrian => {
-                    let t = idm_target_speed(&idm(v, 4.0, 0.1), v, initial.max(0.1), c2c - (0.5 + 0.5 * EGO_LENGTH), 0.0, DT);
+                    let t = idm_target_speed(
+                        &idm(v, 4.0, 0.1),
+                        v,
+                        initial.max(0.1),
+                        c2c - (0.5 + 0.5 * EGO_LENGTH),
+                        0.0,
+                        DT,
+                    );
                     d.walker_hazard = true;
                     lim.offer(t, Cause::Pedestrian, a.id, c2c);
                 }
                 c if c.is_two_wheeler() => {
-                    let t = idm_target_speed(&idm(v, 4.0, 0.25), v, initial.max(0.1), c2c - a.length, a.speed, DT);
+                    let t = idm_target_speed(
+                        &idm(v, 4.0, 0.25),
+                        v,
+                        initial.max(0.1),
+                        c2c - a.length,
+                        a.speed,
+                        DT,
+                    );
                     lim.offer(t, Cause::CrossingVehicle, a.id, c2c);
                 }
                 _ => {
@@ -355,10 +413,19 @@ impl Expert {
             }
         }
         d.target_speed = lim.target;
-        d.reduced_by = if lim.target < v - 0.05 || lim.target < 0.05 { lim.cause } else { None };
+        d.reduced_by = if lim.target < v - 0.05 || lim.target < 0.05 {
+            lim.cause
+        } else {
+            None
+        };
         let steer = self.pid.step(route, ego.rear, s_rear, v);
         let (throttle, brake) = longitudinal::pedals(v, d.target_speed, d.vehicle_hazard);
-        d.controls = Controls { steer, throttle, brake, accel: Ego::pedal_accel(throttle, brake, v) };
+        d.controls = Controls {
+            steer,
+            throttle,
+            brake,
+            accel: Ego::pedal_accel(throttle, brake, v),
+        };
         d
     }
 
@@ -367,14 +434,22 @@ impl Expert {
         let mut ego: Ego = world.ego;
         let mut pid = self.pid.clone();
         let mut s = world.ego_s;
-        let inflate = if world.ego.speed >= 5.0 { (1.3, 1.2) } else { (1.0, 1.0) };
+        let inflate = if world.ego.speed >= 5.0 {
+            (1.3, 1.2)
+        } else {
+            (1.0, 1.0)
+        };
         let dt = 1.0 / FORECAST_HZ as f64;
         let mut out = Vec::with_capacity(FORECAST_STEPS);
         for _ in 0..FORECAST_STEPS {
             let steer = pid.step(&world.route, ego.rear, s, ego.speed);
             let (thr, brk) = longitudinal::pedals(ego.speed, target.max(0.0), false);
             ego.step(steer, thr, brk, dt);
-            s = world.route.path.project(ego.rear.pos, (s - 1.0).max(0.0), s + 3.0).0;
+            s = world
+                .route
+                .path
+                .project(ego.rear.pos, (s - 1.0).max(0.0), s + 3.0)
+                .0;
             out.push(WorldBox {
                 center: ego.center(),
                 yaw: ego.rear.yaw,
@@ -385,4 +460,3 @@ impl Expert {
         out
     }
 }
-
