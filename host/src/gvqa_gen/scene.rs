@@ -61,7 +61,7 @@ pub struct SceneOutput {
 }
 
 /// Frames of a `ped` scene: a pedestrian in the crossing phase is on the ego's route ahead
-/// (now or within 3 s, ground truth) and the expert comes to a stop or stands.
+/// (now or within 3 s, ground truth) and the expert is standing 3 s later.
 pub fn is_ped_frame(ep: &Episode, i: usize) -> bool {
     let f = &ep.frames[i];
     let route = &ep.world.route;
