@@ -330,10 +330,14 @@ fn ped_split_frames_all_have_a_crossing_pedestrian_and_the_expert_stops() {
                         .any(|b| b[1] > 0.0 && b[1] < 45.0 && b[0].abs() < 3.5)
                 });
             assert!(crossing, "no crossing pedestrian");
-            // The expert stops: it is standing at 3 s (speed < 0.1 m/s), so its last 0.5 s
-            // step is short.
+            // The expert stops: it stands at 3 s (speed < 0.1 m/s). With at most 8 m/s^2 of
+            // braking its last 0.5 s step is then at most 1 m, and it is not driving fast.
             let p = m.ego.future.points();
-            assert!((p[5] - p[4]).length() < 0.5, "{p:?}");
+            assert!((p[5] - p[4]).length() < 1.05, "{p:?}");
+            assert!(!matches!(
+                m.ego.behavior.speed,
+                drivelm_core::SpeedBin::Fast1 | drivelm_core::SpeedBin::Fast2
+            ));
             // And the perception stage counts the pedestrian.
             assert!(kf
                 .qa
