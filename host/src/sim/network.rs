@@ -689,7 +689,19 @@ impl Network {
                     let n_in = a_in.incoming.len();
                     let n_out = a_out.outgoing.len();
                     let pairs: Vec<(usize, usize)> = match turn {
-                        Turn::Straight => (0..n_in.min(n_out)).map(|k| (k, k)).collect(),
+                        // Lanes beyond the outgoing count merge into its rightmost lane, except the
+                        // rightmost incoming lane, which turns right.
+                        Turn::Straight => (0..n_in)
+                            .filter_map(|k| {
+                                if k < n_out {
+                                    Some((k, k))
+                                } else if k + 1 < n_in {
+                                    Some((k, n_out - 1))
+                                } else {
+                                    None
+                                }
+                            })
+                            .collect(),
                         Turn::Left => vec![(0, 0)],
                         Turn::Right => vec![(n_in - 1, n_out - 1)],
                     };
