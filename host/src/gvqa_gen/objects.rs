@@ -1,5 +1,5 @@
 //! The important objects of a key frame (after DriveLM-CARLA's `should_consider_vehicle`):
-//! moving vehicles ahead of the ego and visible in the image, pedestrians 1-40 m ahead, the
+//! moving vehicles ahead of the ego and visible in the image, pedestrians 1-46 m ahead (the ped frames look 40 m past the bumper), the
 //! light and stop sign that affect the ego, construction warnings on its road; each with a
 //! c-tag `<cN,CAM_FRONT,x,y>` at its projected centre in the bird's-eye image.
 
@@ -108,12 +108,15 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
     for a in &v.frame.actors {
         let p = ef.point(a.pose.pos);
         let consider = match a.class {
-            ActorClass::Pedestrian => p[1] >= 1.0 && p[1] <= 40.0,
+            ActorClass::Pedestrian => p[1] >= 1.0 && p[1] <= 46.0,
             c if c.is_vehicle() => !a.parked && p[1] > -1.5 && p[1] < 45.0 && p[0].abs() < 25.0,
             _ => false,
         };
         if consider && inside(p) {
+            // The cause of a slowdown first, then pedestrians (vulnerable), then by distance.
             let rank = if a.id == cause_id {
+                -2.0
+            } else if a.class == ActorClass::Pedestrian {
                 -1.0
             } else {
                 (p[0] * p[0] + p[1] * p[1]).sqrt()
