@@ -17,6 +17,6 @@ command -v python3 >/dev/null 2>&1 || { echo "conformance: python3 is required" 
 gen_dir="$(mktemp -d)"
 trap 'rm -rf "$gen_dir"' EXIT
 cargo run --release -q -p drivelm -- generate --split train --scenes 2 --seed 1 --out "$gen_dir" --quiet
-cargo run --release -q -p drivelm -- generate --split ped --scenes 2 --seed 1 --out "$gen_dir" --quiet
+cargo run --release -q -p drivelm -- generate --split ped --scenes 3 --seed 3 --out "$gen_dir" --quiet
 python3 scripts/drivelm_conformance.py "$gen_dir/train.json" "$DRIVELM_SHARED/train_sample.json"
 python3 scripts/drivelm_conformance.py "$gen_dir/ped.json" "$DRIVELM_SHARED/train_sample.json"

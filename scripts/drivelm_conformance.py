@@ -127,7 +127,9 @@ def main():
     frames = sum(len(s["key_frames"]) for s in test.values())
     if frames == 0:
         fail("no key frames")
-    if counts[3] != frames or counts[2] != 3 * frames or counts[0] < frames:
+    # Every frame yields its behaviour QA, a perception QA naming every object and the
+    # "safe actions" planning QA; the per-object planning QAs exist when it has objects.
+    if counts[3] != frames or counts[2] < frames or counts[0] < frames:
         fail(f"extract_data selection per stage {counts} for {frames} frames")
     print(f"conformance: {sys.argv[1]}: {len(test)} scenes, {frames} key frames; extract_data.py selects "
           f"perception {counts[0]}, prediction {counts[1]}, planning {counts[2]}, behavior {counts[3]} "
