@@ -16,8 +16,10 @@ pub mod analyze;
 pub mod atomic;
 pub mod commands;
 pub mod dataset;
+pub mod gvqa_gen;
 pub mod json;
 pub mod motion;
+pub mod sim;
 pub mod trajectory_file;
 
 pub use drivelm_core as core;
