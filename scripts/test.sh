@@ -16,8 +16,10 @@ step "lints"
 cargo clippy --workspace --all-targets -- -D warnings
 
 step "core builds for Cortex-M without alloc"
-if grep -rnE 'extern crate (alloc|std)|\balloc::' core/src; then
-  echo "core must not use alloc or std" >&2
+# The core is #![no_std]; tests may use std, nothing may use alloc (the firmware images,
+# which have no global allocator, would not link if it did).
+if grep -rnE 'extern crate alloc|\balloc::' core/src; then
+  echo "core must not use alloc" >&2
   exit 1
 fi
 cargo build -p drivelm-core --target thumbv7em-none-eabihf --release

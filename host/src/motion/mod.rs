@@ -2,6 +2,7 @@
 //! training, checkpoints, and the evaluation against the paper's baselines.
 
 pub mod checkpoint;
+pub mod data;
 pub mod net;
 pub mod sample;
 pub mod train;

@@ -176,7 +176,7 @@ pub fn train(
             if cursor == order.len() {
                 // A fresh seeded permutation each epoch (Fisher-Yates).
                 for i in (1..order.len()).rev() {
-                    let j = (u64::from(rng.next_u32()) * (i as u64 + 1) >> 32) as usize;
+                    let j = ((u64::from(rng.next_u32()) * (i as u64 + 1)) >> 32) as usize;
                     order.swap(i, j);
                 }
                 cursor = 0;

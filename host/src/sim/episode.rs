@@ -160,7 +160,7 @@ pub fn run(mut world: World) -> Episode {
     let limit = 90.0 + world.route.length() / 2.0;
     loop {
         let decision = expert.decide(&world);
-        if world.tick % LOG_EVERY == 0 {
+        if world.tick.is_multiple_of(LOG_EVERY) {
             frames.push(log_frame(&world, &decision));
         }
         world.step(decision.controls);
