@@ -62,8 +62,18 @@ step "METEOR through the jar of the wheel vs pycocoevalcap's Meteor"
 for f in "$DRIVELM_SHARED/output.json" "$work/derived/perturbed.json"; do
   "$py" "$harness" meteor "$bin" "$f" "$gt" 2> >(grep -v "PTBTokenizer tokenized" >&2) || status=1
 done
+step "generator output read the way the official challenge scripts read it"
+# A plain Python json.load with the field accesses of DriveLM's challenge/extract_data.py,
+# compared with the official sample.
+gen_dir="$work/generated"
+mkdir -p "$gen_dir"
+"$bin" generate --split train --scenes 2 --seed 1 --out "$gen_dir" --quiet
+"$bin" generate --split ped --scenes 3 --seed 3 --out "$gen_dir" --quiet
+python3 scripts/drivelm_conformance.py "$gen_dir/train.json" "$DRIVELM_SHARED/train_sample.json" || status=1
+python3 scripts/drivelm_conformance.py "$gen_dir/ped.json" "$DRIVELM_SHARED/train_sample.json" || status=1
+
 if [ "$status" -ne 0 ]; then
-  echo "conformance: drivelm eval differs from the reference" >&2
+  echo "conformance: some checks differ from the reference (see above)" >&2
   exit 1
 fi
 echo "conformance: all checks passed"

@@ -18,7 +18,10 @@ pub mod atomic;
 pub mod commands;
 pub mod dataset;
 pub mod eval;
+pub mod gvqa_gen;
 pub mod json;
+pub mod motion;
+pub mod sim;
 pub mod trajectory_file;
 
 pub use drivelm_core as core;

@@ -24,6 +24,11 @@ enum Command {
     Extract(commands::extract::ExtractArgs),
     /// Turn a challenge file's questions into multiple choice (convert_data.py), seeded.
     Convert(commands::convert::ConvertArgs),
+    /// Generate a DriveLM data split (graph QA, bird's-eye images, trajectories) with the
+    /// built-in simulator and expert.
+    Generate(commands::generate::GenerateArgs),
+    /// Drive the expert over seeded routes and report its driving quality.
+    SimEval(commands::sim_eval::SimEvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +38,8 @@ fn main() -> ExitCode {
         Command::Eval(args) => commands::eval::run(args),
         Command::Extract(args) => commands::extract::run(args),
         Command::Convert(args) => commands::convert::run(args),
+        Command::Generate(args) => commands::generate::run(args),
+        Command::SimEval(args) => commands::sim_eval::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,3 +4,5 @@ pub mod analyze;
 pub mod convert;
 pub mod eval;
 pub mod extract;
+pub mod generate;
+pub mod sim_eval;

@@ -4,10 +4,11 @@
 //!
 //! Every struct keeps the fields it does not know in `extra` and writes them back, and the
 //! order of scenes, frames and objects is preserved, so reading and rewriting a file loses
-//! nothing.
+//! nothing. [`motion`] is the generator's per-key-frame extension for the motion stage.
 
 mod eval_view;
 mod frame;
+pub mod motion;
 mod predictions;
 
 pub use eval_view::{EvalData, EvalFrame, EvalQa, EvalQaSet, EvalScene, PredictedAnswer};

@@ -101,7 +101,7 @@ pub struct OddCoordinates {
 /// The pairs of `text`; an odd count is an error (the reference's reshape fails).
 pub fn pairs(text: &str) -> Result<Vec<Pair>, OddCoordinates> {
     let n = numbers(text);
-    if n.len() % 2 != 0 {
+    if !n.len().is_multiple_of(2) {
         return Err(OddCoordinates { count: n.len() });
     }
     Ok(n.chunks_exact(2).map(|p| [p[0], p[1]]).collect())
