@@ -3,6 +3,7 @@
 #   bash scripts/fuzz.sh container [SECONDS]          (model container parser)
 #   bash scripts/fuzz.sh behavior_text [SECONDS]      (behaviour sentence / choice parsers)
 #   bash scripts/fuzz.sh trajectory_tokens [SECONDS]  (trajectory token decoder)
+#   bash scripts/fuzz.sh motion_model [SECONDS]       (motion runtime on patched shipped models)
 # Needs a nightly toolchain (sanitizers) and cargo-fuzz; installs cargo-fuzz when missing.
 # Seeds the container corpus with a real container made by drivelm-quantize.
 set -euo pipefail

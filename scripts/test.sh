@@ -14,6 +14,8 @@ cargo fmt --all -- --check
 
 step "lints"
 cargo clippy --workspace --all-targets -- -D warnings
+# The firmware images only exist for the device target; lint them there too.
+cargo clippy -p drivelm-firmware --bins --profile firmware --target thumbv7em-none-eabihf -- -D warnings
 
 step "core builds for Cortex-M without alloc"
 # The core is #![no_std]; tests may use std, nothing may use alloc (the firmware images,

@@ -15,6 +15,12 @@ pub const STEP_SECONDS: f32 = 0.5;
 pub const MAX_COORDINATE_M: f32 = 10_000.0;
 /// Displacements shorter than this carry no heading: the path keeps its previous heading.
 pub const MIN_HEADING_STEP_M: f32 = 0.01;
+/// Tightest turning radius a footprint can follow, metres: a car's heading turns by at most
+/// the distance travelled over this radius. The generator's ego (wheelbase 2.9 m, wheel
+/// angle up to 0.6 rad, `host/src/sim/ego.rs`) turns on 2.9 / tan(0.6) = 4.24 m; 4 m keeps
+/// a margin. Without the bound a waypoint that drifts 10 cm sideways while stopped (token
+/// quantization) would swing the footprint round by 90 degrees.
+pub const MIN_TURN_RADIUS_M: f32 = 4.0;
 
 /// Which coordinate of a waypoint an error refers to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -161,32 +167,46 @@ impl<const N: usize> Trajectory<N> {
     /// Unit heading of the path at every waypoint.
     ///
     /// The tangent is the central difference of the neighbouring points (the origin stands
-    /// before the first waypoint, the last one uses the backward difference). Where the path
-    /// barely moves (a stop), the heading of the previous waypoint is kept, starting from
-    /// straight ahead, so that a stationary ego still has a well-defined footprint.
+    /// before the first waypoint, the last one uses the backward difference), turned from
+    /// the previous waypoint's heading (straight ahead at the origin) by at most what a car
+    /// can turn over the distance between the two waypoints ([`MIN_TURN_RADIUS_M`]). Where
+    /// the path barely moves (a stop) the heading is kept, so a stationary ego still has a
+    /// well-defined footprint.
     pub fn headings(&self) -> [Vec2; N] {
         let mut out = [Vec2::FORWARD; N];
         let mut previous = Vec2::FORWARD;
+        let mut last = Vec2::ZERO;
         for i in 0..N {
-            let before = if i == 0 {
-                Vec2::ZERO
-            } else {
-                self.points.get(i - 1).copied().unwrap_or(Vec2::ZERO)
+            let here = self.points.get(i).copied().unwrap_or(last);
+            let before = if i == 0 { Vec2::ZERO } else { last };
+            let after = self.points.get(i + 1).copied().unwrap_or(here);
+            let heading = match (after - before).normalized(MIN_HEADING_STEP_M) {
+                Some(tangent) => turn_towards(
+                    previous,
+                    tangent,
+                    (here - last).length() / MIN_TURN_RADIUS_M,
+                ),
+                None => previous,
             };
-            let after = match self.points.get(i + 1) {
-                Some(p) => *p,
-                None => self.points.get(i).copied().unwrap_or(Vec2::ZERO),
-            };
-            let heading = (after - before)
-                .normalized(MIN_HEADING_STEP_M)
-                .unwrap_or(previous);
             if let Some(slot) = out.get_mut(i) {
                 *slot = heading;
             }
             previous = heading;
+            last = here;
         }
         out
     }
+}
+
+/// `from` turned towards `to` (both unit vectors) by at most `max_turn` radians.
+fn turn_towards(from: Vec2, to: Vec2, max_turn: f32) -> Vec2 {
+    let angle = libm::atan2f(from.cross(to), from.dot(to));
+    if angle.abs() <= max_turn {
+        return to;
+    }
+    let a = if angle > 0.0 { max_turn } else { -max_turn };
+    let (s, c) = (libm::sinf(a), libm::cosf(a));
+    Vec2::new(from.x * c - from.y * s, from.x * s + from.y * c)
 }
 
 #[cfg(feature = "serde")]
@@ -304,22 +324,34 @@ mod tests {
         assert!(h.iter().all(|v| *v == Vec2::FORWARD));
         let stopped = Trajectory::<HORIZON>::new([Vec2::ZERO; HORIZON]).unwrap();
         assert!(stopped.headings().iter().all(|v| *v == Vec2::FORWARD));
+        // A quarter circle to the right (radius 10 m), then a stop.
         let right = Trajectory::<HORIZON>::from_xy(&[
-            [1.0, 0.0],
-            [2.0, 0.0],
-            [3.0, 0.0],
-            [3.0, 0.0],
-            [3.0, 0.0],
-            [3.0, 0.0],
+            [1.9, 6.2],
+            [5.0, 8.7],
+            [10.0, 10.0],
+            [13.0, 10.0],
+            [13.0, 10.0],
+            [13.0, 10.0],
         ])
         .unwrap();
         let h = right.headings();
-        assert_eq!(h[0], Vec2::new(1.0, 0.0));
-        assert_eq!(
-            h[5],
-            Vec2::new(1.0, 0.0),
-            "stationary tail keeps the last heading"
-        );
+        assert!(h[0].x > 0.2 && h[0].y > 0.8, "{:?}", h[0]);
+        assert!(h[3].x > 0.99, "{:?}", h[3]);
+        assert_eq!(h[5], h[4], "stationary tail keeps the last heading");
+    }
+
+    #[test]
+    fn headings_turn_no_faster_than_a_car() {
+        // Stopped, with the tokenizer's 0.1 m of lateral noise: the footprint stays forward.
+        let jitter = Trajectory::<HORIZON>::from_xy(&[[-0.1, 0.0]; HORIZON]).unwrap();
+        for h in jitter.headings() {
+            assert!(h.y > 0.99, "{h:?}");
+        }
+        // A sideways step of 1 m turns the heading by at most 1 / MIN_TURN_RADIUS_M.
+        let side = Trajectory::<HORIZON>::from_xy(&[[1.0, 0.0]; HORIZON]).unwrap();
+        let h = side.headings()[0];
+        let turned = libm::atan2f(h.x, h.y);
+        assert!((turned - 1.0 / MIN_TURN_RADIUS_M).abs() < 1e-5, "{turned}");
     }
 
     #[cfg(feature = "serde")]

@@ -27,3 +27,40 @@ fn simulated_selftest_reports_the_core_digest() {
     );
     assert!(text.contains("foundation.per_trajectory unit=ns"), "{text}");
 }
+
+#[test]
+fn simulated_motion_module_plans_like_the_core() {
+    use drivelm_core::motion::{arena, Arena, MotionConfig};
+    use drivelm_core::workload::motion::{run_motion_workload, MOTION_REQUESTS, MOTION_SEED};
+    let model = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/motion-q4_0.dlmc"
+    ))
+    .unwrap();
+    let cfg = MotionConfig::DEFAULT;
+    let mut f = vec![0.0f32; arena::f32_len(&cfg, 256)];
+    let mut b = vec![0u8; arena::byte_len(&cfg)];
+    let want = run_motion_workload(
+        &model,
+        MOTION_SEED,
+        MOTION_REQUESTS,
+        &mut Arena::new(&mut f, &mut b),
+        &mut NoClock,
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_motion")).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let line = format!(
+        "motion: requests={} digest={:#010x} interventions={} mismatches={}",
+        want.requests, want.digest, want.interventions, want.mismatches
+    );
+    assert!(
+        text.lines().any(|l| l == line),
+        "expected `{line}` in:\n{text}"
+    );
+}

@@ -17,9 +17,13 @@ where
     };
     fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("{}: cannot create folder: {e}", dir.display()))?;
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".drivelm-")
-        .suffix(".tmp")
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".drivelm-").suffix(".tmp");
+    // A temporary file is private (0600) by default; the output is an ordinary file, so it
+    // gets the usual 0644 (the umask still applies at creation).
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
+    let mut tmp = builder
         .tempfile_in(dir)
         .map_err(|e| anyhow::anyhow!("{}: cannot create a temporary file: {e}", dir.display()))?;
     {
@@ -68,6 +72,20 @@ mod tests {
             "temporary removed"
         );
         write_json_atomic(&path, &serde_json::json!({"a": [1]})).unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+            // The process umask (Linux reports it in /proc), which creation applies.
+            let umask = fs::read_to_string("/proc/self/status")
+                .ok()
+                .and_then(|s| {
+                    let line = s.lines().find(|l| l.starts_with("Umask:"))?;
+                    u32::from_str_radix(line[6..].trim(), 8).ok()
+                })
+                .unwrap_or(0o022);
+            assert_eq!(mode, 0o644 & !umask, "mode {mode:o}, umask {umask:o}");
+        }
         assert_eq!(
             fs::read_to_string(&path).unwrap(),
             "{\n    \"a\": [\n        1\n    ]\n}"

@@ -26,6 +26,32 @@ impl<const N: usize> AgentForecast<N> {
         }
         Ok(AgentForecast { boxes })
     }
+
+    /// A forecast from `box_now` moving at speed `speed` (m/s) along the unit direction
+    /// `direction` with constant longitudinal acceleration `accel` (m/s^2), heading held;
+    /// a braking agent stops and stays (it never reverses). `accel = 0` is
+    /// [`AgentForecast::constant_velocity`] with `velocity = speed x direction`.
+    pub fn constant_acceleration(
+        box_now: &OrientedBox,
+        direction: crate::geom::Vec2,
+        speed: f32,
+        accel: f32,
+        step_seconds: f32,
+    ) -> Result<Self, BoxError> {
+        let mut boxes = [*box_now; N];
+        // Time to standstill when braking; never when not.
+        let stop = if accel < 0.0 {
+            speed / -accel
+        } else {
+            f32::INFINITY
+        };
+        for (i, slot) in boxes.iter_mut().enumerate() {
+            let t = ((i + 1) as f32 * step_seconds).min(stop);
+            let s = speed * t + 0.5 * accel * t * t;
+            *slot = box_now.moved_to(box_now.center() + direction * s.max(0.0))?;
+        }
+        Ok(AgentForecast { boxes })
+    }
 }
 
 /// The first collision of a plan: the earliest step, and at that step the lowest agent index.
@@ -130,6 +156,21 @@ mod tests {
             first_collision(&plan, &EgoFootprint::NUSCENES, &agents).unwrap(),
             r.first
         );
+    }
+
+    #[test]
+    fn constant_acceleration_stops_and_never_reverses() {
+        let b = OrientedBox::new(Vec2::new(0.0, 10.0), Vec2::FORWARD, 4.0, 2.0).unwrap();
+        // 8 m/s braking at 4 m/s^2: stops after 2 s and 8 m.
+        let f = AgentForecast::<HORIZON>::constant_acceleration(&b, Vec2::FORWARD, 8.0, -4.0, 0.5)
+            .unwrap();
+        let ys = f.boxes.map(|b| b.center().y);
+        assert_eq!(ys, [13.5, 16.0, 17.5, 18.0, 18.0, 18.0]);
+        // Zero acceleration is constant velocity.
+        let cv = AgentForecast::<HORIZON>::constant_velocity(&b, Vec2::new(0.0, 4.0)).unwrap();
+        let ca = AgentForecast::<HORIZON>::constant_acceleration(&b, Vec2::FORWARD, 8.0, 0.0, 0.5)
+            .unwrap();
+        assert_eq!(cv, ca);
     }
 
     #[test]

@@ -25,7 +25,9 @@ pub const fn byte_len(cfg: &MotionConfig) -> usize {
 }
 
 const fn positions(cfg: &MotionConfig) -> usize {
-    4 + 2 * cfg.agent_slots + 2 * crate::trajectory::HORIZON
+    super::prefix::EGO_TOKENS
+        + super::prefix::AGENT_TOKENS * cfg.agent_slots
+        + 2 * crate::trajectory::HORIZON
 }
 
 /// The arena: memory lent to a planner for one request at a time.

@@ -15,7 +15,7 @@ pub const MAX_D_MODEL: usize = 256;
 /// Largest MLP width.
 pub const MAX_D_FF: usize = 1024;
 /// Container format of the model's parameters and tensors.
-pub const MODEL_FORMAT: u32 = 1;
+pub const MODEL_FORMAT: u32 = 4;
 
 /// The architecture: a pre-norm decoder-only transformer with learned positions, fused QKV
 /// projection, ReLU MLP, RMSNorm, and the output head tied to the token embeddings.
@@ -35,7 +35,8 @@ pub struct MotionConfig {
     pub agent_slots: usize,
     /// RMSNorm epsilon.
     pub rms_eps: f32,
-    /// Whether the model sees the ego speed (the paper trains open-loop models without it).
+    /// Whether the model sees the ego state (speed, acceleration, yaw rate); the paper
+    /// trains its open-loop models without it.
     pub use_ego_state: bool,
     /// The ego box relative to the trajectory's reference point (for the guard).
     pub footprint: EgoFootprint,
@@ -139,7 +140,7 @@ impl MotionConfig {
         n_layers: 2,
         n_heads: 4,
         d_ff: 128,
-        agent_slots: 3,
+        agent_slots: 2,
         rms_eps: 1e-5,
         use_ego_state: true,
         footprint: EgoFootprint::NUSCENES,
@@ -183,10 +184,10 @@ impl MotionConfig {
         self.d_model / self.n_heads.max(1)
     }
 
-    /// Conditioning tokens before SOT: speed, steering, command, ego speed, then two per
-    /// agent slot.
+    /// Conditioning tokens before SOT: speed, steering, command, ego speed, acceleration,
+    /// yaw rate, then three per agent slot.
     pub fn prefix_len(&self) -> usize {
-        4 + 2 * self.agent_slots
+        super::prefix::EGO_TOKENS + super::prefix::AGENT_TOKENS * self.agent_slots
     }
 
     /// Positions the model ever sees: the prefix, SOT and the first 11 bin tokens (the last
@@ -222,7 +223,7 @@ impl MotionConfig {
         if c.param_u32("format")? != MODEL_FORMAT {
             return Err(ContainerError::WrongTensor {
                 tensor: crate::container::NameBuf::new(),
-                expected: "motion model format 1",
+                expected: "motion model format 3",
             });
         }
         let cfg = MotionConfig {

@@ -2,9 +2,9 @@
 //! with the agents' forecasts, and if it does, a safe replacement: comfortable braking
 //! along the planned path (then harder braking if that still collides).
 
-use super::request::MotionRequest;
+use super::request::{MotionRequest, MAX_AGENTS};
 use crate::behavior::{Behavior, BehaviorThresholds};
-use crate::collision::{check_collisions, AgentForecast, Collision, EgoFootprint};
+use crate::collision::{check_collisions, first_collision, AgentForecast, Collision, EgoFootprint};
 use crate::geom::Vec2;
 use crate::trajectory::{Trajectory, HORIZON, STEP_SECONDS};
 
@@ -48,10 +48,15 @@ impl GuardFlags {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct GuardConfig {
-    /// Deceleration of the comfortable fallback, m/s^2.
-    pub comfortable_decel: f32,
     /// Deceleration of the hard fallback, m/s^2.
     pub hard_decel: f32,
+    /// Deceleration a leading agent is assumed able to brake with, m/s^2: the guard checks
+    /// the plan against that too, not only against constant velocity (0: constant velocity
+    /// only).
+    pub lead_decel: f32,
+    /// Agents behind the ego within this lateral distance are followers, m: braking cannot
+    /// avoid them, so they never trigger the fallback.
+    pub follower_lateral: f32,
     /// Behaviour bin thresholds.
     pub thresholds: BehaviorThresholds,
 }
@@ -59,10 +64,16 @@ pub struct GuardConfig {
 impl Default for GuardConfig {
     fn default() -> Self {
         GuardConfig {
-            // 3 m/s^2 is a firm but comfortable stop; 8 m/s^2 is near the tyre limit (the
-            // PDM-Lite expert brakes at up to 8.7 m/s^2 at low speed).
-            comfortable_decel: 3.0,
+            // 8 m/s^2 is near the tyre limit (the PDM-Lite expert brakes at up to 8.7 m/s^2
+            // at low speed).
             hard_decel: 8.0,
+            // Off by default: the forecasts already carry each agent's measured acceleration,
+            // and assuming every leader might brake at 3 m/s^2 made the guard take over on
+            // about 30 % of the validation frames (the model's plans keep ordinary, not
+            // worst-case, gaps), costing more behaviour consistency than collisions it saved.
+            lead_decel: 0.0,
+            // About a lane and a half: the own lane and its markings.
+            follower_lateral: 3.0,
             thresholds: BehaviorThresholds::DRIVELM,
         }
     }
@@ -76,8 +87,24 @@ pub struct GuardOutcome {
     pub trajectory: Trajectory<HORIZON>,
     /// What happened.
     pub flags: GuardFlags,
-    /// The model trajectory's first collision, if any.
+    /// The model trajectory's first predicted collision, if any; its `agent` indexes the
+    /// request's agents.
     pub collision: Option<Collision>,
+}
+
+/// The forecasts the guard checks, each with the index of its agent in the request.
+struct Forecasts {
+    boxes: heapless::Vec<AgentForecast<HORIZON>, { 2 * MAX_AGENTS }>,
+    agent: heapless::Vec<usize, { 2 * MAX_AGENTS }>,
+}
+
+impl Forecasts {
+    fn push(&mut self, f: AgentForecast<HORIZON>, agent: usize) {
+        // Both have room for two forecasts per agent, the most `forecasts` makes.
+        if self.boxes.push(f).is_ok() && self.agent.push(agent).is_err() {
+            self.boxes.pop();
+        }
+    }
 }
 
 /// Point at arc length `s` along the polyline origin -> `path` points, continuing straight
@@ -101,22 +128,151 @@ fn along(path: &Trajectory<HORIZON>, s: f32) -> Vec2 {
     prev + dir * left
 }
 
-/// Braking at `decel` from `v0` along the planned path.
-fn braking(path: &Trajectory<HORIZON>, v0: f32, decel: f32) -> Trajectory<HORIZON> {
-    let stop = if decel > 0.0 {
-        v0 / decel
-    } else {
-        f32::INFINITY
-    };
-    let mut pts = [Vec2::ZERO; HORIZON];
-    for (i, p) in pts.iter_mut().enumerate() {
-        let t = (i as f32 + 1.0) * STEP_SECONDS;
-        let t = t.min(stop);
-        let s = (v0 * t - 0.5 * decel * t * t).max(0.0);
-        *p = along(path, s);
+fn from_points(pts: [Vec2; HORIZON], fallback: &Trajectory<HORIZON>) -> Trajectory<HORIZON> {
+    // Points lie on or beyond a validated path by at most v0 x 3 s: always in range.
+    Trajectory::new(pts).unwrap_or(*fallback)
+}
+
+/// Sampling step of the capped fallback, metres: shorter than any ego footprint.
+const SCAN_STEP_M: f32 = 2.0;
+
+/// Cumulative arc length of the path at each waypoint.
+fn arc_lengths(path: &Trajectory<HORIZON>) -> [f32; HORIZON] {
+    let mut out = [0.0f32; HORIZON];
+    let mut arc = 0.0f32;
+    let mut prev = Vec2::ZERO;
+    for (o, q) in out.iter_mut().zip(path.points()) {
+        arc += (*q - prev).length();
+        prev = *q;
+        *o = arc;
     }
-    // Points lie within |v0| x 3 s + the path of a validated trajectory: always in range.
-    Trajectory::new(pts).unwrap_or(*path)
+    out
+}
+
+/// Whether the ego box at waypoint `step` of `pts` (the footprint the collision check puts
+/// there, [`EgoFootprint::boxes`]) is clear of every forecast at that step.
+fn step_clear(
+    footprint: &EgoFootprint,
+    pts: [Vec2; HORIZON],
+    step: usize,
+    fc: &[AgentForecast<HORIZON>],
+) -> bool {
+    let Ok(t) = Trajectory::new(pts) else {
+        return false;
+    };
+    let Ok(boxes) = footprint.boxes(&t) else {
+        return false;
+    };
+    boxes.get(step).is_some_and(|b| {
+        fc.iter()
+            .all(|a| a.boxes.get(step).is_none_or(|o| !b.intersects(o)))
+    })
+}
+
+/// The model's path with the distance travelled capped step by step so that the ego box
+/// stays clear of every forecast box: as far as the model planned where that is free,
+/// never backwards, never stopping harder than `hard_decel` allows from `v0`. Returns the
+/// trajectory and whether every step is clear.
+///
+/// Clearance is judged with the collision check's own footprint (headings from the
+/// neighbouring waypoints), so a plan called clear here is clear for the check too: each
+/// step is searched with the waypoints after it held (the car stops there), and the
+/// finished plan is verified; where a later waypoint turned an earlier footprint into a
+/// collision, the plan stops at the waypoint before instead.
+fn capped(
+    cfg: &GuardConfig,
+    footprint: &EgoFootprint,
+    path: &Trajectory<HORIZON>,
+    v0: f32,
+    fc: &[AgentForecast<HORIZON>],
+) -> (Trajectory<HORIZON>, bool) {
+    let arcs = arc_lengths(path);
+    let stop = v0 / cfg.hard_decel.max(1e-3);
+    let mut least_at = [0.0f32; HORIZON];
+    let mut arc = [0.0f32; HORIZON];
+    let mut pts = [Vec2::ZERO; HORIZON];
+    let mut prev = 0.0f32;
+    for i in 0..HORIZON {
+        let want = arcs.get(i).copied().unwrap_or(prev);
+        let held = |s: f32| {
+            let mut cand = pts;
+            let q = along(path, s);
+            for p in cand.iter_mut().skip(i) {
+                *p = q;
+            }
+            cand
+        };
+        let free = |s: f32| step_clear(footprint, held(s), i, fc);
+        let t = ((i as f32 + 1.0) * STEP_SECONDS).min(stop);
+        // The least distance physics allows, and never back along the path.
+        let least = prev.max((v0 * t - 0.5 * cfg.hard_decel * t * t).max(0.0));
+        let most = want.max(least);
+        // The first blocked distance from `least` on: sampled every 2 m (less than the ego's
+        // length, so no box can slip between two samples), then bisected to millimetres.
+        let s = if !free(least) {
+            least
+        } else {
+            let mut lo = least;
+            let mut blocked = None;
+            while lo < most {
+                let next = (lo + SCAN_STEP_M).min(most);
+                if free(next) {
+                    lo = next;
+                } else {
+                    blocked = Some(next);
+                    break;
+                }
+            }
+            if let Some(mut hi) = blocked {
+                for _ in 0..12 {
+                    let mid = 0.5 * (lo + hi);
+                    if free(mid) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+            }
+            lo
+        };
+        if let (Some(p), Some(a), Some(l)) = (pts.get_mut(i), arc.get_mut(i), least_at.get_mut(i)) {
+            *p = along(path, s);
+            *a = s;
+            *l = least;
+        }
+        prev = s;
+    }
+    for _ in 0..HORIZON {
+        let t = from_points(pts, path);
+        let step = match first_collision(&t, footprint, fc) {
+            Ok(None) => return (t, true),
+            Ok(Some(c)) => c.step,
+            Err(_) => return (t, false),
+        };
+        // Stop at the waypoint before the collision, as far as braking allows.
+        let hold = step
+            .checked_sub(1)
+            .and_then(|k| arc.get(k))
+            .copied()
+            .unwrap_or(0.0);
+        let mut changed = false;
+        for j in step..HORIZON {
+            let s = hold.max(least_at.get(j).copied().unwrap_or(hold));
+            if let (Some(a), Some(p)) = (arc.get_mut(j), pts.get_mut(j)) {
+                if s < *a {
+                    *a = s;
+                    *p = along(path, s);
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            return (t, false);
+        }
+    }
+    let t = from_points(pts, path);
+    let clear = matches!(first_collision(&t, footprint, fc), Ok(None));
+    (t, clear)
 }
 
 /// The speed the ego has now: the request's, else the model's first step.
@@ -129,12 +285,54 @@ fn current_speed(req: &MotionRequest, model: &Trajectory<HORIZON>) -> f32 {
     })
 }
 
-/// Runs the guard on a model trajectory.
+/// Forecasts the guard checks against: constant velocity for every agent except
+/// followers (braking cannot avoid them), and for agents ahead in the ego's corridor moving
+/// its way also braking at `lead_decel` (a leader that slows down is the usual surprise).
+fn forecasts(cfg: &GuardConfig, req: &MotionRequest) -> Forecasts {
+    let mut out = Forecasts {
+        boxes: heapless::Vec::new(),
+        agent: heapless::Vec::new(),
+    };
+    for (index, a) in req.agents.iter().enumerate() {
+        let c = a.current.center();
+        if c.y < 0.0 && c.x.abs() < cfg.follower_lateral {
+            continue;
+        }
+        if let Ok(f) = a.forecast() {
+            out.push(f, index);
+        }
+        let speed = a.velocity.length();
+        let leader = cfg.lead_decel > 0.0
+            && c.y > 0.0
+            && c.x.abs() < cfg.follower_lateral
+            && a.velocity.y > 0.5;
+        if leader {
+            if let Some(dir) = a.velocity.normalized(1e-3) {
+                let stop = speed / cfg.lead_decel.max(1e-3);
+                let mut boxes = [a.current; HORIZON];
+                for (i, b) in boxes.iter_mut().enumerate() {
+                    let t = ((i as f32 + 1.0) * STEP_SECONDS).min(stop);
+                    let s = speed * t - 0.5 * cfg.lead_decel * t * t;
+                    if let Ok(m) = a.current.moved_to(c + dir * s) {
+                        *b = m;
+                    }
+                }
+                out.push(AgentForecast { boxes }, index);
+            }
+        }
+    }
+    out
+}
+
+/// Runs the guard on a model trajectory: flags a behaviour that differs from the commanded
+/// one, checks the plan against the agents' forecasts, and when it collides replaces it by
+/// braking along the same path, as gently as the forecasts allow (the distance capped step
+/// by step to stay clear, never harder than `hard_decel`); when even that cannot stay clear
+/// the plan is kept as braked as physics allows and flagged.
 pub fn guard(
     cfg: &GuardConfig,
     footprint: &EgoFootprint,
     req: &MotionRequest,
-    forecasts: &[AgentForecast<HORIZON>],
     model: &Trajectory<HORIZON>,
 ) -> GuardOutcome {
     let mut flags = 0u8;
@@ -147,26 +345,22 @@ pub fn guard(
             flags |= GuardFlags::STEER_MISMATCH;
         }
     }
-    let first = check_collisions(model, footprint, forecasts)
+    let fc = forecasts(cfg, req);
+    let first = check_collisions(model, footprint, &fc.boxes)
         .ok()
-        .and_then(|r| r.first);
+        .and_then(|r| r.first)
+        .map(|c| Collision {
+            agent: fc.agent.get(c.agent).copied().unwrap_or(c.agent),
+            ..c
+        });
     let mut trajectory = *model;
     if first.is_some() {
         flags |= GuardFlags::COLLISION_PREDICTED | GuardFlags::FALLBACK;
-        let v0 = current_speed(req, model);
-        let collides = |t: &Trajectory<HORIZON>| {
-            check_collisions(t, footprint, forecasts).map_or(true, |r| r.first.is_some())
-        };
-        let soft = braking(model, v0, cfg.comfortable_decel);
-        trajectory = if !collides(&soft) {
-            soft
-        } else {
-            let hard = braking(model, v0, cfg.hard_decel);
-            if collides(&hard) {
-                flags |= GuardFlags::FALLBACK_COLLIDES;
-            }
-            hard
-        };
+        let (t, clear) = capped(cfg, footprint, model, current_speed(req, model), &fc.boxes);
+        if !clear {
+            flags |= GuardFlags::FALLBACK_COLLIDES;
+        }
+        trajectory = t;
     }
     GuardOutcome {
         trajectory,

@@ -243,12 +243,15 @@ impl<'a> MotionModel<'a> {
             let cache = (l * positions + pos) * d;
             let (q, kv) = p.qkv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
             let (k, v) = kv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
-            p.k.get_mut(cache..cache + d)
-                .ok_or(ModelError::OutOfRange)?
-                .copy_from_slice(k);
-            p.v.get_mut(cache..cache + d)
-                .ok_or(ModelError::OutOfRange)?
-                .copy_from_slice(v);
+            // Element-wise copies: `copy_from_slice` would keep a length-mismatch panic path.
+            let kc =
+                p.k.get_mut(cache..cache + d)
+                    .ok_or(ModelError::OutOfRange)?;
+            kc.iter_mut().zip(k).for_each(|(a, b)| *a = *b);
+            let vc =
+                p.v.get_mut(cache..cache + d)
+                    .ok_or(ModelError::OutOfRange)?;
+            vc.iter_mut().zip(v).for_each(|(a, b)| *a = *b);
             for head in 0..self.cfg.n_heads {
                 let hs = head * dh;
                 let qh = q.get(hs..hs + dh).ok_or(ModelError::OutOfRange)?;

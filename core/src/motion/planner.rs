@@ -6,9 +6,9 @@ use super::decode::{decode, TOKENS};
 use super::guard::{guard, GuardConfig, GuardFlags};
 use super::model::{ModelError, MotionModel};
 use super::prefix::prefix;
-use super::request::{MotionRequest, MAX_AGENTS};
+use super::request::MotionRequest;
 use crate::behavior::Behavior;
-use crate::collision::{AgentForecast, Collision};
+use crate::collision::Collision;
 use crate::trajectory::{Trajectory, HORIZON};
 
 /// Why a plan could not be made.
@@ -96,20 +96,7 @@ impl<'a> MotionPlanner<'a> {
         let pre = prefix(cfg, req);
         let (tokens, bins) = decode(&self.model, &pre, &mut parts)?;
         let model_trajectory = self.model.tokenizer().decode_bins(&bins);
-        let mut forecasts: heapless::Vec<AgentForecast<HORIZON>, MAX_AGENTS> = heapless::Vec::new();
-        for a in &req.agents {
-            // Validated when the request was built; a failure here cannot happen.
-            if let Ok(fc) = a.forecast() {
-                let _ = forecasts.push(fc);
-            }
-        }
-        let outcome = guard(
-            &self.guard,
-            &cfg.footprint,
-            req,
-            &forecasts,
-            &model_trajectory,
-        );
+        let outcome = guard(&self.guard, &cfg.footprint, req, &model_trajectory);
         Ok(MotionPlan {
             tokens,
             model_trajectory,

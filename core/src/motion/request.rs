@@ -14,6 +14,10 @@ pub const MAX_AGENTS: usize = 16;
 pub const MAX_SPEED: f32 = 70.0;
 /// Largest agent speed accepted, m/s.
 pub const MAX_AGENT_SPEED: f32 = 100.0;
+/// Largest ego acceleration magnitude accepted, m/s^2.
+pub const MAX_ACCELERATION: f32 = 20.0;
+/// Largest ego yaw-rate magnitude accepted, rad/s.
+pub const MAX_YAW_RATE: f32 = 3.0;
 
 /// The route command of the navigation system.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -109,6 +113,9 @@ pub struct RawAgent {
     pub vx: f32,
     /// Velocity, m/s, ego frame.
     pub vy: f32,
+    /// Longitudinal acceleration along the velocity (the heading when standing), m/s^2;
+    /// 0 when the tracker does not estimate it (the forecast is then constant velocity).
+    pub accel: f32,
     /// Length, metres.
     pub length: f32,
     /// Width, metres.
@@ -125,15 +132,34 @@ pub struct AgentState {
     pub current: OrientedBox,
     /// Velocity, m/s, ego frame.
     pub velocity: Vec2,
+    /// Longitudinal acceleration, m/s^2 (0 when unknown).
+    pub accel: f32,
 }
 
 impl AgentState {
-    /// The agent's boxes at the 6 future steps, extrapolated at constant velocity with its
-    /// heading held: what the guard checks against.
+    /// The agent's boxes at the 6 future steps, extrapolated with constant acceleration
+    /// along its velocity (its heading when standing), heading held, a braking agent
+    /// stopping where it reaches standstill: what the guard checks against. Constant
+    /// velocity when the acceleration is unknown (0).
     pub fn forecast(&self) -> Result<AgentForecast<HORIZON>, BoxError> {
-        AgentForecast::constant_velocity(&self.current, self.velocity * STEP_SECONDS)
+        let speed = self.velocity.length();
+        let direction = self
+            .velocity
+            .normalized(MIN_MOVING_SPEED)
+            .unwrap_or(self.current.heading());
+        AgentForecast::constant_acceleration(
+            &self.current,
+            direction,
+            speed,
+            self.accel,
+            STEP_SECONDS,
+        )
     }
 }
+
+/// Below this speed (m/s) an agent's velocity has no reliable direction: its acceleration
+/// acts along its heading.
+const MIN_MOVING_SPEED: f32 = 0.1;
 
 /// Why a request was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -221,6 +247,10 @@ pub struct MotionRequest {
     pub behavior: Option<Behavior>,
     /// The ego speed, m/s (`None` when unknown).
     pub ego_speed: Option<f32>,
+    /// The ego's longitudinal acceleration, m/s^2 (`None` when unknown).
+    pub ego_acceleration: Option<f32>,
+    /// The ego's yaw rate, rad/s, counter-clockwise (left) positive (`None` when unknown).
+    pub ego_yaw_rate: Option<f32>,
     /// The route command.
     pub command: RouteCommand,
     /// Agents around, at most [`MAX_AGENTS`].
@@ -237,7 +267,8 @@ fn finite(v: f32, field: &'static str, agent: Option<u8>) -> Result<f32, Request
 
 impl MotionRequest {
     /// Validates a request from its raw parts: behaviour bin indices (speed, steer), the ego
-    /// speed, the route command index and the agents.
+    /// speed, the route command index and the agents (acceleration and yaw rate unknown; add
+    /// them with [`MotionRequest::with_dynamics`]).
     pub fn from_raw(
         behavior: Option<(u8, u8)>,
         ego_speed: Option<f32>,
@@ -290,6 +321,7 @@ impl MotionRequest {
                 (a.yaw, "yaw"),
                 (a.vx, "vx"),
                 (a.vy, "vy"),
+                (a.accel, "accel"),
                 (a.length, "length"),
                 (a.width, "width"),
             ] {
@@ -302,6 +334,12 @@ impl MotionRequest {
                     agent: idx,
                 });
             }
+            if a.accel.abs() > MAX_ACCELERATION {
+                return Err(RequestError::OutOfRange {
+                    field: "accel",
+                    agent: idx,
+                });
+            }
             let current = OrientedBox::from_yaw(Vec2::new(a.x, a.y), a.yaw, a.length, a.width)
                 .map_err(|error| RequestError::BadBox {
                     agent: i as u8,
@@ -311,6 +349,7 @@ impl MotionRequest {
                 class,
                 current,
                 velocity,
+                accel: a.accel,
             };
             // Extrapolated boxes must stay valid too (checked once here, not in the guard).
             state.forecast().map_err(|error| RequestError::BadBox {
@@ -326,8 +365,34 @@ impl MotionRequest {
         Ok(MotionRequest {
             behavior,
             ego_speed,
+            ego_acceleration: None,
+            ego_yaw_rate: None,
             command,
             agents: out,
         })
+    }
+
+    /// Adds the ego's acceleration (m/s^2) and yaw rate (rad/s, left positive), validated.
+    pub fn with_dynamics(
+        mut self,
+        acceleration: Option<f32>,
+        yaw_rate: Option<f32>,
+    ) -> Result<MotionRequest, RequestError> {
+        let check =
+            |v: Option<f32>, field: &'static str, max: f32| -> Result<Option<f32>, RequestError> {
+                match v {
+                    None => Ok(None),
+                    Some(x) => {
+                        let x = finite(x, field, None)?;
+                        if x.abs() > max {
+                            return Err(RequestError::OutOfRange { field, agent: None });
+                        }
+                        Ok(Some(x))
+                    }
+                }
+            };
+        self.ego_acceleration = check(acceleration, "ego_acceleration", MAX_ACCELERATION)?;
+        self.ego_yaw_rate = check(yaw_rate, "ego_yaw_rate", MAX_YAW_RATE)?;
+        Ok(self)
     }
 }

@@ -110,6 +110,7 @@ fn agent(class: u8, x: f32, y: f32, vx: f32, vy: f32) -> RawAgent {
         yaw: core::f32::consts::FRAC_PI_2,
         vx,
         vy,
+        accel: 0.0,
         length: 4.5,
         width: 1.9,
     }
@@ -229,6 +230,25 @@ fn requests_are_validated() {
             agent: Some(1)
         })
     ));
+    let bad = RawAgent { accel: -25.0, ..a };
+    assert!(matches!(
+        MotionRequest::from_raw(None, None, 0, &[bad]),
+        Err(OutOfRange {
+            field: "accel",
+            agent: Some(0)
+        })
+    ));
+    let bad = RawAgent {
+        accel: f32::NAN,
+        ..a
+    };
+    assert!(matches!(
+        MotionRequest::from_raw(None, None, 0, &[bad]),
+        Err(NonFinite {
+            field: "accel",
+            agent: Some(0)
+        })
+    ));
     let bad = RawAgent { class: 7, ..a };
     assert!(matches!(
         MotionRequest::from_raw(None, None, 0, &[bad]),
@@ -247,24 +267,67 @@ fn prefix_layout() {
     let cfg = MotionConfig::DEFAULT;
     let far = agent(2, 20.0, 80.0, 0.0, 0.0); // a pedestrian off the grid, clamped to its corner
     let near = agent(0, -1.0, 9.0, 0.1, -6.0); // an oncoming vehicle
-    let req = MotionRequest::from_raw(Some((1, 3)), Some(12.4), 1, &[far, near]).unwrap();
+    let req = MotionRequest::from_raw(Some((1, 3)), Some(12.4), 1, &[far, near])
+        .unwrap()
+        .with_dynamics(Some(-2.2), Some(0.07))
+        .unwrap();
     let p = prefix::prefix(&cfg, &req);
     assert_eq!(p.len(), cfg.prefix_len());
     assert_eq!(p[0], vocab::SPEED_BINS + 1);
     assert_eq!(p[1], vocab::STEER_BINS + 3);
     assert_eq!(p[2], vocab::COMMANDS + 1);
-    assert_eq!(p[3], vocab::EGO_SPEED + 12);
-    // Nearest first: the vehicle (kind 0 x 4 + oncoming 2), cell x 2 (-1 m), y 2 (9 m).
-    assert_eq!(p[4], vocab::AGENT_KIND + 2);
-    assert_eq!(p[5], vocab::AGENT_CELL + 2 * 8 + 2);
-    assert_eq!(p[6], vocab::AGENT_KIND + 8);
-    assert_eq!(p[7], vocab::AGENT_CELL + 5 * 8 + 7);
-    assert_eq!((p[8], p[9]), (vocab::AGENT_NONE, vocab::AGENT_NONE));
+    assert_eq!(
+        p[3],
+        vocab::EGO_SPEED + 50,
+        "12.4 m/s is nearest to bin 50 (12.5)"
+    );
+    assert_eq!(
+        p[4],
+        vocab::EGO_ACCEL + 12,
+        "-2.2 m/s^2 is nearest to -2.0 = -8 + 12 x 0.5"
+    );
+    assert_eq!(
+        p[5],
+        vocab::EGO_YAW_RATE + 13,
+        "0.07 rad/s is nearest to 0.05 = -0.6 + 13 x 0.05"
+    );
+    // The vehicle in the ego's corridor first (a vehicle against the ego's direction at
+    // 6.0 m/s: motion 1 + 1 x 16 + 6 = 23), cells x 5 (-1 m in [-2, 0)), y 8 (9 m in
+    // [8, 10)); then the pedestrian off the grid, clamped to the last cells (pedestrian
+    // 2 x 49 + stopped 0).
+    assert_eq!(
+        &p[6..9],
+        &[
+            vocab::AGENT_KIND + 23,
+            vocab::AGENT_X + 5,
+            vocab::AGENT_Y + 8
+        ]
+    );
+    assert_eq!(
+        &p[9..12],
+        &[
+            vocab::AGENT_KIND + 98,
+            vocab::AGENT_X + 11,
+            vocab::AGENT_Y + 31
+        ]
+    );
+    assert_eq!(p.len(), 12);
     let blind = MotionConfig {
         use_ego_state: false,
         ..cfg
     };
-    assert_eq!(prefix::prefix(&blind, &req)[3], vocab::EGO_SPEED_UNKNOWN);
+    let b = prefix::prefix(&blind, &req);
+    assert_eq!(
+        &b[3..6],
+        &[
+            vocab::EGO_SPEED_UNKNOWN,
+            vocab::EGO_ACCEL_UNKNOWN,
+            vocab::EGO_YAW_RATE_UNKNOWN
+        ]
+    );
+    let plain = MotionRequest::from_raw(None, None, 0, &[]).unwrap();
+    assert!(plain.clone().with_dynamics(Some(f32::NAN), None).is_err());
+    assert!(plain.with_dynamics(None, Some(9.0)).is_err());
     assert!(p.iter().all(|t| *t < vocab::TRAJECTORY_OFFSET));
 }
 
@@ -280,25 +343,77 @@ fn guard_brakes_for_a_predicted_collision() {
     let stopped_car = agent(0, 0.0, 22.0, 0.0, 0.0);
     let req = MotionRequest::from_raw(Some((1, 2)), Some(10.0), 3, &[stopped_car]).unwrap();
     let fc: Vec<_> = req.agents.iter().map(|a| a.forecast().unwrap()).collect();
-    let out = guard::guard(&GuardConfig::default(), &fp, &req, &fc, &cruise);
+    let out = guard::guard(&GuardConfig::default(), &fp, &req, &cruise);
     assert!(out.flags.has(GuardFlags::COLLISION_PREDICTED) && out.flags.intervened());
     assert!(!out.flags.has(GuardFlags::FALLBACK_COLLIDES));
     assert!(check_collisions(&out.trajectory, &fp, &fc)
         .unwrap()
         .first
         .is_none());
-    // Braking: monotone, decelerating, never beyond the stop distance v^2 / 2a (~16.7 m).
+    // Braking along the path: never backwards, as far as the model planned while clear,
+    // stopping behind the car (its rear at 22 - 2.25 m; the ego's front 2.45 m ahead of the
+    // box centre, which is 0.5 m ahead of the waypoint).
     let ys: Vec<f32> = out.trajectory.points().iter().map(|p| p.y).collect();
     assert!(ys.windows(2).all(|w| w[1] >= w[0]), "{ys:?}");
-    assert!(ys[5] <= 10.0 * 10.0 / (2.0 * 3.0) + 1e-3, "{ys:?}");
+    assert_eq!(
+        &ys[..3],
+        &[5.0, 10.0, 15.0],
+        "unchanged where the model's plan is clear"
+    );
+    assert!(
+        ys[5] <= 22.0 - 2.25 - 2.042 - 0.5 + 1e-2 && ys[5] > 16.0,
+        "{ys:?}"
+    );
     // The speed bin mismatch is flagged (fast_1 commanded, cruise at 5 m/step is fast_2).
     assert!(out.flags.has(GuardFlags::SPEED_MISMATCH));
     // A wall right in front: even hard braking collides, and says so.
     let wall = agent(3, 0.0, 4.0, 0.0, 0.0);
     let req = MotionRequest::from_raw(None, Some(10.0), 3, &[wall]).unwrap();
-    let fc: Vec<_> = req.agents.iter().map(|a| a.forecast().unwrap()).collect();
-    let out = guard::guard(&GuardConfig::default(), &fp, &req, &fc, &cruise);
+    let out = guard::guard(&GuardConfig::default(), &fp, &req, &cruise);
     assert!(out.flags.has(GuardFlags::FALLBACK_COLLIDES));
+    // A follower closing in from behind never triggers a fallback (braking cannot help).
+    let follower = agent(0, 0.2, -8.0, 0.0, 12.0);
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[follower]).unwrap();
+    let out = guard::guard(&GuardConfig::default(), &fp, &req, &cruise);
+    assert!(!out.flags.intervened() && out.trajectory == cruise);
+    // The reported collision names the request's agent, whatever the guard skipped.
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[follower, stopped_car]).unwrap();
+    let out = guard::guard(&GuardConfig::default(), &fp, &req, &cruise);
+    assert_eq!(out.collision.map(|c| c.agent), Some(1));
+    // A car ahead braking to a stop at 4 m/s^2 (seen by its acceleration): the plan that
+    // clears it at constant velocity is slowed down; without the acceleration it is not.
+    let braking = RawAgent {
+        accel: -4.0,
+        ..agent(0, 0.0, 14.0, 0.0, 8.0)
+    };
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[braking]).unwrap();
+    let cv_only = GuardConfig::default();
+    assert_eq!(cv_only.lead_decel, 0.0);
+    let out = guard::guard(&cv_only, &fp, &req, &cruise);
+    assert!(out.flags.intervened(), "{:?}", out.flags);
+    assert!(!out.flags.has(GuardFlags::FALLBACK_COLLIDES));
+    let coasting = RawAgent {
+        accel: 0.0,
+        ..braking
+    };
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[coasting]).unwrap();
+    assert!(!guard::guard(&cv_only, &fp, &req, &cruise)
+        .flags
+        .intervened());
+    // With the worst-case leader forecast switched on, a leader ahead that might brake: the
+    // plan that only clears it at constant velocity is slowed down.
+    let cautious = GuardConfig {
+        lead_decel: 3.0,
+        ..GuardConfig::default()
+    };
+    let leader = agent(0, 0.0, 14.0, 0.0, 8.0);
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[leader]).unwrap();
+    assert!(!guard::guard(&cv_only, &fp, &req, &cruise)
+        .flags
+        .intervened());
+    let out = guard::guard(&cautious, &fp, &req, &cruise);
+    assert!(out.flags.intervened(), "{:?}", out.flags);
+    assert!(out.trajectory.points()[5].y < cruise.points()[5].y);
 }
 
 fn raw_agent() -> impl Strategy<Value = RawAgent> {
@@ -311,18 +426,22 @@ fn raw_agent() -> impl Strategy<Value = RawAgent> {
         num.clone(),
         num.clone(),
         num.clone(),
+        num.clone(),
         num,
     )
-        .prop_map(|(class, x, y, yaw, vx, vy, length, width)| RawAgent {
-            class,
-            x,
-            y,
-            yaw,
-            vx,
-            vy,
-            length,
-            width,
-        })
+        .prop_map(
+            |(class, x, y, yaw, vx, vy, accel, length, width)| RawAgent {
+                class,
+                x,
+                y,
+                yaw,
+                vx,
+                vy,
+                accel,
+                length,
+                width,
+            },
+        )
 }
 
 proptest! {

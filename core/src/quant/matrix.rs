@@ -73,13 +73,29 @@ impl<'a> VectorView<'a> {
             .flatten()
     }
 
-    /// Dequantizes every value into `out` (`len` values).
+    /// Dequantizes every value into `out` (`len` values), a block at a time.
     pub fn to_f32(&self, out: &mut [f32]) -> Result<(), QuantError> {
         super::expect_len(out.len(), self.len)?;
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = element(self.dtype, self.data, i).unwrap_or(0.0);
+        match self.dtype {
+            DType::Q8_0 => q8_0::dequantize_into(self.data, out),
+            DType::Q4_0 => q4_0::dequantize_into(self.data, out),
+            DType::F32 => {
+                for (o, b) in out.iter_mut().zip(self.data.chunks_exact(4)) {
+                    if let [a, b, c, d] = b {
+                        *o = f32::from_le_bytes([*a, *b, *c, *d]);
+                    }
+                }
+                Ok(())
+            }
+            DType::F16 => {
+                for (o, b) in out.iter_mut().zip(self.data.chunks_exact(2)) {
+                    if let [a, b] = b {
+                        *o = f16_bits_to_f32(u16::from_le_bytes([*a, *b]));
+                    }
+                }
+                Ok(())
+            }
         }
-        Ok(())
     }
 }
 
@@ -124,7 +140,8 @@ impl<'a> MatrixView<'a> {
     }
 
     fn row_bytes(&self) -> usize {
-        self.data.len() / self.rows
+        // `rows` is never 0 (refused by `new`); `max` keeps the division panic-free anyway.
+        self.data.len() / self.rows.max(1)
     }
 
     /// Row `r` as a vector view.

@@ -47,13 +47,25 @@ pub(crate) fn round_to_i8(p: f32) -> i8 {
 /// independent partial maxima instead of one chain: `max` is exact and, ignoring NaN,
 /// order-independent, so the result is the sequential fold's while the loop vectorises.
 pub(crate) fn abs_max(x: &[f32; BLOCK]) -> f32 {
+    // `if a > m` is `f32::max` on these values (NaN compares false and is ignored; +0 and
+    // -0 cannot arise from `abs`), and it compiles to a compare and a conditional move on
+    // targets without a float max instruction (Cortex-M4), instead of a libm call.
     let mut part = [0.0f32; 8];
     for chunk in x.chunks_exact(8) {
         for (p, v) in part.iter_mut().zip(chunk) {
-            *p = p.max(v.abs());
+            let a = v.abs();
+            if a > *p {
+                *p = a;
+            }
         }
     }
-    part.iter().fold(0.0f32, |a, v| a.max(*v))
+    let mut m = 0.0f32;
+    for p in part {
+        if p > m {
+            m = p;
+        }
+    }
+    m
 }
 
 /// The scale of a block.

@@ -117,6 +117,29 @@ impl AxisBins {
         Self::new(lo - pad, max + pad, bins)
     }
 
+    /// [`AxisBins::fit`], then shifted (and widened by at most one bin) so that 0 is the
+    /// centre of a bin: a trajectory standing still or driving straight then decodes to
+    /// exactly 0 on that axis instead of half a bin beside it.
+    pub fn fit_zero_centred<I: IntoIterator<Item = f32>>(
+        samples: I,
+        bins: u16,
+        margin: f32,
+    ) -> Result<Self, AxisError> {
+        let f = Self::fit(samples, bins, margin)?;
+        let (lo, hi) = (f64::from(f.min), f64::from(f.max));
+        if lo >= 0.0 || hi <= 0.0 {
+            // 0 is outside the range: nothing to centre.
+            return Ok(f);
+        }
+        // One bin more of width keeps [lo, hi] covered after the shift.
+        let w = (hi - lo) / (f64::from(bins) - 1.0);
+        // The bin whose centre is 0: min = -(k + 0.5) w with k = ceil(-lo / w - 0.5).
+        let k = libm::ceil(-lo / w - 0.5).clamp(0.0, f64::from(bins) - 1.0);
+        let min = -(k + 0.5) * w;
+        let max = min + f64::from(bins) * w;
+        Self::new(min as f32, max as f32, bins)
+    }
+
     /// Lower end of the range, metres.
     pub fn min(&self) -> f32 {
         self.min
@@ -244,6 +267,22 @@ mod tests {
         );
         assert_eq!(a.centre(0), -0.75);
         assert_eq!(a.centre(3), 0.75);
+    }
+
+    #[test]
+    fn zero_centred_fit_decodes_zero_exactly() {
+        for (lo, hi) in [(-33.0f32, 35.0f32), (-1.5, 61.0), (-0.3, 0.4), (2.0, 9.0)] {
+            let a = AxisBins::fit_zero_centred([lo, hi], 256, 0.05).unwrap();
+            assert!(a.min() <= lo && a.max() >= hi, "covers [{lo}, {hi}]: {a:?}");
+            let b = a.encode(0.0);
+            if a.min() < 0.0 && a.max() > 0.0 {
+                assert!(
+                    a.centre(b.bin).abs() < 1e-5,
+                    "{a:?}: centre {}",
+                    a.centre(b.bin)
+                );
+            }
+        }
     }
 
     #[test]

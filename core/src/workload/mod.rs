@@ -6,10 +6,12 @@
 //! behaviour of the core on both. Timings are taken through [`Clock`] and never digested.
 //!
 //! - [`foundation`]: trajectories, behaviour, tokens, collisions, metrics;
-//! - [`kernels`]: quantization and quantized matrix-vector products.
+//! - [`kernels`]: quantization and quantized matrix-vector products;
+//! - [`motion`]: planning requests through a model container and the guard.
 
 pub mod foundation;
 pub mod kernels;
+pub mod motion;
 
 pub use foundation::{
     generate_case, run_workload, Scratch, Stage, WorkloadCase, WorkloadSummary,

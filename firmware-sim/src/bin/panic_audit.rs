@@ -59,10 +59,64 @@ fn audit_container(bytes: &[u8]) -> u64 {
     acc
 }
 
+/// The motion stage: a model from untrusted container bytes, a request from untrusted
+/// numbers, planning and the guard, in a caller-provided arena.
+fn audit_motion(bytes: &[u8], arena_f: &mut [f32], arena_b: &mut [u8]) -> u64 {
+    use drivelm_core::motion::{Arena, MotionModel, MotionPlanner, MotionRequest, RawAgent};
+    let word = |i: usize| -> u32 {
+        let mut w = [0u8; 4];
+        for (k, slot) in w.iter_mut().enumerate() {
+            *slot = bytes.get(i * 4 + k).copied().unwrap_or(0);
+        }
+        u32::from_le_bytes(w)
+    };
+    let float = |i: usize| f32::from_bits(word(i));
+    let agents: [RawAgent; 3] = core::array::from_fn(|k| RawAgent {
+        class: word(40 + k) as u8,
+        x: float(50 + 8 * k),
+        y: float(51 + 8 * k),
+        yaw: float(52 + 8 * k),
+        vx: float(53 + 8 * k),
+        vy: float(54 + 8 * k),
+        accel: float(57 + 8 * k),
+        length: float(55 + 8 * k),
+        width: float(56 + 8 * k),
+    });
+    let n = (word(39) as usize) % 4;
+    let behavior = (word(30) & 1 == 1).then_some((word(31) as u8, word(32) as u8));
+    let speed = (word(33) & 1 == 1).then_some(float(34));
+    let Ok(req) = MotionRequest::from_raw(
+        behavior,
+        speed,
+        word(35) as u8,
+        agents.get(..n).unwrap_or(&[]),
+    )
+    .and_then(|r| r.with_dynamics(Some(float(36)), Some(float(37)))) else {
+        return 3;
+    };
+    let Ok(c) = Container::parse(bytes) else {
+        return 5;
+    };
+    let Ok(model) = MotionModel::from_container(&c) else {
+        return 7;
+    };
+    match MotionPlanner::new(model).plan(&req, &mut Arena::new(arena_f, arena_b)) {
+        // Wrapping: `Iterator::sum` keeps an overflow check (a panic path) even in release.
+        Ok(p) => p
+            .tokens
+            .iter()
+            .fold(u64::from(p.flags.0), |a, t| a.wrapping_add(u64::from(*t))),
+        Err(_) => 11,
+    }
+}
+
 /// Every entry point of the core that takes outside data, on `bytes` and numbers derived
 /// from them. Returns a value that depends on every result, so nothing is optimised away.
 fn audit(bytes: &[u8], grids: &mut [BevOccupancy; HORIZON], scratch: &mut Scratch) -> u64 {
     let mut acc = audit_container(bytes);
+    let mut arena_f = [0.0f32; 2048];
+    let mut arena_b = [0u8; 512];
+    acc += audit_motion(bytes, &mut arena_f, &mut arena_b);
     let text = core::str::from_utf8(bytes).unwrap_or("");
     if let Ok(b) = Behavior::parse_sentence(text) {
         acc += b.index() as u64;
@@ -172,7 +226,9 @@ mod device_main {
         };
         black_box(audit(input, grids, scratch));
         debug::exit(debug::EXIT_SUCCESS);
-        loop {}
+        loop {
+            cortex_m::asm::wfi();
+        }
     }
 }
 

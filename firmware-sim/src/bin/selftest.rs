@@ -35,7 +35,9 @@ mod device_main {
         let peripherals = cortex_m::Peripherals::take();
         let (Some(p), Ok(stdout)) = (peripherals, hio::hstdout()) else {
             debug::exit(debug::EXIT_FAILURE);
-            loop {}
+            loop {
+                cortex_m::asm::wfi();
+            }
         };
         let mut out = Out(stdout);
         let mut clock = SysTickClock::start(p.SYST);
@@ -76,7 +78,9 @@ mod device_main {
                 debug::EXIT_FAILURE
             },
         );
-        loop {}
+        loop {
+            cortex_m::asm::wfi();
+        }
     }
 }
 

@@ -22,6 +22,13 @@ enum Command {
     Generate(commands::generate::GenerateArgs),
     /// Drive the expert over seeded routes and report its driving quality.
     SimEval(commands::sim_eval::SimEvalArgs),
+    /// Train the motion model (trajectory tokens) on a generated data set.
+    TrainMotion(commands::train_motion::TrainMotionArgs),
+    /// Evaluate the motion stage (float and quantized) against the paper's baselines.
+    EvalMotion(commands::eval_motion::EvalMotionArgs),
+    /// The main job: generate small val and ped splits and evaluate the shipped motion
+    /// model (float, Q8_0, Q4_0 with the guard) beside the baselines.
+    Demo(commands::demo::DemoArgs),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +37,9 @@ fn main() -> ExitCode {
         Command::Analyze(args) => commands::analyze::run(args),
         Command::Generate(args) => commands::generate::run(args),
         Command::SimEval(args) => commands::sim_eval::run(args),
+        Command::TrainMotion(args) => commands::train_motion::run(args),
+        Command::EvalMotion(args) => commands::eval_motion::run(args),
+        Command::Demo(args) => commands::demo::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

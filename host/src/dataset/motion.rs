@@ -43,7 +43,8 @@ pub struct EgoMotion {
     pub footprint: Footprint,
     /// Speed, m/s.
     pub speed: f64,
-    /// Longitudinal acceleration, m/s^2 (positive speeding up).
+    /// Longitudinal acceleration over the last simulation step, m/s^2 (positive speeding up;
+    /// zero while standing, even on the brake).
     pub acceleration: f64,
     /// Yaw rate, rad/s, counter-clockwise (turning left) positive.
     pub yaw_rate: f64,
@@ -101,6 +102,10 @@ pub struct AgentMotion {
     pub current: [f64; 3],
     /// Velocity now, `[vx, vy]` in m/s in the ego frame.
     pub velocity: [f64; 2],
+    /// Longitudinal acceleration now, m/s^2, as a tracker estimates it: the change of speed
+    /// over the last logged frame (0.25 s). Absent in files that do not carry it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acceleration: Option<f64>,
     /// Box `[x, y, yaw]` at each of the 6 future steps; `null` when the agent has left the
     /// simulation (the map edge) by then.
     pub future: Vec<Option<[f64; 3]>>,

@@ -206,6 +206,17 @@ impl<'a> FrameView<'a> {
             .find(|a| a.id == id)
     }
 
+    /// An actor's speed change since the previous logged frame, m/s^2 (0 in the first
+    /// frame or when it was not there): what a tracker differencing two frames estimates.
+    pub fn acceleration_of(&self, a: &ActorState) -> f64 {
+        let before = self
+            .index
+            .checked_sub(1)
+            .and_then(|i| self.ep.frames.get(i))
+            .and_then(|f| f.actors.iter().find(|b| b.id == a.id));
+        before.map_or(0.0, |b| (a.speed - b.speed) / crate::sim::episode::LOG_DT)
+    }
+
     /// `[x, y, yaw]` of a box in the ego frame.
     pub fn ego_box(&self, a: &ActorState) -> [f64; 3] {
         let p = self.ego_frame.point(a.pose.pos);
@@ -236,6 +247,7 @@ impl<'a> FrameView<'a> {
                     let v = self.ego_frame.vector(a.velocity());
                     [round(v[0], 3), round(v[1], 3)]
                 },
+                acceleration: Some(round(self.acceleration_of(a), 3)),
                 future: (1..=6)
                     .map(|k| self.actor_at(a.id, k).map(|b| round3(self.ego_box(b))))
                     .collect(),
@@ -252,7 +264,7 @@ impl<'a> FrameView<'a> {
                     center_offset: EGO_REAR_TO_CENTER as f32,
                 },
                 speed: round(f.ego.speed, 3),
-                acceleration: round(f.decision.controls.accel, 3),
+                acceleration: round(f.ego.acceleration, 3),
                 yaw_rate: round(f.ego.yaw_rate, 4),
                 steer: f.decision.controls.steer,
                 command: self.command.name().to_string(),

@@ -32,7 +32,14 @@ pub fn sample_of(id: String, m: &MotionFrame) -> anyhow::Result<MotionSample> {
     let mut agent_futures = Vec::with_capacity(m.agents.len());
     let mut pedestrian_crossing = false;
     for a in &m.agents {
-        if let Some(r) = raw_agent(&a.class, a.current, a.velocity, a.length, a.width) {
+        if let Some(r) = raw_agent(
+            &a.class,
+            a.current,
+            a.velocity,
+            a.acceleration,
+            a.length,
+            a.width,
+        ) {
             agents.push(r);
         }
         if let Some(f) = future_boxes(a.current, &a.future, a.length, a.width) {
@@ -47,6 +54,8 @@ pub fn sample_of(id: String, m: &MotionFrame) -> anyhow::Result<MotionSample> {
         id,
         behavior: m.ego.behavior,
         ego_speed: m.ego.speed.clamp(0.0, 69.0) as f32,
+        ego_acceleration: m.ego.acceleration.clamp(-19.0, 19.0) as f32,
+        ego_yaw_rate: m.ego.yaw_rate.clamp(-2.9, 2.9) as f32,
         command,
         agents,
         future: m.ego.future,

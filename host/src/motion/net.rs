@@ -20,6 +20,36 @@ pub struct MotionNet {
     cfg: MotionConfig,
     tokenizer: TrajectoryTokenizer,
     vars: BTreeMap<String, Var>,
+    fake_quant: FakeQuant,
+}
+
+/// Which quantizer the forward pass sees the weights through (quantization-aware training).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum FakeQuant {
+    /// Plain float weights.
+    #[default]
+    Off,
+    /// Every matrix except the token embeddings through a Q4_0 round trip, as in the shipped
+    /// Q4_0 container (`--rule tok_embeddings=q8_0`); gradients pass straight through.
+    Q4_0,
+}
+
+/// ggml's Q4_0 quantize-dequantize round trip of a matrix `(rows, cols)`, `cols` a multiple
+/// of 32, in candle ops: per block of 32 the signed value of largest magnitude gives
+/// `d = max / -8`, values map to `floor(x / d + 8.5)` clamped to 0..15, and come back as
+/// `(q - 8) * d` with `d` rounded to f16 as the block stores it (ggml `quantize_row_q4_0_ref`).
+pub fn q4_0_round_trip(w: &Tensor) -> candle_core::Result<Tensor> {
+    let (rows, cols) = w.dims2()?;
+    let blocks = w.reshape((rows, cols / 32, 32))?;
+    let at = blocks.abs()?.argmax_keepdim(D::Minus1)?;
+    let d = (blocks.gather(&at, D::Minus1)? / -8.0)?;
+    // An all-zero block has d = 0: divide by 1 instead, it dequantizes to zeros either way.
+    let safe = (&d + d.eq(0f32)?.to_dtype(DType::F32)?)?;
+    let q = (blocks.broadcast_div(&safe)? + 8.5)?
+        .floor()?
+        .clamp(0f32, 15f32)?;
+    let d16 = d.to_dtype(DType::F16)?.to_dtype(DType::F32)?;
+    (q - 8.0)?.broadcast_mul(&d16)?.reshape((rows, cols))
 }
 
 /// A standard normal sample by Box-Muller from the seeded generator (portable, so that a
@@ -99,6 +129,7 @@ impl MotionNet {
             cfg,
             tokenizer,
             vars,
+            fake_quant: FakeQuant::Off,
         })
     }
 
@@ -125,6 +156,7 @@ impl MotionNet {
             cfg,
             tokenizer,
             vars,
+            fake_quant: FakeQuant::Off,
         })
     }
 
@@ -156,8 +188,25 @@ impl MotionNet {
         self.vars.values().map(|v| v.elem_count()).sum()
     }
 
+    /// Switches quantization-aware training on or off.
+    pub fn set_fake_quant(&mut self, q: FakeQuant) {
+        self.fake_quant = q;
+    }
+
     fn var(&self, name: &str) -> &Tensor {
         self.vars[name].as_tensor()
+    }
+
+    /// A matrix as the forward pass uses it: through the fake quantizer when it is on (the
+    /// straight-through estimator: the value of the round trip, the gradient of identity).
+    fn weight(&self, name: &str) -> candle_core::Result<Tensor> {
+        let w = self.var(name);
+        match self.fake_quant {
+            FakeQuant::Q4_0 if name != TOK_EMBEDDINGS && w.rank() == 2 => {
+                w + (q4_0_round_trip(w)? - w)?.detach()
+            }
+            _ => Ok(w.clone()),
+        }
     }
 
     /// The final hidden states of a batch of token sequences `(batch, len)`:
@@ -169,7 +218,7 @@ impl MotionNet {
         let dh = self.cfg.head_dim();
         let tok = self.var(TOK_EMBEDDINGS);
         let x = tok.embedding(&ids.flatten_all()?)?.reshape((b, t, d))?;
-        let pos = self.var(POS_EMBEDDINGS).i(0..t)?;
+        let pos = self.weight(POS_EMBEDDINGS)?.i(0..t)?;
         let mut x = x.broadcast_add(&pos)?;
         // Causal mask: -inf above the diagonal.
         let mask: Vec<f32> = (0..t)
@@ -180,7 +229,7 @@ impl MotionNet {
         for l in 0..self.cfg.n_layers {
             let name = |tt| layer_tensor_name(l, tt).to_string();
             let hn = rms_norm(&x, self.var(&name(LayerTensor::AttnNorm)), self.cfg.rms_eps)?;
-            let qkv = hn.broadcast_matmul(&self.var(&name(LayerTensor::Wqkv)).t()?)?;
+            let qkv = hn.broadcast_matmul(&self.weight(&name(LayerTensor::Wqkv))?.t()?)?;
             let split = |k: usize| -> candle_core::Result<Tensor> {
                 qkv.narrow(2, k * d, d)?
                     .reshape((b, t, h, dh))?
@@ -191,12 +240,12 @@ impl MotionNet {
             let att = (q.matmul(&k.t()?)? * scale)?.broadcast_add(&mask)?;
             let att = candle_nn::ops::softmax(&att, D::Minus1)?;
             let o = att.matmul(&v)?.transpose(1, 2)?.reshape((b, t, d))?;
-            x = (x + o.broadcast_matmul(&self.var(&name(LayerTensor::Wo)).t()?)?)?;
+            x = (x + o.broadcast_matmul(&self.weight(&name(LayerTensor::Wo))?.t()?)?)?;
             let hn = rms_norm(&x, self.var(&name(LayerTensor::MlpNorm)), self.cfg.rms_eps)?;
             let ff = hn
-                .broadcast_matmul(&self.var(&name(LayerTensor::W1)).t()?)?
+                .broadcast_matmul(&self.weight(&name(LayerTensor::W1))?.t()?)?
                 .relu()?;
-            x = (x + ff.broadcast_matmul(&self.var(&name(LayerTensor::W2)).t()?)?)?;
+            x = (x + ff.broadcast_matmul(&self.weight(&name(LayerTensor::W2))?.t()?)?)?;
         }
         rms_norm(&x, self.var(FINAL_NORM), self.cfg.rms_eps)
     }
@@ -284,5 +333,68 @@ impl MotionNet {
             }
         }
         Ok(bins)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use drivelm_core::quant::q4_0;
+
+    #[test]
+    fn fake_quantizer_matches_the_container_quantizer() {
+        let mut rng = drivelm_core::workload::generator(9);
+        let (rows, cols) = (8, 64);
+        let mut w: Vec<f32> = (0..rows * cols).map(|_| normal(&mut rng) * 0.1).collect();
+        w[..32].fill(0.0); // an all-zero block
+        w[40] = 3.0; // an outlier sets its block's scale
+        let t = Tensor::from_vec(w.clone(), (rows, cols), &Device::Cpu).unwrap();
+        let got: Vec<f32> = q4_0_round_trip(&t)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        let mut bytes = vec![0u8; rows * cols / 32 * 18];
+        q4_0::quantize_into(&w, &mut bytes).unwrap();
+        let mut want = vec![0f32; rows * cols];
+        q4_0::dequantize_into(&bytes, &mut want).unwrap();
+        // ggml multiplies by 1/d where this divides by d: a value exactly between two levels
+        // may round the other way, so allow one level in a rare element.
+        let mut off = 0;
+        for (i, (g, e)) in got.iter().zip(&want).enumerate() {
+            if g != e {
+                off += 1;
+                let d = (w[i / 32 * 32..i / 32 * 32 + 32]
+                    .iter()
+                    .fold(0f32, |m, v| m.max(v.abs())))
+                    / 8.0;
+                assert!((g - e).abs() <= d * 1.001, "element {i}: {g} vs {e}");
+            }
+        }
+        assert!(off <= 2, "{off} elements differ");
+    }
+
+    #[test]
+    fn fake_quantization_passes_gradients_straight_through() {
+        let cfg = MotionConfig::DEFAULT;
+        let tok = drivelm_core::tokenizer::TrajectoryTokenizer::DEFAULT;
+        let mut net = MotionNet::new(cfg, tok, 3).unwrap();
+        net.set_fake_quant(FakeQuant::Q4_0);
+        let name = layer_tensor_name(0, LayerTensor::W1);
+        let w = net.weight(&name).unwrap();
+        assert_ne!(
+            w.to_vec2::<f32>().unwrap(),
+            net.var(&name).to_vec2::<f32>().unwrap()
+        );
+        let grads = w.sum_all().unwrap().backward().unwrap();
+        let g: Vec<f32> = grads
+            .get(net.var(&name))
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        assert!(g.iter().all(|v| *v == 1.0));
     }
 }

@@ -17,6 +17,10 @@ pub struct MotionSample {
     pub behavior: Behavior,
     /// Ego speed now, m/s.
     pub ego_speed: f32,
+    /// Ego longitudinal acceleration now, m/s^2.
+    pub ego_acceleration: f32,
+    /// Ego yaw rate now, rad/s (left positive).
+    pub ego_yaw_rate: f32,
     /// Route command.
     pub command: RouteCommand,
     /// Agents now (validated into the request).
@@ -58,7 +62,8 @@ impl MotionSample {
             Some(self.ego_speed),
             self.command as u8,
             &self.agents,
-        )
+        )?
+        .with_dynamics(Some(self.ego_acceleration), Some(self.ego_yaw_rate))
     }
 
     /// Agents' true future boxes, for the collision metrics (boxes that left the scene are
@@ -103,7 +108,7 @@ pub fn sequence(
 }
 
 /// A tokenizer whose ranges cover the training futures (plus a 5 % margin), 256 bins per
-/// axis, ids at the motion vocabulary's trajectory offset.
+/// axis with 0 at a bin centre, ids at the motion vocabulary's trajectory offset.
 pub fn fit_tokenizer(samples: &[MotionSample]) -> anyhow::Result<TrajectoryTokenizer> {
     let xs = samples
         .iter()
@@ -113,7 +118,7 @@ pub fn fit_tokenizer(samples: &[MotionSample]) -> anyhow::Result<TrajectoryToken
         .flat_map(|s| s.future.points().iter().map(|p| p.y));
     let x =
         AxisBins::fit(xs, DEFAULT_BINS, 0.05).map_err(|e| anyhow::anyhow!("lateral range: {e}"))?;
-    let y = AxisBins::fit(ys, DEFAULT_BINS, 0.05)
+    let y = AxisBins::fit_zero_centred(ys, DEFAULT_BINS, 0.05)
         .map_err(|e| anyhow::anyhow!("longitudinal range: {e}"))?;
     TrajectoryTokenizer::new(x, y, vocab::TRAJECTORY_OFFSET).map_err(|e| anyhow::anyhow!("{e}"))
 }
@@ -123,6 +128,7 @@ pub fn raw_agent(
     class: &str,
     current: [f64; 3],
     velocity: [f64; 2],
+    acceleration: Option<f64>,
     length: f64,
     width: f64,
 ) -> Option<RawAgent> {
@@ -140,6 +146,7 @@ pub fn raw_agent(
         yaw: current[2] as f32,
         vx: velocity[0] as f32,
         vy: velocity[1] as f32,
+        accel: acceleration.unwrap_or(0.0).clamp(-19.0, 19.0) as f32,
         length: length as f32,
         width: width as f32,
     })

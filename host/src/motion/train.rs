@@ -3,8 +3,9 @@
 //! order, behaviour dropout (so one model also plans without a behaviour), periodic
 //! validation ADE by constrained greedy decoding, checkpoints in safetensors.
 
+use super::baselines::CommandMeans;
 use super::checkpoint;
-use super::net::MotionNet;
+use super::net::{FakeQuant, MotionNet};
 use super::sample::{fit_tokenizer, sequence, BehaviorContext, MotionSample, Sequence};
 use candle_core::{Device, Tensor};
 use candle_nn::Optimizer;
@@ -35,6 +36,10 @@ pub struct TrainConfig {
     pub eval_every: usize,
     /// Validation samples decoded each time.
     pub eval_samples: usize,
+    /// The last this many steps train through the Q4_0 fake quantizer
+    /// ([`FakeQuant::Q4_0`]), so that the 4-bit container keeps the float model's quality.
+    #[serde(default)]
+    pub qat_steps: usize,
 }
 
 impl Default for TrainConfig {
@@ -49,6 +54,9 @@ impl Default for TrainConfig {
             seed: 17,
             eval_every: 500,
             eval_samples: 512,
+            // The low-learning-rate tail of the cosine schedule: long enough for the
+            // weights to settle on the 4-bit grid, short enough to cost about a minute.
+            qat_steps: 500,
         }
     }
 }
@@ -148,7 +156,8 @@ pub fn train(
             &s.future,
         ));
     }
-    let net = MotionNet::new(cfg, tokenizer, tc.seed)?;
+    let mut net = MotionNet::new(cfg, tokenizer, tc.seed)?;
+    let command_means = CommandMeans::fit(train);
     let mut opt = candle_nn::AdamW::new(
         net.vars(),
         candle_nn::ParamsAdamW {
@@ -171,6 +180,9 @@ pub fn train(
             tc.lr * (0.05 + 0.95 * 0.5 * (1.0 + (std::f64::consts::PI * p).cos()))
         };
         opt.set_learning_rate(lr);
+        if step + tc.qat_steps == tc.steps + 1 {
+            net.set_fake_quant(FakeQuant::Q4_0);
+        }
         let mut batch: Vec<&Sequence> = Vec::with_capacity(tc.batch);
         while batch.len() < tc.batch {
             if cursor == order.len() {
@@ -204,12 +216,24 @@ pub fn train(
                 train_loss: loss_sum / loss_n as f64,
                 val_ade: ade,
             });
-            progress.println(format!(
-                "step {step}: loss {:.4}, val ADE {ade:.3} m",
+            let qat = if step + tc.qat_steps > tc.steps {
+                " (through the Q4_0 fake quantizer)"
+            } else {
+                ""
+            };
+            let line = format!(
+                "step {step}: loss {:.4}, val ADE {ade:.3} m{qat}",
                 loss_sum / loss_n as f64
-            ));
+            );
+            progress.suspend(|| println!("{line}"));
             (loss_sum, loss_n) = (0.0, 0);
-            let record = serde_json::json!({ "config": tc, "step": step, "curve": curve });
+            let record = serde_json::json!({
+                "config": tc,
+                "step": step,
+                "curve": curve,
+                "train_samples": train.len(),
+                "command_means": command_means,
+            });
             checkpoint::save(out, &net, &record)?;
         }
     }

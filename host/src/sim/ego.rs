@@ -32,6 +32,9 @@ pub struct Ego {
     pub controls: Controls,
     /// Yaw rate of the last step, rad/s (counter-clockwise positive).
     pub yaw_rate: f64,
+    /// Acceleration the last step realised, m/s^2: the pedals' command until the speed
+    /// reaches zero (a car held on the brake at a stop does not decelerate).
+    pub acceleration: f64,
 }
 
 impl Ego {
@@ -42,6 +45,7 @@ impl Ego {
             speed: 0.0,
             controls: Controls::default(),
             yaw_rate: 0.0,
+            acceleration: 0.0,
         }
     }
 
@@ -92,6 +96,7 @@ impl Ego {
         let a = Ego::pedal_accel(throttle, brake, self.speed);
         let (pose, v, yaw_rate) = bicycle_step(self.rear, self.speed, steer, a, EGO_WHEELBASE, dt);
         self.rear = pose;
+        self.acceleration = if dt > 0.0 { (v - self.speed) / dt } else { 0.0 };
         self.speed = v;
         self.yaw_rate = yaw_rate;
         self.controls = Controls {

@@ -169,6 +169,23 @@ pub(crate) fn matvec_unchecked(
     if row_bytes == 0 {
         return;
     }
+    // The DSP path unpacks the activation once and reuses it for every row.
+    #[cfg(drivelm_cortex_m_dsp)]
+    if kernel == Kernel::CortexMDsp && (1..=cortex_m::MAX_PREPARED_BLOCKS).contains(&blocks) {
+        let prepared = cortex_m::Prepared::new(x, blocks);
+        for (o, row) in out.iter_mut().zip(w.chunks_exact(row_bytes)) {
+            #[allow(unsafe_code)]
+            // SAFETY: the target has DSP + FPv4; the caller checked the lengths; blocks >= 1.
+            let v = unsafe {
+                match dtype {
+                    DType::Q4_0 => cortex_m::dot_q4_0_prepared(row, &prepared, blocks),
+                    _ => cortex_m::dot_q8_0_prepared(row, &prepared, blocks),
+                }
+            };
+            *o = v;
+        }
+        return;
+    }
     for (o, row) in out.iter_mut().zip(w.chunks_exact(row_bytes)) {
         *o = dot_unchecked(kernel, dtype, row, x, blocks);
     }

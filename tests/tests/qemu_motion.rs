@@ -1,0 +1,64 @@
+//! The onboard motion module on a Cortex-M4 (QEMU): the shipped Q4_0 container plans 200
+//! seeded requests with the same tokens and waypoints as the core runtime on this host,
+//! within the onboard budget (10 million instructions per trajectory including the guard,
+//! 64 KiB of RAM, 256 KiB of flash).
+
+use drivelm_core::motion::{arena, Arena, MotionConfig};
+use drivelm_core::workload::motion::{run_motion_workload, MOTION_REQUESTS, MOTION_SEED};
+use drivelm_core::workload::NoClock;
+use drivelm_tests::{build_firmware, report_fields, run_qemu, workspace_root};
+use std::time::Duration;
+
+#[test]
+fn device_plans_equal_host_plans_within_budget() {
+    let model =
+        std::fs::read(workspace_root().join("models/motion-q4_0.dlmc")).expect("shipped model");
+    let cfg = MotionConfig::DEFAULT;
+    let mut f = vec![0.0f32; arena::f32_len(&cfg, 256)];
+    let mut b = vec![0u8; arena::byte_len(&cfg)];
+    let host = run_motion_workload(
+        &model,
+        MOTION_SEED,
+        MOTION_REQUESTS,
+        &mut Arena::new(&mut f, &mut b),
+        &mut NoClock,
+    )
+    .expect("host run");
+
+    let image = build_firmware("motion");
+    let run = run_qemu(&image, Duration::from_secs(600));
+    assert!(
+        run.success,
+        "motion firmware failed under QEMU:\n{}\n{}",
+        run.stdout, run.stderr
+    );
+    let m = report_fields(&run.stdout, "motion:");
+    assert_eq!(m["requests"], MOTION_REQUESTS.to_string());
+    let digest = u32::from_str_radix(m["digest"].trim_start_matches("0x"), 16).unwrap();
+    assert_eq!(
+        digest, host.digest,
+        "Cortex-M4 and x86-64 plans differ:\n{}",
+        run.stdout
+    );
+    assert_eq!(m["interventions"], host.interventions.to_string());
+
+    let budget = report_fields(&run.stdout, "motion.budget");
+    let n = |k: &str| budget[k].parse::<u64>().unwrap();
+    assert_eq!(budget["unit"], "instructions");
+    assert!(
+        n("per_trajectory") <= 10_000_000,
+        "over the 20 Hz budget:\n{}",
+        run.stdout
+    );
+    assert!(
+        n("ram_total") <= 64 * 1024,
+        "over the RAM budget:\n{}",
+        run.stdout
+    );
+    assert!(
+        n("flash") <= 256 * 1024,
+        "over the flash budget:\n{}",
+        run.stdout
+    );
+    assert!(n("flash") >= n("model_bytes"), "the model is in flash");
+}
