@@ -2,7 +2,10 @@
 
 pub mod analyze;
 pub mod convert;
+pub mod demo;
 pub mod eval;
+pub mod eval_motion;
 pub mod extract;
 pub mod generate;
 pub mod sim_eval;
+pub mod train_motion;
