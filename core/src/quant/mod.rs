@@ -83,5 +83,50 @@ pub(crate) fn expect_len(found: usize, expected: usize) -> Result<(), QuantError
     }
 }
 
+/// Quantizes `x` (a whole number of blocks) into `out`, `N` bytes per block, with the
+/// block rule `f` of one format.
+pub(crate) fn quantize_blocks<const N: usize>(
+    x: &[f32],
+    out: &mut [u8],
+    f: fn(&[f32; BLOCK]) -> [u8; N],
+) -> Result<(), QuantError> {
+    let blocks = blocks_of(x.len())?;
+    expect_len(out.len(), blocks * N)?;
+    for (src, dst) in x.chunks_exact(BLOCK).zip(out.chunks_exact_mut(N)) {
+        if let (Ok(src), Ok(dst)) = (
+            <&[f32; BLOCK]>::try_from(src),
+            <&mut [u8; N]>::try_from(dst),
+        ) {
+            *dst = f(src);
+        }
+    }
+    Ok(())
+}
+
+/// Dequantizes `bytes` (`N` per block) into `out` (32 values per block) with the block
+/// rule `f` of one format.
+pub(crate) fn dequantize_blocks<const N: usize>(
+    bytes: &[u8],
+    out: &mut [f32],
+    f: fn(&[u8; N]) -> [f32; BLOCK],
+) -> Result<(), QuantError> {
+    if !bytes.len().is_multiple_of(N) {
+        return Err(QuantError::Length {
+            expected: bytes.len() / N * N,
+            found: bytes.len(),
+        });
+    }
+    expect_len(out.len(), bytes.len() / N * BLOCK)?;
+    for (src, dst) in bytes.chunks_exact(N).zip(out.chunks_exact_mut(BLOCK)) {
+        if let (Ok(src), Ok(dst)) = (
+            <&[u8; N]>::try_from(src),
+            <&mut [f32; BLOCK]>::try_from(dst),
+        ) {
+            *dst = f(src);
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests;

@@ -3,7 +3,7 @@
 //! (as candle-core implements it): d = max|x| / 127, q = round(x / d), halves away from 0.
 
 use super::f16::{f16_bits_to_f32, f32_to_f16_bits};
-use super::{blocks_of, expect_len, QuantError, BLOCK};
+use super::{QuantError, BLOCK};
 
 /// Bytes per block: 2 (f16 scale) + 32.
 pub const BLOCK_BYTES: usize = 2 + BLOCK;
@@ -85,38 +85,10 @@ pub fn dequantize_block(block: &[u8; BLOCK_BYTES]) -> [f32; BLOCK] {
 
 /// Quantizes `x` (a whole number of blocks) into `out` (34 bytes per block).
 pub fn quantize_into(x: &[f32], out: &mut [u8]) -> Result<(), QuantError> {
-    let blocks = blocks_of(x.len())?;
-    expect_len(out.len(), blocks * BLOCK_BYTES)?;
-    for (src, dst) in x.chunks_exact(BLOCK).zip(out.chunks_exact_mut(BLOCK_BYTES)) {
-        if let (Ok(src), Ok(dst)) = (
-            <&[f32; BLOCK]>::try_from(src),
-            <&mut [u8; BLOCK_BYTES]>::try_from(dst),
-        ) {
-            *dst = quantize_block(src);
-        }
-    }
-    Ok(())
+    super::quantize_blocks(x, out, quantize_block)
 }
 
 /// Dequantizes `bytes` (34 per block) into `out` (32 values per block).
 pub fn dequantize_into(bytes: &[u8], out: &mut [f32]) -> Result<(), QuantError> {
-    if !bytes.len().is_multiple_of(BLOCK_BYTES) {
-        return Err(QuantError::Length {
-            expected: bytes.len() / BLOCK_BYTES * BLOCK_BYTES,
-            found: bytes.len(),
-        });
-    }
-    expect_len(out.len(), bytes.len() / BLOCK_BYTES * BLOCK)?;
-    for (src, dst) in bytes
-        .chunks_exact(BLOCK_BYTES)
-        .zip(out.chunks_exact_mut(BLOCK))
-    {
-        if let (Ok(src), Ok(dst)) = (
-            <&[u8; BLOCK_BYTES]>::try_from(src),
-            <&mut [f32; BLOCK]>::try_from(dst),
-        ) {
-            *dst = dequantize_block(src);
-        }
-    }
-    Ok(())
+    super::dequantize_blocks(bytes, out, dequantize_block)
 }
