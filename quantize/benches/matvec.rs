@@ -11,7 +11,7 @@
 
 use candle_core::quantized::{GgmlDType, QMatMul, QTensor};
 use candle_core::{Device, Module, Tensor};
-use drivelm_core::quant::{DType, Kernel, MatrixView};
+use drivelm_core::quant::{DType, Kernel, MatrixView, PackedMatrix};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -36,8 +36,32 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// One of our implementations: a kernel over the ggml layout, or (`packed`) over the
+/// layout repacked at load time.
+#[derive(Clone, Copy)]
+struct Ours {
+    kernel: Kernel,
+    packed: bool,
+}
+
+fn label(k: Ours) -> String {
+    if k.packed {
+        format!("packed {}", k.kernel.name())
+    } else {
+        k.kernel.name().to_string()
+    }
+}
+
+fn run(k: Ours, m: &MatrixView, p: &PackedMatrix, x: &[f32], scratch: &mut [u8], out: &mut [f32]) {
+    if k.packed {
+        p.matvec_with(k.kernel, x, scratch, out).unwrap();
+    } else {
+        m.matvec_with(k.kernel, x, scratch, out).unwrap();
+    }
+}
+
 /// One measured case: ns per call for each of our kernels (in `kernels` order) and candle.
-fn measure(rows: usize, cols: usize, dtype: DType, kernels: &[Kernel]) -> (Vec<f64>, f64) {
+fn measure(rows: usize, cols: usize, dtype: DType, kernels: &[Ours]) -> (Vec<f64>, f64) {
     let gdt = if dtype == DType::Q8_0 {
         GgmlDType::Q8_0
     } else {
@@ -54,11 +78,17 @@ fn measure(rows: usize, cols: usize, dtype: DType, kernels: &[Kernel]) -> (Vec<f
     let mm = QMatMul::from_qtensor(q).unwrap();
     let xt = Tensor::from_vec(x.clone(), (1, cols), &Device::Cpu).unwrap();
     let m = MatrixView::new(dtype, rows, cols, &bytes).unwrap();
+    let mut packed_buf = vec![0u8; m.packed_bytes()];
+    let p = m.pack_into(&mut packed_buf).unwrap();
     let mut scratch = vec![0u8; m.scratch_bytes()];
     let mut out = vec![0.0f32; rows];
+    let mut check = vec![0.0f32; rows];
+    m.matvec_with(Kernel::Reference, &x, &mut scratch, &mut check)
+        .unwrap();
     for _ in 0..300 {
         for k in kernels {
-            m.matvec_with(*k, &x, &mut scratch, &mut out).unwrap();
+            run(*k, &m, &p, &x, &mut scratch, &mut out);
+            assert_eq!(out, check, "{} differs from the reference", label(*k));
         }
         black_box(mm.forward(&xt).unwrap());
     }
@@ -73,8 +103,7 @@ fn measure(rows: usize, cols: usize, dtype: DType, kernels: &[Kernel]) -> (Vec<f
         for (k, samples) in kernels.iter().zip(ours.iter_mut()) {
             let t = Instant::now();
             for _ in 0..iters {
-                m.matvec_with(*k, black_box(&x), &mut scratch, &mut out)
-                    .unwrap();
+                run(*k, &m, &p, black_box(&x), &mut scratch, &mut out);
                 black_box(&out);
             }
             samples.push(t.elapsed().as_nanos() as f64 / iters as f64);
@@ -88,11 +117,11 @@ fn measure(rows: usize, cols: usize, dtype: DType, kernels: &[Kernel]) -> (Vec<f
     (ours.into_iter().map(median).collect(), median(theirs))
 }
 
-fn table(title: &str, kernels: &[Kernel]) {
+fn table(title: &str, kernels: &[Ours]) {
     println!("{title}");
     print!("{:<6} {:>8}", "dtype", "shape");
     for k in kernels {
-        print!(" {:>13}", format!("{} ns", k.name()));
+        print!(" {:>13}", format!("{} ns", label(*k)));
     }
     println!(
         " {:>10} {:>8} {:>11} {:>13}",
@@ -121,10 +150,22 @@ fn main() {
     // One thread for candle's quantized matmul.
     std::env::set_var("RAYON_NUM_THREADS", "1");
     std::env::set_var("CANDLE_NUM_THREADS", "1");
-    let fast: Vec<Kernel> = [Kernel::Avx512Vnni, Kernel::Avx2Fma]
-        .into_iter()
-        .filter(|k| k.is_available())
-        .collect();
+    // The packed layout has its own fast path on AVX-512 VNNI only.
+    let mut fast: Vec<Ours> = Vec::new();
+    if Kernel::Avx512Vnni.is_available() {
+        fast.push(Ours {
+            kernel: Kernel::Avx512Vnni,
+            packed: true,
+        });
+    }
+    for kernel in [Kernel::Avx512Vnni, Kernel::Avx2Fma] {
+        if kernel.is_available() {
+            fast.push(Ours {
+                kernel,
+                packed: false,
+            });
+        }
+    }
     if std::env::var_os(CHILD).is_some() {
         table(
             "candle pinned to its ggml-standard AVX2 path (MISTRALRS_FORCE_AVX2=1)",

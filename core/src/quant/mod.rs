@@ -7,13 +7,15 @@
 //!   dot product;
 //! - [`kernels`]: Q8_0 x Q8_0 and Q4_0 x Q8_0 dot products: a portable reference and fast
 //!   paths (x86-64 AVX2 + FMA, Cortex-M4/M7 DSP + FPv4) that give the same bits;
-//! - [`matrix`]: zero-copy matrix views and matrix-vector products.
+//! - [`matrix`]: zero-copy matrix views and matrix-vector products;
+//! - [`packed`]: matrices repacked once for wide SIMD, with the same products.
 
 pub mod activation;
 mod dtype;
 mod f16;
 pub mod kernels;
 pub mod matrix;
+pub mod packed;
 pub mod q4_0;
 pub mod q8_0;
 
@@ -22,6 +24,7 @@ pub use dtype::DType;
 pub use f16::{f16_bits_to_f32, f32_to_f16_bits};
 pub use kernels::Kernel;
 pub use matrix::{MatrixView, VectorView};
+pub use packed::PackedMatrix;
 
 /// Values per quantization block.
 pub const BLOCK: usize = 32;

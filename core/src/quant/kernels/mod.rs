@@ -12,6 +12,8 @@ mod x86;
 
 use super::{q4_0, q8_0, DType, QuantError, QuantizedActivation};
 
+pub(crate) use reference::hsum as lane_sum;
+
 /// An implementation of the quantized dot products.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -189,6 +191,37 @@ pub(crate) fn matvec_unchecked(
     for (o, row) in out.iter_mut().zip(w.chunks_exact(row_bytes)) {
         *o = dot_unchecked(kernel, dtype, row, x, blocks);
     }
+}
+
+/// The product of a packed matrix (see `packed`) with a quantized activation (lengths
+/// checked by the caller, kernel usable): the AVX-512 VNNI path where it runs, else the
+/// portable loop over the packed layout. Both give the reference's bits.
+pub(crate) fn packed_matvec_unchecked(
+    kernel: Kernel,
+    dtype: DType,
+    w: &[u8],
+    rows: usize,
+    x: &[u8],
+    blocks: usize,
+    out: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if kernel == Kernel::Avx512Vnni
+        && (1..=x86::MAX_PREPARED_BLOCKS).contains(&blocks)
+        && out.len() >= rows
+        && w.len()
+            >= rows.div_ceil(super::packed::GROUP_ROWS) * blocks * super::packed::GROUP_BLOCK_BYTES
+    {
+        #[allow(unsafe_code)]
+        // SAFETY: `usable()` checked the CPU features; the lengths were checked above and
+        // by the caller.
+        unsafe {
+            x86::packed_matvec(dtype, w, rows, x, blocks, out)
+        };
+        return;
+    }
+    let _ = kernel;
+    super::packed::matvec_portable(dtype, w, rows, x, blocks, out);
 }
 
 /// Quantizes an activation (a whole number of blocks, `out` sized to match) to Q8_0 with

@@ -12,7 +12,10 @@
 
 mod avx2;
 mod avx512;
+mod packed;
 mod quantize;
+
+pub(crate) use packed::packed_matvec;
 
 pub(crate) use quantize::quantize_q8_0;
 

@@ -1,0 +1,306 @@
+//! Weight matrices repacked once (on a host, at load time) into a layout that wide SIMD
+//! reads in straight lines: sixteen rows side by side, so that one vector holds the same
+//! four-element lane of sixteen rows and every instruction works for all of them.
+//!
+//! The products are the reference's, bit for bit (see `kernels::reference`): per row, lane
+//! `l` collects `fma(d_w x d_x, s, lane)` over the blocks, with `s` the exact integer sum of
+//! elements `4l .. 4l + 3`, and the row result is the canonical sum of the eight lanes. Only
+//! the memory order changes, so a packed matrix and its [`MatrixView`] give identical
+//! outputs. Packing is what candle's and ggml's fastest CPU paths also do ("repacked" Q8_0 /
+//! Q4_0x8); ours keeps the ggml bytes as the interchange format and the flash format.
+//!
+//! Layout, for `g` in row groups of [`GROUP_ROWS`] and `b` in blocks, one
+//! [`GROUP_BLOCK_BYTES`] record at `(g x blocks + b) x GROUP_BLOCK_BYTES`:
+//! - 16 little-endian f32: the block scale of each row of the group;
+//! - 8 lanes x 16 rows x 4 bytes: for lane `l`, row `i`, the weights of elements
+//!   `4l .. 4l + 3` as unsigned bytes, `w + offset` (Q8_0: `q + 128`; Q4_0: the nibble,
+//!   whose offset 8 is already in it).
+//!
+//! Rows past the last (the tail of the final group) have scale 0 and weight 0.
+
+use super::kernels::{packed_matvec_unchecked, Kernel};
+use super::matrix::MatrixView;
+use super::{f16_bits_to_f32, q4_0, q8_0, DType, QuantError, QuantizedActivation, BLOCK};
+
+/// Rows side by side in one group.
+pub const GROUP_ROWS: usize = 16;
+
+/// Lanes of four elements per block.
+pub(crate) const LANES: usize = BLOCK / 4;
+
+/// Bytes of one row group's record for one block: 16 scales, then the weights.
+pub const GROUP_BLOCK_BYTES: usize = GROUP_ROWS * 4 + GROUP_ROWS * BLOCK;
+
+/// A matrix in the packed layout, borrowed from caller memory.
+#[derive(Clone, Copy, Debug)]
+pub struct PackedMatrix<'a> {
+    dtype: DType,
+    rows: usize,
+    cols: usize,
+    data: &'a [u8],
+}
+
+/// The offset that makes weights unsigned: Q8_0 128, Q4_0 8 (as `log2`).
+pub(crate) fn offset_shift(dtype: DType) -> u32 {
+    if dtype == DType::Q4_0 {
+        3
+    } else {
+        7
+    }
+}
+
+impl MatrixView<'_> {
+    /// Bytes [`MatrixView::pack_into`] needs (Q8_0 and Q4_0 matrices; 0 for others).
+    pub fn packed_bytes(&self) -> usize {
+        if !self.dtype().is_quantized() {
+            return 0;
+        }
+        self.rows()
+            .div_ceil(GROUP_ROWS)
+            .saturating_mul(self.cols() / BLOCK)
+            .saturating_mul(GROUP_BLOCK_BYTES)
+    }
+
+    /// Repacks this quantized matrix into `buf` (exactly [`MatrixView::packed_bytes`]
+    /// long) and returns the packed view.
+    pub fn pack_into<'b>(&self, buf: &'b mut [u8]) -> Result<PackedMatrix<'b>, QuantError> {
+        let dtype = self.dtype();
+        let block_bytes = match dtype {
+            DType::Q8_0 => q8_0::BLOCK_BYTES,
+            DType::Q4_0 => q4_0::BLOCK_BYTES,
+            other => return Err(QuantError::Unsupported(other)),
+        };
+        super::expect_len(buf.len(), self.packed_bytes())?;
+        let blocks = self.cols() / BLOCK;
+        let src = self.bytes();
+        let row_bytes = blocks * block_bytes;
+        let zero = if dtype == DType::Q4_0 { 8 } else { 128 };
+        for (rec, out) in buf.chunks_exact_mut(GROUP_BLOCK_BYTES).enumerate() {
+            let (g, b) = (rec / blocks, rec % blocks);
+            let (scales, weights) = out.split_at_mut(GROUP_ROWS * 4);
+            for i in 0..GROUP_ROWS {
+                let r = g * GROUP_ROWS + i;
+                let block = src
+                    .get(r * row_bytes + b * block_bytes..)
+                    .and_then(|s| s.get(..block_bytes))
+                    .filter(|_| r < self.rows());
+                let (d, quants) = match block {
+                    Some(block) => unsigned_quants(dtype, block),
+                    None => (0.0, [zero; BLOCK]),
+                };
+                if let Some(s) = scales.get_mut(i * 4..i * 4 + 4) {
+                    s.copy_from_slice(&d.to_le_bytes());
+                }
+                for (l, q4) in quants.chunks_exact(4).enumerate() {
+                    let at = (l * GROUP_ROWS + i) * 4;
+                    if let Some(dst) = weights.get_mut(at..at + 4) {
+                        dst.copy_from_slice(q4);
+                    }
+                }
+            }
+        }
+        Ok(PackedMatrix {
+            dtype,
+            rows: self.rows(),
+            cols: self.cols(),
+            data: buf,
+        })
+    }
+}
+
+/// A block's f32 scale and its 32 weights as unsigned bytes (`w + offset`).
+fn unsigned_quants(dtype: DType, block: &[u8]) -> (f32, [u8; BLOCK]) {
+    let d = match block {
+        [a, b, ..] => f16_bits_to_f32(u16::from_le_bytes([*a, *b])),
+        _ => 0.0,
+    };
+    let mut q = [0u8; BLOCK];
+    if dtype == DType::Q4_0 {
+        if let Ok(block) = <&[u8; q4_0::BLOCK_BYTES]>::try_from(block) {
+            for (o, w) in q.iter_mut().zip(q4_0::quants(block)) {
+                *o = (w + 8) as u8;
+            }
+        }
+    } else {
+        for (o, w) in q.iter_mut().zip(block.iter().skip(2)) {
+            *o = w ^ 0x80;
+        }
+    }
+    (d, q)
+}
+
+impl<'a> PackedMatrix<'a> {
+    /// Element type of the weights before packing.
+    pub fn dtype(&self) -> DType {
+        self.dtype
+    }
+
+    /// Number of rows (outputs of a product).
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Number of columns (inputs of a product).
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// Scratch bytes the products need to quantize their input.
+    pub fn scratch_bytes(&self) -> usize {
+        super::activation::activation_bytes(self.cols)
+    }
+
+    /// `out = self x x`, quantizing `x` to Q8_0 in `scratch` first, with the fastest kernel
+    /// here; bit-identical to [`MatrixView::matvec`] of the unpacked matrix.
+    pub fn matvec(&self, x: &[f32], scratch: &mut [u8], out: &mut [f32]) -> Result<(), QuantError> {
+        self.matvec_with(Kernel::best(), x, scratch, out)
+    }
+
+    /// [`PackedMatrix::matvec`] with a chosen kernel. Kernels without a packed fast path
+    /// run the portable packed loop.
+    pub fn matvec_with(
+        &self,
+        kernel: Kernel,
+        x: &[f32],
+        scratch: &mut [u8],
+        out: &mut [f32],
+    ) -> Result<(), QuantError> {
+        super::expect_len(x.len(), self.cols)?;
+        let xq = super::quantize_activation(x, scratch)?;
+        self.matvec_quantized(kernel, &xq, out)
+    }
+
+    /// `out = self x xq` for an already quantized input.
+    pub fn matvec_quantized(
+        &self,
+        kernel: Kernel,
+        xq: &QuantizedActivation<'_>,
+        out: &mut [f32],
+    ) -> Result<(), QuantError> {
+        super::expect_len(xq.len(), self.cols)?;
+        super::expect_len(out.len(), self.rows)?;
+        packed_matvec_unchecked(
+            kernel.usable(),
+            self.dtype,
+            self.data,
+            self.rows,
+            xq.bytes(),
+            xq.blocks(),
+            out,
+        );
+        Ok(())
+    }
+}
+
+/// The portable packed product: the reference order, read from the packed layout.
+pub(crate) fn matvec_portable(
+    dtype: DType,
+    w: &[u8],
+    rows: usize,
+    x: &[u8],
+    blocks: usize,
+    out: &mut [f32],
+) {
+    let offset = 1i32 << offset_shift(dtype);
+    for (r, o) in out.iter_mut().enumerate().take(rows) {
+        let (g, i) = (r / GROUP_ROWS, r % GROUP_ROWS);
+        let mut lanes = [0.0f32; LANES];
+        for b in 0..blocks {
+            let Some(rec) = w.get((g * blocks + b) * GROUP_BLOCK_BYTES..) else {
+                return;
+            };
+            let xb = x.get(b * q8_0::BLOCK_BYTES..).unwrap_or(&[]);
+            let dx = match xb {
+                [a, c, ..] => f16_bits_to_f32(u16::from_le_bytes([*a, *c])),
+                _ => 0.0,
+            };
+            let dw = crate::bytes::f32_le(rec, i * 4).unwrap_or(0.0);
+            let d = dw * dx;
+            for (l, lane) in lanes.iter_mut().enumerate() {
+                let at = GROUP_ROWS * 4 + (l * GROUP_ROWS + i) * 4;
+                let mut s = 0i32;
+                for k in 0..4 {
+                    let u = i32::from(rec.get(at + k).copied().unwrap_or(0));
+                    let xv = i32::from(xb.get(2 + 4 * l + k).copied().unwrap_or(0) as i8);
+                    s += (u - offset) * xv;
+                }
+                // Exact: |s| < 2^24, as in the reference.
+                *lane = libm::fmaf(d, s as f32, *lane);
+            }
+        }
+        *o = super::kernels::lane_sum(&lanes);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::quant::f32_to_f16_bits;
+    use proptest::prelude::*;
+    use std::vec;
+
+    #[test]
+    fn pack_refuses_wrong_sizes_and_float_matrices() {
+        let w = [0u8; 3 * 34];
+        let m = MatrixView::new(DType::Q8_0, 3, 32, &w).unwrap();
+        assert_eq!(m.packed_bytes(), GROUP_BLOCK_BYTES);
+        let mut short = [0u8; GROUP_BLOCK_BYTES - 1];
+        assert!(matches!(
+            m.pack_into(&mut short),
+            Err(QuantError::Length { .. })
+        ));
+        let f = [0u8; 4 * 32];
+        let mf = MatrixView::new(DType::F32, 1, 32, &f).unwrap();
+        assert_eq!(mf.packed_bytes(), 0);
+        assert_eq!(
+            mf.pack_into(&mut []).unwrap_err(),
+            QuantError::Unsupported(DType::F32)
+        );
+        let mut buf = vec![0u8; m.packed_bytes()];
+        let p = m.pack_into(&mut buf).unwrap();
+        let mut scratch = [0u8; 34];
+        let mut out = [0.0f32; 2];
+        assert!(p.matvec(&[0.0; 32], &mut scratch, &mut out).is_err());
+        assert!(p.matvec(&[0.0; 31], &mut scratch, &mut [0.0; 3]).is_err());
+    }
+
+    proptest! {
+        /// A packed matrix gives the unpacked reference's bits with every kernel, for row
+        /// counts that fill one group, two groups, and leave tails; weights include -128
+        /// (Q8_0) and activations +-127 / -128.
+        #[test]
+        fn packed_equals_reference(
+            rows in 1usize..=53,
+            blocks in 1usize..=4,
+            wbytes in prop::collection::vec(any::<u8>(), 53 * 4 * 34),
+            x in prop::collection::vec(-50.0f32..50.0, 128),
+            tiny in any::<bool>(),
+        ) {
+            let cols = blocks * BLOCK;
+            let x: std::vec::Vec<f32> =
+                x[..cols].iter().map(|v| if tiny { v * 1e-40 } else { *v }).collect();
+            for dtype in [DType::Q8_0, DType::Q4_0] {
+                let per = dtype.block_bytes();
+                let mut w = wbytes[..rows * blocks * per].to_vec();
+                for b in 0..rows * blocks {
+                    let sc = f32_to_f16_bits(0.02 + (w[b * per] % 50) as f32 / 100.0);
+                    w[b * per..b * per + 2].copy_from_slice(&sc.to_le_bytes());
+                }
+                let m = MatrixView::new(dtype, rows, cols, &w).unwrap();
+                let mut scratch = [0u8; 4 * 34];
+                let mut want = [0.0f32; 53];
+                m.matvec_with(Kernel::Reference, &x, &mut scratch, &mut want[..rows]).unwrap();
+                let mut buf = vec![0u8; m.packed_bytes()];
+                let p = m.pack_into(&mut buf).unwrap();
+                for k in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
+                    let mut got = [f32::NAN; 53];
+                    p.matvec_with(k, &x, &mut scratch, &mut got[..rows]).unwrap();
+                    for r in 0..rows {
+                        prop_assert_eq!(got[r].to_bits(), want[r].to_bits(), "{:?} {:?} row {}", k, dtype, r);
+                    }
+                }
+            }
+        }
+    }
+}
