@@ -16,7 +16,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 const SHAPES: [(usize, usize); 3] = [(64, 256), (256, 64), (128, 512)];
-const ROUNDS: usize = 31;
+const ROUNDS: usize = 101;
 const CHILD: &str = "DRIVELM_BENCH_CHILD";
 
 fn values(n: usize, seed: u64) -> Vec<f32> {

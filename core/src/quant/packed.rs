@@ -31,6 +31,10 @@ pub(crate) const LANES: usize = BLOCK / 4;
 /// Bytes of one row group's record for one block: 16 scales, then the weights.
 pub const GROUP_BLOCK_BYTES: usize = GROUP_ROWS * 4 + GROUP_ROWS * BLOCK;
 
+/// Alignment of the packed records inside the caller's buffer: a cache line, so that no
+/// 64-byte vector load straddles two (which costs about 15 % at 128 x 512).
+pub const ALIGN: usize = 64;
+
 /// A matrix in the packed layout, borrowed from caller memory.
 #[derive(Clone, Copy, Debug)]
 pub struct PackedMatrix<'a> {
@@ -50,11 +54,16 @@ pub(crate) fn offset_shift(dtype: DType) -> u32 {
 }
 
 impl MatrixView<'_> {
-    /// Bytes [`MatrixView::pack_into`] needs (Q8_0 and Q4_0 matrices; 0 for others).
+    /// Bytes [`MatrixView::pack_into`] needs (Q8_0 and Q4_0 matrices; 0 for others):
+    /// the records, plus room to align them to [`ALIGN`] wherever the buffer starts.
     pub fn packed_bytes(&self) -> usize {
         if !self.dtype().is_quantized() {
             return 0;
         }
+        self.records_bytes().saturating_add(ALIGN - 1)
+    }
+
+    fn records_bytes(&self) -> usize {
         self.rows()
             .div_ceil(GROUP_ROWS)
             .saturating_mul(self.cols() / BLOCK)
@@ -71,6 +80,12 @@ impl MatrixView<'_> {
             other => return Err(QuantError::Unsupported(other)),
         };
         super::expect_len(buf.len(), self.packed_bytes())?;
+        // `align_offset` may decline (it never does for u8 on these targets); unaligned
+        // records are still correct, only slower.
+        let skip = buf.as_ptr().align_offset(ALIGN).min(ALIGN - 1);
+        let buf = buf
+            .get_mut(skip..skip + self.records_bytes())
+            .ok_or(QuantError::BadShape)?;
         let blocks = self.cols() / BLOCK;
         let src = self.bytes();
         let row_bytes = blocks * block_bytes;
@@ -244,8 +259,8 @@ mod tests {
     fn pack_refuses_wrong_sizes_and_float_matrices() {
         let w = [0u8; 3 * 34];
         let m = MatrixView::new(DType::Q8_0, 3, 32, &w).unwrap();
-        assert_eq!(m.packed_bytes(), GROUP_BLOCK_BYTES);
-        let mut short = [0u8; GROUP_BLOCK_BYTES - 1];
+        assert_eq!(m.packed_bytes(), GROUP_BLOCK_BYTES + ALIGN - 1);
+        let mut short = [0u8; GROUP_BLOCK_BYTES + ALIGN - 2];
         assert!(matches!(
             m.pack_into(&mut short),
             Err(QuantError::Length { .. })
@@ -276,6 +291,7 @@ mod tests {
             wbytes in prop::collection::vec(any::<u8>(), 53 * 4 * 34),
             x in prop::collection::vec(-50.0f32..50.0, 128),
             tiny in any::<bool>(),
+            skew in 0usize..64,
         ) {
             let cols = blocks * BLOCK;
             let x: std::vec::Vec<f32> =
@@ -291,8 +307,9 @@ mod tests {
                 let mut scratch = [0u8; 4 * 34];
                 let mut want = [0.0f32; 53];
                 m.matvec_with(Kernel::Reference, &x, &mut scratch, &mut want[..rows]).unwrap();
-                let mut buf = vec![0u8; m.packed_bytes()];
-                let p = m.pack_into(&mut buf).unwrap();
+                // Any start of the caller's buffer: the records align themselves.
+                let mut store = vec![0u8; m.packed_bytes() + skew];
+                let p = m.pack_into(&mut store[skew..]).unwrap();
                 for k in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
                     let mut got = [f32::NAN; 53];
                     p.matvec_with(k, &x, &mut scratch, &mut got[..rows]).unwrap();

@@ -1,10 +1,8 @@
 //! AVX-512 VNNI product of a packed matrix (layout in `quant::packed`): one 512-bit vector
 //! holds lane `l` of sixteen rows, so a single `vpdpbusd` forms sixteen rows' exact lane
-//! sums, one conversion and one FMA update sixteen lane accumulators, and the final lane
-//! sum is eight vertical additions in the reference order. Two row groups share each
-//! activation broadcast, which halves the loads per product.
+//! sums, one subtraction and one FMA update sixteen lane accumulators, and the final lane
+//! sum is eight vertical additions in the reference order. Two row groups run per pass.
 
-use super::Prepared;
 use super::MAX_PREPARED_BLOCKS;
 use crate::quant::packed::{offset_shift, GROUP_BLOCK_BYTES, GROUP_ROWS, LANES};
 use crate::quant::{q8_0, DType};
@@ -13,44 +11,53 @@ use core::arch::x86_64::*;
 /// Byte offset of the weights in a group record (after the sixteen f32 scales).
 const WEIGHTS: usize = GROUP_ROWS * 4;
 
-/// One product's inputs, shared by its row groups.
-struct Job<'a> {
+/// The integer sums start at the bits of 1.5 x 2^23, so that a finished raw sum `t` reads
+/// as the float `1.5 x 2^23 + t` (exact for |t| < 2^22; four products of an unsigned byte
+/// and a signed one stay below 2^17), and one float subtraction of `1.5 x 2^23 + c` yields
+/// the exact `t - c`: conversion and offset correction in one instruction.
+const MAGIC: i32 = 0x4B40_0000;
+/// [`MAGIC`] as a float.
+const MAGIC_F: f32 = 12_582_912.0;
+
+/// One product's inputs, with per activation block what every pass needs: the f32 scale,
+/// and per lane the float [`MAGIC`] + offset x the lane's activation sum, which one
+/// subtraction removes from a finished sum (the offset made the weights unsigned).
+struct Job {
     w: *const u8,
-    rows: usize,
+    /// The activation's Q8_0 blocks.
     x: *const u8,
+    rows: usize,
     blocks: usize,
-    prep: &'a Prepared,
-    /// Per block and lane, the integer sum's starting value.
-    starts: [[i32; LANES]; MAX_PREPARED_BLOCKS],
+    scales: [f32; MAX_PREPARED_BLOCKS],
+    corrections: [[f32; LANES]; MAX_PREPARED_BLOCKS],
 }
 
-/// Rows `g0 * 16 ..` of `G` consecutive groups.
+/// Row groups per pass.
+const PASS: usize = 2;
+
+/// Rows `g0 * 16 ..` of `G` (at most [`PASS`]) consecutive groups.
 #[target_feature(enable = "avx2,avx512f,avx512bw,avx512vl,avx512vnni,fma,f16c")]
 #[inline]
 unsafe fn groups<const G: usize>(job: &Job, g0: usize, out: &mut [f32]) {
     let Job {
-        w,
-        rows,
-        x,
-        blocks,
-        prep,
-        ..
+        w, x, rows, blocks, ..
     } = *job;
+    let magic = _mm512_set1_epi32(MAGIC);
     let mut acc = [[_mm512_setzero_ps(); LANES]; G];
-    for (b, starts) in job.starts.iter().enumerate().take(blocks) {
+    for b in 0..blocks {
         let xb = x.add(b * q8_0::BLOCK_BYTES + 2);
-        let dx = _mm512_set1_ps(prep.scales[b]);
+        let dx = _mm512_set1_ps(job.scales[b]);
         let rec: [*const u8; G] =
             core::array::from_fn(|g| w.add(((g0 + g) * blocks + b) * GROUP_BLOCK_BYTES));
         let dv: [__m512; G] =
             core::array::from_fn(|g| _mm512_mul_ps(_mm512_loadu_ps(rec[g] as *const f32), dx));
-        for l in 0..LANES {
+        for (l, c) in job.corrections[b].iter().enumerate() {
             let xl = _mm512_set1_epi32(core::ptr::read_unaligned(xb.add(4 * l) as *const i32));
-            let st = _mm512_set1_epi32(starts[l]);
-            for g in 0..G {
+            let c = _mm512_set1_ps(*c);
+            for (g, a) in acc.iter_mut().enumerate() {
                 let u = _mm512_loadu_si512(rec[g].add(WEIGHTS + l * 64) as *const __m512i);
-                let s = _mm512_cvtepi32_ps(_mm512_dpbusd_epi32(st, u, xl));
-                acc[g][l] = _mm512_fmadd_ps(dv[g], s, acc[g][l]);
+                let v = _mm512_castsi512_ps(_mm512_dpbusd_epi32(magic, u, xl));
+                a[l] = _mm512_fmadd_ps(dv[g], _mm512_sub_ps(v, c), a[l]);
             }
         }
     }
@@ -87,31 +94,37 @@ pub(crate) unsafe fn packed_matvec(
     blocks: usize,
     out: &mut [f32],
 ) {
-    let prep = Prepared::new(x, blocks);
-    // The sums start at -(offset x the activation's lane sums), which removes the offset
-    // that made the weights unsigned; every partial sum stays exact.
-    let shift = _mm_cvtsi32_si128(offset_shift(dtype) as i32);
-    let mut starts = [[0i32; LANES]; MAX_PREPARED_BLOCKS];
-    for (st, sums) in starts.iter_mut().zip(prep.lane_sums.iter()).take(blocks) {
-        let v = _mm256_loadu_si256(sums.as_ptr() as *const __m256i);
-        let neg = _mm256_sub_epi32(_mm256_setzero_si256(), _mm256_sll_epi32(v, shift));
-        _mm256_storeu_si256(st.as_mut_ptr() as *mut __m256i, neg);
-    }
-    let job = Job {
+    let mut job = Job {
         w: w.as_ptr(),
-        rows,
         x: x.as_ptr(),
+        rows,
         blocks,
-        prep: &prep,
-        starts,
+        scales: [0.0; MAX_PREPARED_BLOCKS],
+        corrections: [[0.0; LANES]; MAX_PREPARED_BLOCKS],
     };
+    let shift = _mm_cvtsi32_si128(offset_shift(dtype) as i32);
+    let ones8 = _mm256_set1_epi8(1);
+    let ones16 = _mm256_set1_epi16(1);
+    let magic = _mm256_set1_ps(MAGIC_F);
+    let prepared = job.scales.iter_mut().zip(job.corrections.iter_mut());
+    for (b, (scale, corr)) in prepared.enumerate().take(blocks) {
+        let xp = x.as_ptr().add(b * q8_0::BLOCK_BYTES);
+        *scale = _mm_cvtss_f32(_mm_cvtph_ps(_mm_cvtsi32_si128(i32::from(
+            core::ptr::read_unaligned(xp as *const u16),
+        ))));
+        let xq = _mm256_loadu_si256(xp.add(2) as *const __m256i);
+        let sums = _mm256_madd_epi16(_mm256_maddubs_epi16(ones8, xq), ones16);
+        let c = _mm256_add_ps(magic, _mm256_cvtepi32_ps(_mm256_sll_epi32(sums, shift)));
+        _mm256_storeu_ps(corr.as_mut_ptr(), c);
+    }
+    let job = &job;
     let n_groups = rows.div_ceil(GROUP_ROWS);
     let mut g = 0;
-    while g + 2 <= n_groups {
-        groups::<2>(&job, g, out);
-        g += 2;
+    while g + PASS <= n_groups {
+        groups::<PASS>(job, g, out);
+        g += PASS;
     }
     if g < n_groups {
-        groups::<1>(&job, g, out);
+        groups::<1>(job, g, out);
     }
 }
