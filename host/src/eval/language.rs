@@ -72,31 +72,48 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
         || ptb::coco_tokenize(predictions),
     );
     let ((gts, gt_lines), (res, res_lines)) = (gts?, res?);
-    let mut vocab = Vocab::default();
-    let gt_words: Vec<Vec<u32>> = gts.iter().map(|c| vocab.words(c)).collect();
-    let res_words: Vec<Vec<u32>> = res.iter().map(|c| vocab.words(c)).collect();
-    let mut grams = Grams::default();
-    let gt_counts: Vec<NgramCounts> = gt_words.iter().map(|w| grams.count(w)).collect();
-    let res_counts: Vec<NgramCounts> = res_words.iter().map(|w| grams.count(w)).collect();
-    let mut scratch = Scratch::new(grams.len());
-    let stats: Vec<bleu::BleuStats> = res_counts
-        .iter()
-        .zip(&gt_counts)
-        .map(|(h, r)| bleu::stats(h, &[r], &mut scratch))
-        .collect();
-    let (bleu_corpus, bleu_each) = bleu::corpus(&stats);
-    // ROUGE splits on single spaces (not `split()`): its own interned tokens.
-    let split_ids =
-        |v: &mut Vocab, c: &str| -> Vec<u32> { c.split(' ').map(|w| v.id(w)).collect() };
-    let gt_rouge: Vec<Vec<u32>> = gts.iter().map(|c| split_ids(&mut vocab, c)).collect();
-    let res_rouge: Vec<Vec<u32>> = res.iter().map(|c| split_ids(&mut vocab, c)).collect();
-    let rouge_each: Vec<f64> = res_rouge
-        .par_iter()
-        .zip(gt_rouge.par_iter())
-        .map(|(h, r)| rouge::rouge_l_ids(h, std::slice::from_ref(r)))
-        .collect();
-    let refs_counts: Vec<Vec<NgramCounts>> = gt_counts.into_iter().map(|c| vec![c]).collect();
-    let (cider_corpus, cider_each) = cider::cider(&res_counts, &refs_counts, grams.len());
+    // ROUGE (its own interned tokens: it splits on single spaces, not `split()`) runs
+    // beside the n-gram pipeline of BLEU and CIDEr; ids only need to be consistent within
+    // each, so the two vocabularies may differ.
+    let (rouge_each, ((bleu_corpus, bleu_each), (cider_corpus, cider_each))) = rayon::join(
+        || {
+            let mut vocab = Vocab::default();
+            let mut split_ids =
+                |c: &str| -> Vec<u32> { c.split(' ').map(|w| vocab.id(w)).collect() };
+            let gt_rouge: Vec<Vec<u32>> = gts.iter().map(|c| split_ids(c)).collect();
+            let res_rouge: Vec<Vec<u32>> = res.iter().map(|c| split_ids(c)).collect();
+            res_rouge
+                .par_iter()
+                .zip(gt_rouge.par_iter())
+                .map(|(h, r)| rouge::rouge_l_ids(h, std::slice::from_ref(r)))
+                .collect::<Vec<f64>>()
+        },
+        || {
+            let mut vocab = Vocab::default();
+            let gt_words: Vec<Vec<u32>> = gts.iter().map(|c| vocab.words(c)).collect();
+            let res_words: Vec<Vec<u32>> = res.iter().map(|c| vocab.words(c)).collect();
+            let mut grams = Grams::default();
+            let gt_counts: Vec<NgramCounts> = gt_words.iter().map(|w| grams.count(w)).collect();
+            let res_counts: Vec<NgramCounts> = res_words.iter().map(|w| grams.count(w)).collect();
+            let n_grams = grams.len();
+            rayon::join(
+                || {
+                    let mut scratch = Scratch::new(n_grams);
+                    let stats: Vec<bleu::BleuStats> = res_counts
+                        .iter()
+                        .zip(&gt_counts)
+                        .map(|(h, r)| bleu::stats(h, &[r], &mut scratch))
+                        .collect();
+                    bleu::corpus(&stats)
+                },
+                || {
+                    let refs_counts: Vec<Vec<NgramCounts>> =
+                        gt_counts.iter().map(|c| vec![c.clone()]).collect();
+                    cider::cider(&res_counts, &refs_counts, n_grams)
+                },
+            )
+        },
+    );
     let captions = (0..res.len())
         .map(|i| CaptionScores {
             tokens: res[i].clone(),
