@@ -156,13 +156,25 @@ fn matvecs_agree_with_candle_qmatmul() {
 
                 let m = MatrixView::new(dtype, rows, cols, &bytes).unwrap();
                 let mut scratch = vec![0u8; m.scratch_bytes()];
-                for kernel in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
+                let mut packed_buf = vec![0u8; m.packed_bytes()];
+                let packed = m.pack_into(&mut packed_buf).unwrap();
+                let runs = Kernel::ALL
+                    .into_iter()
+                    .filter(|k| k.is_available())
+                    .flat_map(|k| [(k, false), (k, true)]);
+                for (kernel, use_packed) in runs {
                     let mut ours = vec![0.0f32; rows];
-                    m.matvec_with(kernel, &x, &mut scratch, &mut ours).unwrap();
+                    if use_packed {
+                        packed
+                            .matvec_with(kernel, &x, &mut scratch, &mut ours)
+                            .unwrap();
+                    } else {
+                        m.matvec_with(kernel, &x, &mut scratch, &mut ours).unwrap();
+                    }
                     for (r, (a, b)) in ours.iter().zip(&theirs).enumerate() {
                         let diff = (a - b).abs();
                         let ok = diff <= 1e-6 * b.abs() || diff <= 1e-5;
-                        assert!(ok, "{dtype:?} {rows}x{cols} kind {kind} {kernel:?} row {r}: ours {a} candle {b}");
+                        assert!(ok, "{dtype:?} {rows}x{cols} kind {kind} {kernel:?} packed {use_packed} row {r}: ours {a} candle {b}");
                         checked += 1;
                         bit_exact += usize::from(a.to_bits() == b.to_bits());
                     }

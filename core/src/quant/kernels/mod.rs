@@ -220,6 +220,7 @@ pub(crate) fn packed_matvec_unchecked(
         };
         return;
     }
+    // (Only x86-64 has a packed fast path; elsewhere the kernel choice changes nothing.)
     let _ = kernel;
     super::packed::matvec_portable(dtype, w, rows, x, blocks, out);
 }
