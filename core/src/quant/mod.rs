@@ -132,4 +132,4 @@ pub(crate) fn dequantize_blocks<const N: usize>(
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

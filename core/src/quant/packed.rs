@@ -252,7 +252,7 @@ pub(crate) fn matvec_portable(
 mod tests {
     extern crate std;
     use super::*;
-    use crate::quant::f32_to_f16_bits;
+    use crate::quant::tests::weights_from;
     use proptest::prelude::*;
     use std::vec;
 
@@ -298,12 +298,7 @@ mod tests {
             let x: std::vec::Vec<f32> =
                 x[..cols].iter().map(|v| if tiny { v * 1e-40 } else { *v }).collect();
             for dtype in [DType::Q8_0, DType::Q4_0] {
-                let per = dtype.block_bytes();
-                let mut w = wbytes[..rows * blocks * per].to_vec();
-                for b in 0..rows * blocks {
-                    let sc = f32_to_f16_bits(0.02 + (w[b * per] % 50) as f32 / 100.0);
-                    w[b * per..b * per + 2].copy_from_slice(&sc.to_le_bytes());
-                }
+                let w = weights_from(dtype, &wbytes[..rows * blocks * dtype.block_bytes()]);
                 let m = MatrixView::new(dtype, rows, cols, &w).unwrap();
                 let mut scratch = [0u8; 4 * 34];
                 let mut want = [0.0f32; 53];

@@ -4,6 +4,18 @@ extern crate std;
 use super::*;
 use proptest::prelude::*;
 
+/// Random block bytes made into weights with ordinary scales (0.02 to 0.51, from each
+/// block's first byte), so that products stay finite while the quants stay arbitrary.
+pub(crate) fn weights_from(dtype: DType, bytes: &[u8]) -> std::vec::Vec<u8> {
+    let per = dtype.block_bytes();
+    let mut w = bytes.to_vec();
+    for block in w.chunks_exact_mut(per) {
+        let sc = f32_to_f16_bits(0.02 + (block[0] % 50) as f32 / 100.0);
+        block[..2].copy_from_slice(&sc.to_le_bytes());
+    }
+    w
+}
+
 fn block(f: impl Fn(usize) -> f32) -> [f32; BLOCK] {
     core::array::from_fn(f)
 }
@@ -226,12 +238,7 @@ proptest! {
         // A subnormal block maximum makes the inverse scale overflow: quants of +-127/-128.
         let x: std::vec::Vec<f32> = x[..cols].iter().map(|v| if tiny { v * 1e-40 } else { *v }).collect();
         for dtype in [DType::Q8_0, DType::Q4_0] {
-            let per = dtype.block_bytes();
-            let mut w = wbytes[..rows * blocks * per].to_vec();
-            for b in 0..rows * blocks {
-                let sc = f32_to_f16_bits(0.02 + (w[b * per] % 50) as f32 / 100.0);
-                w[b * per..b * per + 2].copy_from_slice(&sc.to_le_bytes());
-            }
+            let w = weights_from(dtype, &wbytes[..rows * blocks * dtype.block_bytes()]);
             let m = MatrixView::new(dtype, rows, cols, &w).unwrap();
             let mut scratch = [0u8; 5 * 34];
             let mut want = [0.0f32; 19];
