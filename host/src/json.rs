@@ -77,3 +77,36 @@ pub fn read_bytes(file: &Path) -> Result<Vec<u8>, JsonError> {
         message: format!("cannot read: {e}"),
     })
 }
+
+/// A file's bytes, mapped into memory rather than copied (most of the cost of reading a
+/// large file is the copy and the fresh pages it fills).
+pub struct Mapped {
+    map: Option<memmap2::Mmap>,
+}
+
+impl std::ops::Deref for Mapped {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        self.map.as_deref().unwrap_or(&[])
+    }
+}
+
+/// Maps a file for reading, with the error type of this module. The file must not be
+/// changed while mapped (as for any reader, a file rewritten mid-read gives garbage; here
+/// it gives it without a copy to hide behind, so tools that write it should rename).
+pub fn map_file(file: &Path) -> Result<Mapped, JsonError> {
+    let err = |e: std::io::Error| JsonError {
+        file: file.to_path_buf(),
+        path: String::new(),
+        message: format!("cannot read: {e}"),
+    };
+    let f = std::fs::File::open(file).map_err(err)?;
+    if f.metadata().map_err(err)?.len() == 0 {
+        // An empty file cannot be mapped.
+        return Ok(Mapped { map: None });
+    }
+    // SAFETY: the map is read-only and lives as long as `Mapped`; a concurrent writer
+    // could change the bytes under us, the documented caveat of file maps.
+    let map = unsafe { memmap2::MmapOptions::new().populate().map(&f) }.map_err(err)?;
+    Ok(Mapped { map: Some(map) })
+}

@@ -110,8 +110,8 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     // Compile the tokenizer while the files are read and parsed (a later use waits for it).
     std::thread::spawn(crate::eval::ptb::prepare);
     let (gt_bytes, pred_bytes) = std::thread::scope(|s| {
-        let gt = s.spawn(|| crate::json::read_bytes(&args.gt));
-        let preds = crate::json::read_bytes(&args.pred);
+        let gt = s.spawn(|| crate::json::map_file(&args.gt));
+        let preds = crate::json::map_file(&args.pred);
         (gt.join().expect("reader thread"), preds)
     });
     let (gt_bytes, pred_bytes) = (gt_bytes?, pred_bytes?);
@@ -128,7 +128,12 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let (gt, preds) = (gt?, preds?);
     let index = official::index_predictions(&args.pred, &preds, &args.gt, &gt)?;
     let items = official::select(&args.gt, &gt, &index)?;
-    let challenge = challenge::compute(&items, &judge)?;
+    // The paper's behaviour accuracy needs only the items: computed beside the challenge.
+    let (challenge, behavior) = rayon::join(
+        || challenge::compute(&items, &judge),
+        || paper::behavior(&items),
+    );
+    let challenge = challenge?;
     let mut not_computed = Vec::new();
     let meteor = match (&args.meteor_jar, &challenge.language_captions) {
         (None, _) => {
@@ -160,7 +165,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         }
     };
     let paper = PaperMetrics {
-        behavior: paper::behavior(&items),
+        behavior,
         completeness: paper::completeness(&items, &challenge.per_item, args.completeness_threshold),
         meteor,
         motion,

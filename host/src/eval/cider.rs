@@ -63,12 +63,16 @@ fn sim(h: &TfIdf, r: &TfIdf, r_weights: &Scratch<f64>) -> [f64; MAX_N] {
 
 /// Corpus CIDEr-D and the per-caption scores, for hypotheses and their references;
 /// `grams` is the number of distinct gram ids of the corpus.
-pub fn cider(hyps: &[NgramCounts], refs: &[Vec<NgramCounts>], grams: usize) -> (f64, Vec<f64>) {
+pub fn cider<R: AsRef<[NgramCounts]> + Sync>(
+    hyps: &[NgramCounts],
+    refs: &[R],
+    grams: usize,
+) -> (f64, Vec<f64>) {
     // Document frequency: each n-gram counted once per image, over its references.
     let mut df = vec![0.0f64; grams];
     let mut seen: Vec<usize> = vec![usize::MAX; grams];
     for (image, image_refs) in refs.iter().enumerate() {
-        for r in image_refs {
+        for r in image_refs.as_ref() {
             for &(g, _) in r.grams() {
                 if seen[g as usize] != image {
                     seen[g as usize] = image;
@@ -85,6 +89,7 @@ pub fn cider(hyps: &[NgramCounts], refs: &[Vec<NgramCounts>], grams: usize) -> (
             || Scratch::<f64>::new(grams),
             |weights, (h, image_refs)| {
                 let hv = counts2vec(h, &df, ref_len);
+                let image_refs = image_refs.as_ref();
                 let mut score = [0.0f64; MAX_N];
                 for r in image_refs {
                     let rv = counts2vec(r, &df, ref_len);

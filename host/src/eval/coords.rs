@@ -64,27 +64,34 @@ pub fn numbers(text: &str) -> Vec<f64> {
         .collect()
 }
 
-/// `\d+\.\d+` over ASCII text, without the regex engine: a run of digits, a period and
-/// another run is a match; after a run that is not followed so, the search goes on after
-/// the run (no shorter start inside it can match either), as the regex's leftmost-first
-/// search does.
+/// `\d+\.\d+` over ASCII text, without the regex engine. Every match holds a period with
+/// digits on both sides, and the leftmost match is the one around the first such period:
+/// so the search jumps from period to period, the digits before one reaching back no
+/// further than the end of the previous match (the regex resumes its search there).
 fn ascii_numbers(text: &str) -> Vec<f64> {
     let b = text.as_bytes();
-    let digits_from = |i: usize| b[i..].iter().take_while(|c| c.is_ascii_digit()).count();
     let mut out = Vec::new();
-    let mut i = 0;
-    while i < b.len() {
-        if !b[i].is_ascii_digit() {
-            i += 1;
-            continue;
-        }
-        let int_end = i + digits_from(i);
-        if b.get(int_end) == Some(&b'.') && b.get(int_end + 1).is_some_and(u8::is_ascii_digit) {
-            let end = int_end + 1 + digits_from(int_end + 1);
-            out.push(text[i..end].parse::<f64>().unwrap_or(f64::NAN));
-            i = end;
+    let mut from = 0;
+    let mut search = 0;
+    while let Some(k) = memchr::memchr(b'.', &b[search..]) {
+        let dot = search + k;
+        let start = dot
+            - b[from..dot]
+                .iter()
+                .rev()
+                .take_while(|c| c.is_ascii_digit())
+                .count();
+        let after = b[dot + 1..]
+            .iter()
+            .take_while(|c| c.is_ascii_digit())
+            .count();
+        if start < dot && after > 0 {
+            let end = dot + 1 + after;
+            out.push(text[start..end].parse::<f64>().unwrap_or(f64::NAN));
+            from = end;
+            search = end;
         } else {
-            i = int_end;
+            search = dot + 1;
         }
     }
     out
@@ -195,6 +202,17 @@ mod tests {
                 .map(|m| m.as_str().parse().unwrap())
                 .collect();
             assert_eq!(ascii_numbers(t), via_regex, "{t:?}");
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_ascii_scanner_agrees_with_the_regex_on_any_text(t in "[0-9.a ,]{0,24}") {
+            let via_regex: Vec<f64> = number_regex()
+                .find_iter(&t)
+                .map(|m| m.as_str().parse().unwrap())
+                .collect();
+            proptest::prop_assert_eq!(ascii_numbers(&t), via_regex, "{:?}", t);
         }
     }
 

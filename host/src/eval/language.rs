@@ -54,6 +54,91 @@ pub fn rewrite_reference(gt: &str) -> String {
     gt.replace("_UNK", "_UNKNOWN")
 }
 
+/// Whether `caption.split(" ")` and `caption.split()` give the same words: it is not
+/// empty, and its only whitespace is single spaces between words.
+fn splits_alike(caption: &str) -> bool {
+    let b = caption.as_bytes();
+    if b.is_empty() || b[0] == b' ' || b[b.len() - 1] == b' ' {
+        return false;
+    }
+    if caption.is_ascii() {
+        // ASCII whitespace to Python: 9..=13, 28..=31 and the space.
+        let mut space = false;
+        b.iter().all(|&c| {
+            let ok = if c == b' ' {
+                !space
+            } else {
+                !matches!(c, 9..=13 | 28..=31)
+            };
+            space = c == b' ';
+            ok
+        })
+    } else {
+        !caption.contains("  ") && !caption.chars().any(|c| c != ' ' && ptb::is_py_space(c))
+    }
+}
+
+/// Where to cut `items` in two halves of about equal `weight`.
+fn halfway<T>(items: &[T], weight: impl Fn(&T) -> usize) -> usize {
+    let total: usize = items.iter().map(&weight).sum();
+    let mut acc = 0;
+    items
+        .iter()
+        .position(|x| {
+            acc += weight(x);
+            2 * acc >= total
+        })
+        .map_or(items.len(), |i| i + 1)
+}
+
+/// A caption's ROUGE tokens, and its BLEU words when they differ from those.
+type Split = (Vec<u32>, Option<Vec<u32>>);
+
+/// Interns the captions' words, each half on its own thread and vocabulary, the second
+/// then renamed into the first.
+fn intern(captions: &[&str]) -> Vec<Split> {
+    let split_all = |caps: &[&str]| {
+        let mut vocab = Vocab::default();
+        let split: Vec<Split> = caps
+            .iter()
+            .map(|c| {
+                let rouge: Vec<u32> = c.split(' ').map(|w| vocab.id(w)).collect();
+                let words = (!splits_alike(c)).then(|| vocab.words(c));
+                (rouge, words)
+            })
+            .collect();
+        (vocab, split)
+    };
+    let (first, second) = captions.split_at(halfway(captions, |c| c.len()));
+    let ((mut vocab, mut a), (other, mut b)) =
+        rayon::join(|| split_all(first), || split_all(second));
+    let map = vocab.merge(&other);
+    b.par_iter_mut().for_each(|(rouge, words)| {
+        for w in rouge.iter_mut().chain(words.iter_mut().flatten()) {
+            *w = map[*w as usize];
+        }
+    });
+    a.append(&mut b);
+    a
+}
+
+/// The n-gram counts of the captions' words and the number of distinct n-grams, each
+/// half counted on its own thread, the second then renamed into the first.
+fn count_grams(words: &[&[u32]]) -> (Vec<NgramCounts>, usize) {
+    let count_all = |ws: &[&[u32]]| {
+        let mut grams = Grams::default();
+        let counts: Vec<NgramCounts> = ws.iter().map(|w| grams.count(w)).collect();
+        (grams, counts)
+    };
+    let (first, second) = words.split_at(halfway(words, |w| w.len()));
+    let ((mut grams, mut a), (other, mut b)) =
+        rayon::join(|| count_all(first), || count_all(second));
+    let map = grams.merge(&other);
+    b.par_iter_mut().for_each(|c| c.remap(&map));
+    a.append(&mut b);
+    (a, grams.len())
+}
+
 /// Scores `predictions` against one reference each.
 pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEval, String> {
     if predictions.is_empty() {
@@ -72,52 +157,53 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
         || ptb::coco_tokenize(predictions),
     );
     let ((gts, gt_lines), (res, res_lines)) = (gts?, res?);
-    // ROUGE (its own interned tokens: it splits on single spaces, not `split()`) runs
-    // beside the n-gram pipeline of BLEU and CIDEr; ids only need to be consistent within
-    // each, so the two vocabularies may differ.
+    // One interning pass gives ROUGE its tokens (`split(" ")`) and BLEU and CIDEr theirs
+    // (`split()`): the same list whenever the two splits agree, as they do on nearly every
+    // tokenised caption (words joined by single spaces). Ids are shared, which is harmless:
+    // each metric only compares ids of its own lists.
+    let captions: Vec<&str> = gts.iter().chain(&res).map(String::as_str).collect();
+    let split = intern(&captions);
+    let (gt_split, res_split) = split.split_at(gts.len());
     let (rouge_each, ((bleu_corpus, bleu_each), (cider_corpus, cider_each))) = rayon::join(
         || {
-            let mut vocab = Vocab::default();
-            let mut split_ids =
-                |c: &str| -> Vec<u32> { c.split(' ').map(|w| vocab.id(w)).collect() };
-            let gt_rouge: Vec<Vec<u32>> = gts.iter().map(|c| split_ids(c)).collect();
-            let res_rouge: Vec<Vec<u32>> = res.iter().map(|c| split_ids(c)).collect();
-            res_rouge
+            res_split
                 .par_iter()
-                .zip(gt_rouge.par_iter())
-                .map(|(h, r)| rouge::rouge_l_ids(h, std::slice::from_ref(r)))
+                .zip(gt_split.par_iter())
+                .map(|(h, r)| rouge::rouge_l_ids(&h.0, std::slice::from_ref(&r.0)))
                 .collect::<Vec<f64>>()
         },
         || {
-            let mut vocab = Vocab::default();
-            let gt_words: Vec<Vec<u32>> = gts.iter().map(|c| vocab.words(c)).collect();
-            let res_words: Vec<Vec<u32>> = res.iter().map(|c| vocab.words(c)).collect();
-            let mut grams = Grams::default();
-            let gt_counts: Vec<NgramCounts> = gt_words.iter().map(|w| grams.count(w)).collect();
-            let res_counts: Vec<NgramCounts> = res_words.iter().map(|w| grams.count(w)).collect();
-            let n_grams = grams.len();
+            let words: Vec<&[u32]> = split
+                .iter()
+                .map(|w| w.1.as_deref().unwrap_or(&w.0))
+                .collect();
+            let (counts, n_grams) = count_grams(&words);
+            let (gt_counts, res_counts) = counts.split_at(gts.len());
             rayon::join(
                 || {
                     let mut scratch = Scratch::new(n_grams);
                     let stats: Vec<bleu::BleuStats> = res_counts
                         .iter()
-                        .zip(&gt_counts)
+                        .zip(gt_counts)
                         .map(|(h, r)| bleu::stats(h, &[r], &mut scratch))
                         .collect();
                     bleu::corpus(&stats)
                 },
                 || {
-                    let refs_counts: Vec<Vec<NgramCounts>> =
-                        gt_counts.iter().map(|c| vec![c.clone()]).collect();
-                    cider::cider(&res_counts, &refs_counts, n_grams)
+                    let refs_counts: Vec<&[NgramCounts]> =
+                        gt_counts.iter().map(std::slice::from_ref).collect();
+                    cider::cider(res_counts, &refs_counts, n_grams)
                 },
             )
         },
     );
-    let captions = (0..res.len())
-        .map(|i| CaptionScores {
-            tokens: res[i].clone(),
-            reference_tokens: gts[i].clone(),
+    let captions = res
+        .into_iter()
+        .zip(gts)
+        .enumerate()
+        .map(|(i, (tokens, reference_tokens))| CaptionScores {
+            tokens,
+            reference_tokens,
             bleu: bleu_each[i],
             rouge_l: rouge_each[i],
             cider: cider_each[i],
@@ -132,4 +218,21 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
         captions,
         extra_lines: [gt_lines - references.len(), res_lines - predictions.len()],
     })
+}
+
+#[cfg(test)]
+mod split_tests {
+    use super::splits_alike;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn splits_alike_exactly_when_the_two_splits_agree(
+            s in "[ a\t\n\x0b\x0c\r\x1c\x1fb\u{a0}\u{2003}\u{85}]{0,8}"
+        ) {
+            let by_space: Vec<&str> = s.split(' ').collect();
+            let by_py: Vec<&str> = crate::eval::ptb::py_split(&s).collect();
+            prop_assert_eq!(splits_alike(&s), by_space == by_py, "{:?}", s);
+        }
+    }
 }

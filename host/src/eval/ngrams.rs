@@ -32,6 +32,16 @@ impl Vocab {
         self.ids.insert(w.to_string(), id);
         id
     }
+
+    /// Adds the words of `other` (interned apart, e.g. on another thread) and returns,
+    /// for each id of `other`, the id of the same word here.
+    pub fn merge(&mut self, other: &Vocab) -> Vec<u32> {
+        let mut by_id: Vec<&str> = vec![""; other.ids.len()];
+        for (w, &id) in &other.ids {
+            by_id[id as usize] = w;
+        }
+        by_id.into_iter().map(|w| self.id(w)).collect()
+    }
 }
 
 /// The n-gram counts of one caption (`precook` of the COCO scorers): for each order, the
@@ -49,6 +59,13 @@ impl NgramCounts {
     pub fn grams(&self) -> impl Iterator<Item = &(GramId, u32)> {
         self.by_order.iter().flatten()
     }
+
+    /// Renames the gram ids through `map` (see [`Grams::merge`]).
+    pub fn remap(&mut self, map: &[GramId]) {
+        for (g, _) in self.by_order.iter_mut().flatten() {
+            *g = map[*g as usize];
+        }
+    }
 }
 
 /// The n-grams of a corpus. A (k+1)-gram is keyed by the id of its k-gram prefix and its
@@ -56,6 +73,10 @@ impl NgramCounts {
 #[derive(Debug, Default)]
 pub struct Grams {
     ids: HashMap<u64, GramId>,
+    /// Unigram ids by word id (`GramId::MAX`: none yet): words are dense, no hashing needed.
+    unigrams: Vec<GramId>,
+    /// Per gram, its key (prefix id, last word), to merge corpora counted apart.
+    keys: Vec<u64>,
     /// Per gram: (caption stamp, index in that caption's list), to count within a caption.
     seen: Vec<(u32, u32)>,
     stamp: u32,
@@ -77,11 +98,40 @@ impl Grams {
     fn intern(&mut self, prefix: GramId, word: u32) -> GramId {
         let key = (u64::from(prefix) << 32) | u64::from(word);
         let next = self.seen.len() as GramId;
-        let id = *self.ids.entry(key).or_insert(next);
+        let id = if prefix == GramId::MAX {
+            let w = word as usize;
+            if w >= self.unigrams.len() {
+                self.unigrams.resize(w + 1, GramId::MAX);
+            }
+            if self.unigrams[w] == GramId::MAX {
+                self.unigrams[w] = next;
+            }
+            self.unigrams[w]
+        } else {
+            *self.ids.entry(key).or_insert(next)
+        };
         if id == next {
             self.seen.push((0, 0));
+            self.keys.push(key);
         }
         id
+    }
+
+    /// Adds the n-grams of `other` (counted apart over the same word ids) and returns, for
+    /// each gram id of `other`, the id of the same n-gram here. A gram's prefix is always
+    /// interned before it, so one pass in id order translates prefixes as it goes.
+    pub fn merge(&mut self, other: &Grams) -> Vec<GramId> {
+        let mut map: Vec<GramId> = Vec::with_capacity(other.keys.len());
+        for &key in &other.keys {
+            let prefix = (key >> 32) as GramId;
+            let prefix = if prefix == GramId::MAX {
+                prefix
+            } else {
+                map[prefix as usize]
+            };
+            map.push(self.intern(prefix, key as u32));
+        }
+        map
     }
 
     /// Counts the n-grams of `words`, orders 1 to 4.

@@ -88,15 +88,30 @@ impl Judge {
     /// Judges `(answer, ground truth)` pairs; identical requests are sent once, at most
     /// `concurrency` at a time. The result is in input order.
     pub fn judge_all(&self, pairs: &[(&str, &str)]) -> Vec<Verdict> {
-        let users: Vec<String> = pairs.iter().map(|(a, g)| user_message(a, g)).collect();
+        // Equal pairs make equal messages: messages are built once per distinct pair, and
+        // then deduplicated themselves (distinct pairs may still spell the same message).
+        let mut pair_slot: HashMap<(&str, &str), usize> = HashMap::default();
+        let mut users: Vec<String> = Vec::new();
+        let pair_user: Vec<usize> = pairs
+            .iter()
+            .map(|&(a, g)| {
+                *pair_slot.entry((a, g)).or_insert_with(|| {
+                    users.push(user_message(a, g));
+                    users.len() - 1
+                })
+            })
+            .collect();
         let mut unique: Vec<&str> = Vec::new();
         let mut slot: HashMap<&str, usize> = HashMap::default();
-        for u in &users {
-            slot.entry(u.as_str()).or_insert_with(|| {
-                unique.push(u.as_str());
-                unique.len() - 1
-            });
-        }
+        let user_slot: Vec<usize> = users
+            .iter()
+            .map(|u| {
+                *slot.entry(u.as_str()).or_insert_with(|| {
+                    unique.push(u.as_str());
+                    unique.len() - 1
+                })
+            })
+            .collect();
         let results: Mutex<Vec<Option<Verdict>>> = Mutex::new(vec![None; unique.len()]);
         let next = AtomicUsize::new(0);
         let workers = self
@@ -117,11 +132,11 @@ impl Judge {
             }
         });
         let results = results.into_inner().unwrap_or_default();
-        users
+        pair_user
             .iter()
-            .map(|u| {
+            .map(|&u| {
                 results
-                    .get(slot[u.as_str()])
+                    .get(user_slot[u])
                     .cloned()
                     .flatten()
                     .unwrap_or_else(|| Verdict::Failed("judge worker stopped".into()))

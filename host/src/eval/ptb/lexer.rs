@@ -3,287 +3,21 @@
 //! the options the COCO caption evaluator uses (`-preserveLines -lowerCase`: PTB3
 //! escaping, LaTeX quotes, newlines as tokens).
 
-use super::patterns::{caseless, expand, MACROS};
-use regex_automata::hybrid::dfa::{Cache, DFA};
-use regex_automata::util::syntax;
-use regex_automata::{Anchored, Input, MatchKind};
+use super::automata::{self, Alphabet, Automata, Walk};
+use super::rules::{Act, RULES};
 use std::borrow::Cow;
-use std::sync::OnceLock;
 
-/// What a rule does with the text it matched.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Act {
-    /// The text is the token.
-    Keep,
-    /// Give back the last `n` characters; the rest is the token (`cannot` -> `can`).
-    GiveBack(usize),
-    /// SGML tag: spaces become non-breaking spaces.
-    Sgml,
-    /// A dash entity or character: `--`.
-    Dash,
-    /// `&amp;` becomes `&`.
-    Amp,
-    /// Soft hyphens removed.
-    SoftHyphen,
-    /// LaTeX quotes, the quote probably closing.
-    QuoteRight,
-    /// LaTeX quotes, the quote probably opening.
-    QuoteLeft,
-    /// A fraction: spaces become non-breaking spaces.
-    Frac,
-    /// A vulgar fraction character: `1/2` etc.
-    FracChar,
-    /// Currency signs normalised.
-    Currency,
-    /// An acronym before a sentence start (`U.S. The`).
-    Acronym,
-    /// An abbreviation that also ends the sentence: the token, then its period again.
-    AbbrevEnd,
-    /// A phone number: spaces and parentheses normalised.
-    Phone,
-    /// A smiley: parentheses normalised.
-    Smiley,
-    /// A fixed replacement.
-    Replace(&'static str),
-    /// Three or four hyphens are a dash.
-    Hyphens,
-    /// Dots: `...`.
-    Ellipsis,
-    /// A line break: ends the output line.
-    Newline,
-    /// Whitespace and other ignored text.
-    Skip,
-}
-
-/// One rule: the pattern, its trailing context, its action.
-struct Rule {
-    main: &'static str,
-    after: Option<&'static str>,
-    act: Act,
-}
-
-const fn r(main: &'static str, act: Act) -> Rule {
-    Rule {
-        main,
-        after: None,
-        act,
-    }
-}
-
-const fn rt(main: &'static str, after: &'static str, act: Act) -> Rule {
-    Rule {
-        main,
-        after: Some(after),
-        act,
-    }
-}
-
-/// The rules in the order of `PTBLexer.flex` 3.4.1 (state YyTraditionalTreebank3).
-const RULES: &[Rule] = &[
-    r(r"c[+][+]", Act::Keep),
-    r(r"(?:c|f)#", Act::Keep),
-    r(r"cannot", Act::GiveBack(3)),
-    r(r"'twas", Act::GiveBack(3)),
-    r(r"'tis", Act::GiveBack(2)),
-    r(r"(?:gonna|gotta|lemme|gimme|wanna)", Act::GiveBack(2)),
-    r(r"{SGML}", Act::Sgml),
-    r(r"{SPMDASH}", Act::Dash),
-    r(r"{SPAMP}", Act::Amp),
-    r(r"{SPPUNC}", Act::Keep),
-    rt(r"{WORD}", r"{REDAUX}", Act::SoftHyphen),
-    rt(r"{SWORD}", r"{SREDAUX}", Act::SoftHyphen),
-    r(r"{WORD}", Act::SoftHyphen),
-    r(r"{APOWORD}", Act::Keep),
-    rt(r"{APOWORD2}", r"{L}", Act::Keep),
-    r(r"{FULLURL}", Act::Keep),
-    r(r"{LIKELYURL}", Act::Keep),
-    r(r"{EMAIL}", Act::Keep),
-    r(r"{TWITTER}", Act::Keep),
-    rt(r"{REDAUX}", r"[^A-Za-z]", Act::QuoteRight),
-    rt(r"{SREDAUX}", r"[^A-Za-z]", Act::QuoteRight),
-    r(r"{DATE}", Act::Keep),
-    r(r"{NUMBER}", Act::SoftHyphen),
-    r(r"{SUBSUPNUM}", Act::Keep),
-    r(r"{FRAC}", Act::Frac),
-    r(r"{FRAC2}", Act::FracChar),
-    r(r"{TBSPEC}", Act::Amp),
-    r(r"{THING3}", Act::Keep),
-    r(r"{DOLSIGN}", Act::Keep),
-    r(r"{DOLSIGN2}", Act::Currency),
-    rt(
-        r"{ACRONYM}",
-        r"{SPACENLS}{ACRONYM_NEXT}{SPACENL}",
-        Act::Acronym,
-    ),
-    rt(r"{ABBREV3}", r"{SPACENL}?{D0}", Act::Keep),
-    rt(r"(?:pt[eyEY]|co)\.", r"{SPACE}(?:ltd|lim)", Act::Keep),
-    rt(r"{ABBREV1}", r"{SENTEND}", Act::AbbrevEnd),
-    rt(
-        r"{ABBREV1}",
-        r"[\x{0}-\x{10FFFF}][\x{0}-\x{10FFFF}]",
-        Act::Keep,
-    ),
-    r(r"{ABBREV1}", Act::AbbrevEnd),
-    r(r"{ABBREV2}", Act::Keep),
-    rt(r"{ABBREV4}", r"{SPACE}", Act::Keep),
-    rt(r"{ACRO}", r"{SPACENL}", Act::Keep),
-    rt(r"{TBSPEC2}", r"{SPACENL}", Act::Keep),
-    rt(r"{FILENAME}", r"(?:{SPACENL}|[.?!,])", Act::Keep),
-    rt(r"{WORD}\.", r"{INSENTP}", Act::SoftHyphen),
-    r(r"{PHONE}", Act::Phone),
-    rt(r"{DBLQUOT}", r"[A-Za-z0-9$]", Act::QuoteLeft),
-    r(r"{DBLQUOT}", Act::QuoteRight),
-    r(r"\x{7F}", Act::Skip),
-    r(r"{LESSTHAN}", Act::Replace("<")),
-    r(r"{GREATERTHAN}", Act::Replace(">")),
-    rt(r"{SMILEY}", r"[^A-Za-z0-9]", Act::Smiley),
-    r(r"{ASIANSMILEY}", Act::Smiley),
-    r(r"\{", Act::Replace("-LCB-")),
-    r(r"\}", Act::Replace("-RCB-")),
-    r(r"\[", Act::Replace("-LSB-")),
-    r(r"\]", Act::Replace("-RSB-")),
-    r(r"\(", Act::Replace("-LRB-")),
-    r(r"\)", Act::Replace("-RRB-")),
-    r(r"{HYPHENS}", Act::Hyphens),
-    r(r"{LDOTS}", Act::Ellipsis),
-    r(r"{FNMARKS}", Act::Keep),
-    r(r"{ASTS}", Act::Keep),
-    r(r"{INSENTP}", Act::Keep),
-    r(r"[?!]+", Act::Keep),
-    r(
-        r"[.\x{A1}\x{BF}\x{37E}\x{589}\x{61F}\x{6D4}\x{700}-\x{702}\x{7FA}\x{3002}]",
-        Act::Keep,
-    ),
-    r(r"=", Act::Keep),
-    r(r"/", Act::Keep),
-    rt(r"{HTHING}\.", r"{INSENTP}", Act::SoftHyphen),
-    r(r"{HTHING}", Act::SoftHyphen),
-    rt(r"{THING}\.", r"{INSENTP}", Act::Keep),
-    r(r"{THING}", Act::Keep),
-    rt(r"{THINGA}\.", r"{INSENTP}", Act::Amp),
-    r(r"{THINGA}", Act::Amp),
-    rt(r"'", r"[A-Za-z][^ \t\n\r\x{A0}]", Act::QuoteLeft),
-    r(r"{REDAUX}", Act::QuoteRight),
-    r(r"{SREDAUX}", Act::QuoteRight),
-    r(r"{QUOTES}", Act::QuoteRight),
-    r(r"{FAKEDUCKFEET}", Act::Keep),
-    r(r"{MISCSYMBOL}", Act::Keep),
-    r(
-        r"(?:\x{0}|{SPACES}|[\x{200B}\x{200E}-\x{200F}\x{FEFF}])",
-        Act::Skip,
-    ),
-    r(r"{NEWLINE}", Act::Newline),
-    r(r"&nbsp;", Act::Skip),
-];
-
-/// The compiled scanner: one lazy DFA over every rule (main pattern and trailing context
-/// concatenated, as JFlex measures the match), and for trailing-context rules the two parts
-/// alone, to find where the context starts (built on first use: most rules never win).
-struct Compiled {
-    all: DFA,
-    parts: Vec<Option<Parts>>,
-}
-
-/// The two patterns of a trailing-context rule and, once built, their DFAs.
-type Parts = (String, String, OnceLock<(DFA, DFA)>);
-
-fn build(patterns: &[String]) -> DFA {
-    DFA::builder()
-        .configure(
-            DFA::config()
-                .match_kind(MatchKind::All)
-                .cache_capacity(64 << 20)
-                .skip_cache_capacity_check(true),
-        )
-        .syntax(syntax::Config::new().unicode(true).utf8(true))
-        .thompson(
-            regex_automata::nfa::thompson::Config::new()
-                .which_captures(regex_automata::nfa::thompson::WhichCaptures::None),
-        )
-        .build_many(patterns)
-        .unwrap_or_else(|e| panic!("PTB lexer patterns must compile: {e}"))
-}
-
-fn compiled() -> &'static Compiled {
-    static C: OnceLock<Compiled> = OnceLock::new();
-    C.get_or_init(|| {
-        let mut defined: Vec<(String, String)> = Vec::new();
-        for (name, body) in MACROS {
-            let body = expand(body, &defined);
-            defined.push((name.to_string(), body));
-        }
-        let pat = |p: &str| caseless(&expand(p, &defined));
-        let all: Vec<String> = RULES
-            .iter()
-            .map(|rule| match rule.after {
-                Some(after) => format!("(?:{})(?:{})", pat(rule.main), pat(after)),
-                None => pat(rule.main),
-            })
-            .collect();
-        let parts = RULES
-            .iter()
-            .map(|rule| {
-                rule.after
-                    .map(|after| (pat(rule.main), pat(after), OnceLock::new()))
-            })
-            .collect();
-        Compiled {
-            all: build(&all),
-            parts,
-        }
-    })
-}
-
-/// Walks `dfa` anchored at `start` over `hay[start..end]` and calls `each(offset, state)`
-/// for every offset where a match ends. Matches of a DFA are reported one byte late, and
-/// the walk stops at the first dead state. A lazy DFA only fails when its cache thrashes,
-/// which the large capacity and disabled give-up rule rule out; a failure ends the walk.
-fn walk(
-    dfa: &DFA,
-    cache: &mut Cache,
+/// The longest match of any rule at `start`, and on equal length the earliest rule.
+fn longest<A: Walk>(
+    dfa: &A,
+    cache: &mut A::Cache,
     hay: &str,
     start: usize,
-    end: usize,
-    mut each: impl FnMut(usize, &DFA, &Cache, regex_automata::hybrid::LazyStateID),
-) {
-    let input = Input::new(&hay[..end])
-        .range(start..end)
-        .anchored(Anchored::Yes);
-    let Ok(mut sid) = dfa.start_state_forward(cache, &input) else {
-        return;
-    };
-    for (at, &byte) in hay.as_bytes()[..end].iter().enumerate().skip(start) {
-        sid = match dfa.next_state(cache, sid, byte) {
-            Ok(s) => s,
-            Err(_) => return,
-        };
-        if sid.is_tagged() {
-            if sid.is_match() {
-                each(at, dfa, cache, sid);
-            } else if sid.is_dead() || sid.is_quit() {
-                return;
-            }
-        }
-    }
-    if let Ok(eoi) = dfa.next_eoi_state(cache, sid) {
-        if eoi.is_match() {
-            each(end, dfa, cache, eoi);
-        }
-    }
-}
-
-/// The longest match of any rule at `start`, and on equal length the earliest rule
-/// (the patterns of a match state come in no particular order).
-fn longest(dfa: &DFA, cache: &mut Cache, hay: &str, start: usize) -> Option<(usize, usize)> {
-    let mut best = None;
-    walk(dfa, cache, hay, start, hay.len(), |at, dfa, cache, sid| {
+) -> Option<(usize, usize)> {
+    let mut best: Option<(usize, usize)> = None;
+    dfa.walk(cache, hay, start, hay.len(), |at, rule| {
         if at > start {
-            let rule = (0..dfa.match_len(cache, sid))
-                .map(|i| dfa.match_pattern(cache, sid, i).as_usize())
-                .min();
-            if let Some(rule) = rule {
-                best = Some((rule, at));
-            }
+            best = Some((rule, at));
         }
     });
     best
@@ -299,10 +33,10 @@ pub enum Piece<'a> {
     Newline,
 }
 
-/// Per-call scratch space of the lazy DFAs.
-struct Caches {
-    all: Cache,
-    parts: Vec<Option<(Cache, Cache)>>,
+/// Per-call scratch space of the automata.
+struct Caches<A: Walk> {
+    all: A::Cache,
+    parts: Vec<Option<(A::Cache, A::Cache)>>,
 }
 
 fn remove_soft_hyphens(s: &str) -> String {
@@ -367,8 +101,8 @@ fn parens(s: &str) -> String {
 /// a letter, digit or symbol. They are replaced by two private-use characters with the same
 /// classes here (none of the patterns names a private-use character), and put back in
 /// the tokens.
-struct Utf16View {
-    text: String,
+struct Utf16View<'t> {
+    text: Cow<'t, str>,
     /// Byte offsets (in `text`) of the first private-use character of each pair.
     pairs: Vec<usize>,
 }
@@ -376,11 +110,12 @@ struct Utf16View {
 const HI_BASE: u32 = 0xE000;
 const LO_BASE: u32 = 0xE400;
 
-impl Utf16View {
-    fn new(s: &str) -> Self {
-        if s.chars().all(|c| (c as u32) <= 0xFFFF) {
+impl<'t> Utf16View<'t> {
+    fn new(s: &'t str) -> Self {
+        // Supplementary characters are the four-byte sequences, lead bytes 0xF0 and up.
+        if !s.bytes().any(|b| b >= 0xF0) {
             return Utf16View {
-                text: s.to_string(),
+                text: Cow::Borrowed(s),
                 pairs: Vec::new(),
             };
         }
@@ -397,7 +132,10 @@ impl Utf16View {
                 text.push(c);
             }
         }
-        Utf16View { text, pairs }
+        Utf16View {
+            text: Cow::Owned(text),
+            pairs,
+        }
     }
 
     /// The original text of `text[start..end]`.
@@ -435,10 +173,10 @@ fn is_assimilation(word: &[u8]) -> bool {
         .any(|w| word.eq_ignore_ascii_case(w.as_bytes()))
 }
 
-/// Compiles the scanner now (it is otherwise compiled on first use), e.g. on a thread
-/// while input is read.
+/// Readies the scanner of ASCII text now (it is otherwise readied on first use), e.g. on
+/// a thread while input is read; the Unicode one is built when a text needs it.
 pub fn prepare() {
-    compiled();
+    automata::ascii();
 }
 
 /// Runs the scanner over `text` and returns its tokens and line breaks.
@@ -454,17 +192,87 @@ pub fn scan(text: &str) -> Vec<Piece<'static>> {
 }
 
 /// Runs the scanner over `text`, handing each token and line break to `emit` in order.
-pub fn scan_with(text: &str, mut emit: impl FnMut(Piece<'_>)) {
-    let c = compiled();
-    let view = Utf16View::new(text);
-    let hay = view.text.as_str();
-    let mut caches = Caches {
-        all: c.all.create_cache(),
-        parts: (0..c.parts.len()).map(|_| None).collect(),
+pub fn scan_with(text: &str, emit: impl FnMut(Piece<'_>)) {
+    let t = Text::new(text);
+    t.scan_span(0, t.len(), emit);
+}
+
+/// [`scan_with`] with a chosen scanner (`Ascii` only for ASCII text); tests compare the two.
+pub fn scan_in(alphabet: Alphabet, text: &str, emit: impl FnMut(Piece<'_>)) {
+    let t = Text::with(alphabet, text);
+    t.scan_span(0, t.len(), emit);
+}
+
+/// A text readied for scanning: which automata it needs, and its form as the Java scanner
+/// sees it (see [`Utf16View`]); spans are byte offsets in that form.
+pub struct Text<'t> {
+    alphabet: Alphabet,
+    view: Utf16View<'t>,
+}
+
+impl<'t> Text<'t> {
+    /// Readies `text`, choosing the ASCII scanner when it applies.
+    pub fn new(text: &'t str) -> Self {
+        let alphabet = if text.is_ascii() {
+            Alphabet::Ascii
+        } else {
+            Alphabet::Unicode
+        };
+        Text::with(alphabet, text)
+    }
+
+    fn with(alphabet: Alphabet, text: &'t str) -> Self {
+        assert!(
+            alphabet == Alphabet::Unicode || text.is_ascii(),
+            "the ASCII scanner only reads ASCII text"
+        );
+        Text {
+            alphabet,
+            view: Utf16View::new(text),
+        }
+    }
+
+    /// Length of the scanned form.
+    pub fn len(&self) -> usize {
+        self.view.text.len()
+    }
+
+    /// True for the empty text.
+    pub fn is_empty(&self) -> bool {
+        self.view.text.is_empty()
+    }
+
+    /// The scanned form's bytes.
+    pub fn bytes(&self) -> &[u8] {
+        self.view.text.as_bytes()
+    }
+
+    /// Scans tokens from `start`, which must be where a scan of the whole text starts a
+    /// token, for as long as they start before `stop`, seeing the whole text (rules look
+    /// ahead); returns where the next token starts (`stop` or beyond).
+    pub fn scan_span(&self, start: usize, stop: usize, emit: impl FnMut(Piece<'_>)) -> usize {
+        match self.alphabet {
+            Alphabet::Unicode => scan_by(automata::unicode(), &self.view, start, stop, emit),
+            Alphabet::Ascii => scan_by(automata::ascii(), &self.view, start, stop, emit),
+        }
+    }
+}
+
+fn scan_by<A: Walk>(
+    c: &Automata<A>,
+    view: &Utf16View<'_>,
+    start: usize,
+    stop: usize,
+    mut emit: impl FnMut(Piece<'_>),
+) -> usize {
+    let hay: &str = &view.text;
+    let mut caches: Caches<A> = Caches {
+        all: c.all.cache(),
+        parts: (0..c.rules()).map(|_| None).collect(),
     };
-    let mut pos = 0;
+    let mut pos = start;
     let bytes = hay.as_bytes();
-    while pos < hay.len() {
+    while pos < stop.min(hay.len()) {
         // Fast path for the two commonest cases, decided as the rules decide them: runs of
         // ASCII spaces are skipped (only the whitespace rule starts with a space), and a
         // run of ASCII letters followed by an ASCII space is a token of its own: no rule
@@ -494,21 +302,14 @@ pub fn scan_with(text: &str, mut emit: impl FnMut(Piece<'_>)) {
         };
         let rule = &RULES[rule_index];
         let mut text_end = end;
-        if let Some((main, after, dfas)) = &c.parts[rule_index] {
-            let (m, a) = dfas.get_or_init(|| {
-                (
-                    build(std::slice::from_ref(main)),
-                    build(std::slice::from_ref(after)),
-                )
-            });
-            let (mc, ac) = caches.parts[rule_index]
-                .get_or_insert_with(|| (m.create_cache(), a.create_cache()));
+        if let Some((m, a)) = c.parts(rule_index) {
+            let (mc, ac) = caches.parts[rule_index].get_or_insert_with(|| (m.cache(), a.cache()));
             // The longest main part after which the trailing context fills the match.
             let mut ends = Vec::new();
-            walk(m, mc, hay, pos, end, |e, _, _, _| ends.push(e));
+            m.walk(mc, hay, pos, end, |e, _| ends.push(e));
             for &k in ends.iter().rev() {
                 let mut fits = false;
-                walk(a, ac, hay, k, end, |e, _, _, _| fits |= e == end);
+                a.walk(ac, hay, k, end, |e, _| fits |= e == end);
                 if fits && k > pos {
                     text_end = k;
                     break;
@@ -585,4 +386,5 @@ pub fn scan_with(text: &str, mut emit: impl FnMut(Piece<'_>)) {
         }
         pos = next;
     }
+    pos
 }

@@ -5,10 +5,14 @@
 //! Reimplemented here so that no Java is needed; `tests` and the conformance script check
 //! it against the real jar, token for token.
 
+mod automata;
 mod lexer;
 mod patterns;
+mod rules;
 
-pub use lexer::{prepare, scan, scan_with, Piece};
+pub use automata::Alphabet;
+pub use lexer::{prepare, scan, scan_in, scan_with, Piece, Text};
+use rayon::prelude::*;
 
 /// Tokens the caption evaluator drops after tokenising (compared with the lower-cased
 /// tokens, so the upper-case bracket names never match: `-lrb-` stays).
@@ -18,11 +22,76 @@ pub const PUNCTUATIONS: [&str; 17] = [
     "...", ";",
 ];
 
+/// Texts are scanned in spans of about this many bytes in parallel.
+const SPAN: usize = 16 << 10;
+
 /// Lines printed by the tokenizer for `text`: tokens lower-cased (Java
 /// `toLowerCase(Locale.ENGLISH)`) and joined by single spaces, one line per line break.
+///
+/// Long texts are cut after line feeds into spans scanned in parallel, each seeing the
+/// whole text (rules look ahead past line feeds). A span's scan equals the whole scan's
+/// when a token of the whole scan starts where the span starts; that holds for the first
+/// span, and for the next whenever a span's last token ends exactly at its end, which is
+/// checked: when it fails (a token runs across the cut) the text is scanned in one piece.
 pub fn tokenize_lines(text: &str) -> Vec<String> {
+    let t = lexer::Text::new(text);
+    let mut bounds = vec![0];
+    let bytes = t.bytes();
+    while let Some(&last) = bounds.last() {
+        let from = last + SPAN;
+        match bytes
+            .get(from..)
+            .and_then(|b| b.iter().position(|&c| c == b'\n'))
+        {
+            Some(k) if from + k + 1 < bytes.len() => bounds.push(from + k + 1),
+            _ => break,
+        }
+    }
+    bounds.push(t.len());
+    if bounds.len() > 2 {
+        let spans: Vec<(Vec<String>, usize)> = bounds
+            .par_windows(2)
+            .map(|w| {
+                let mut lines = vec![String::new()];
+                let end = t.scan_span(w[0], w[1], |p| push_piece(&mut lines, p));
+                (lines, end)
+            })
+            .collect();
+        if spans
+            .iter()
+            .zip(bounds.windows(2))
+            .all(|((_, end), w)| *end == w[1])
+        {
+            let mut spans = spans.into_iter().map(|(lines, _)| lines);
+            let mut lines = spans.next().unwrap_or_default();
+            for span in spans {
+                let mut span = span.into_iter();
+                match (lines.last_mut(), span.next()) {
+                    (Some(last), Some(first)) => join_line(last, &first),
+                    (None, Some(first)) => lines.push(first),
+                    (_, None) => {}
+                }
+                lines.extend(span);
+            }
+            return lines;
+        }
+    }
     let mut lines = vec![String::new()];
-    scan_with(text, |piece| match piece {
+    t.scan_span(0, t.len(), |p| push_piece(&mut lines, p));
+    lines
+}
+
+/// Appends the words of `more` to `line`, as if they had been scanned onto it.
+fn join_line(line: &mut String, more: &str) {
+    if !line.is_empty() && !more.is_empty() {
+        line.push(' ');
+    }
+    line.push_str(more);
+}
+
+/// Adds one scanned piece to the output lines.
+fn push_piece(lines: &mut Vec<String>, piece: Piece<'_>) {
+    match piece {
         Piece::Newline => lines.push(String::new()),
         Piece::Word(w) => {
             if let Some(line) = lines.last_mut() {
@@ -30,14 +99,15 @@ pub fn tokenize_lines(text: &str) -> Vec<String> {
                     line.push(' ');
                 }
                 if w.is_ascii() {
-                    line.extend(w.bytes().map(|b| char::from(b.to_ascii_lowercase())));
+                    let at = line.len();
+                    line.push_str(&w);
+                    line[at..].make_ascii_lowercase();
                 } else {
                     line.push_str(&java_lowercase(&w));
                 }
             }
         }
-    });
-    lines
+    }
 }
 
 /// Java's `String.toLowerCase(Locale.ENGLISH)`: as Rust's `to_lowercase`, except that Java
@@ -147,11 +217,18 @@ pub fn filter_line(line: &str) -> String {
 /// after it, exactly as in the reference). Returns the captions, and how many lines the
 /// run produced (more than the captions when such a break occurred).
 pub fn coco_tokenize<S: AsRef<str>>(captions: &[S]) -> Result<(Vec<String>, usize), String> {
-    let joined = captions
-        .iter()
-        .map(|c| c.as_ref().replace('\n', " "))
-        .collect::<Vec<_>>()
-        .join("\n");
+    let mut joined = String::with_capacity(captions.iter().map(|c| c.as_ref().len() + 1).sum());
+    for (i, c) in captions.iter().enumerate() {
+        if i > 0 {
+            joined.push('\n');
+        }
+        for (k, part) in c.as_ref().split('\n').enumerate() {
+            if k > 0 {
+                joined.push(' ');
+            }
+            joined.push_str(part);
+        }
+    }
     let lines = tokenize_lines(&joined);
     if lines.len() < captions.len() {
         return Err(format!(
@@ -163,9 +240,8 @@ pub fn coco_tokenize<S: AsRef<str>>(captions: &[S]) -> Result<(Vec<String>, usiz
     }
     let n = lines.len();
     Ok((
-        lines
-            .iter()
-            .take(captions.len())
+        lines[..captions.len()]
+            .par_iter()
             .map(|l| filter_line(l))
             .collect(),
         n,

@@ -72,3 +72,174 @@ fn sigma_is_final_as_java_decides() {
         "\u{3C3}\u{3BF}\u{3C6}\u{3BF}\u{3C2}"
     );
 }
+
+mod ascii_scanner {
+    use super::super::{scan_in, Alphabet, Piece};
+    use proptest::prelude::*;
+
+    fn pieces(alphabet: Alphabet, text: &str) -> Vec<Piece<'static>> {
+        let mut out = Vec::new();
+        scan_in(alphabet, text, |p| {
+            out.push(match p {
+                Piece::Word(w) => Piece::Word(w.into_owned().into()),
+                Piece::Newline => Piece::Newline,
+            })
+        });
+        out
+    }
+
+    /// Fragments that reach most rules (contractions, abbreviations before sentence
+    /// starts, URLs, numbers, fractions, dates, entities, smileys, quotes, dashes).
+    const FRAGMENTS: &[&str] = &[
+        "cannot",
+        "gonna",
+        "'twas",
+        "don't",
+        "can't",
+        "'s",
+        "y'all",
+        "O'Neil",
+        "U.S.",
+        "U.S.",
+        "The",
+        "etc.",
+        "Inc.",
+        "Mr.",
+        "No.",
+        "a.k.a.",
+        "c++",
+        "C#",
+        "http://a.b/c-d",
+        "www.x.org",
+        "x.com/a",
+        "me@x.org",
+        "@user",
+        "#tag",
+        "12/3/2024",
+        "3.5",
+        "-4,000.25",
+        "1/2",
+        "1 1/2",
+        "2\\/3",
+        "(555) 123-4567",
+        "555-1234",
+        "&amp;",
+        "&quot;",
+        "&lt;",
+        "&gt;",
+        "&nbsp;",
+        "&mdash;",
+        "<b>",
+        "</i>",
+        "<br/>",
+        "<c1,CAM_FRONT,1.0,2.0>",
+        ":-)",
+        ";)",
+        "^_^",
+        "(^-^)",
+        "--",
+        "---",
+        "...",
+        ". . .",
+        "''",
+        "``",
+        "\"",
+        "'",
+        "`",
+        "(",
+        ")",
+        "[",
+        "]",
+        "{",
+        "}",
+        "$",
+        "US$",
+        "#",
+        "%",
+        "*",
+        "\\*",
+        "@@",
+        "__",
+        "=",
+        "/",
+        "?!",
+        "a-b",
+        "e-mail",
+        "AT&T",
+        "S&P-500",
+        "'90s",
+        "Calif.",
+        "Jan.",
+        "pt.",
+        "co. ltd",
+        "file.txt",
+        "x.py",
+        " ",
+        " ",
+        " ",
+        "  ",
+        "\t",
+        "\n",
+        "\r",
+        "\r\n",
+        "\x0B",
+        "\x0C",
+        "\x7F",
+        "\0",
+        "b",
+        "car",
+        "Ego",
+        "2",
+        "0.5",
+    ];
+
+    fn text() -> impl Strategy<Value = String> {
+        let piece = prop_oneof![
+            4 => proptest::sample::select(FRAGMENTS).prop_map(str::to_string),
+            2 => proptest::char::range('\0', '\x7F').prop_map(|c| c.to_string()),
+            1 => "[A-Za-z0-9]{1,3}",
+        ];
+        proptest::collection::vec(piece, 0..24).prop_map(|v| v.concat())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        #[test]
+        fn ascii_scanner_agrees_with_the_unicode_one(s in text()) {
+            prop_assert_eq!(pieces(Alphabet::Ascii, &s), pieces(Alphabet::Unicode, &s));
+        }
+    }
+
+    #[test]
+    fn every_fragment_then_every_character_scans_alike() {
+        // Exhaustive over what follows a token, where trailing contexts decide the rule
+        // (an abbreviation before a capital letter, an apostrophe before a letter, ...).
+        for a in FRAGMENTS {
+            for c in '\0'..='\x7F' {
+                for s in [format!("{a}{c}"), format!("{a} {c}x"), format!("{c}{a}")] {
+                    assert_eq!(
+                        pieces(Alphabet::Ascii, &s),
+                        pieces(Alphabet::Unicode, &s),
+                        "{s:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_sample_answers_scan_alike() {
+        // Typical DriveLM answers, where the fast paths are bypassed by punctuation.
+        for s in [
+            "In this scene, the important objects are <c1,CAM_BACK,1088.3,497.5>, a car.",
+            "Yes. The ego vehicle should notice <c3,CAM_FRONT,1043.2,82.2>; it's turning.",
+            "Going ahead. The probability is high (about 0.8), e.g. U.S. Route 1.",
+        ] {
+            assert_eq!(
+                pieces(Alphabet::Ascii, s),
+                pieces(Alphabet::Unicode, s),
+                "{s:?}"
+            );
+        }
+    }
+}
