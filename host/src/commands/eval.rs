@@ -107,7 +107,7 @@ fn build_judge(args: &EvalArgs) -> Result<Judge> {
 /// Computes the report.
 pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let judge = build_judge(args)?;
-    // Compile the tokenizer while the files are read and parsed (a later use waits for it).
+    // Ready (validate) the tokenizer tables while the files are read and parsed.
     std::thread::spawn(crate::eval::ptb::prepare);
     let (gt_bytes, pred_bytes) = std::thread::scope(|s| {
         let gt = s.spawn(|| crate::json::map_file(&args.gt));
@@ -115,19 +115,26 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         (gt.join().expect("reader thread"), preds)
     });
     let (gt_bytes, pred_bytes) = (gt_bytes?, pred_bytes?);
-    let (gt, preds) = std::thread::scope(|s| {
+    // The ground truth takes longer to parse: the predictions' side indexes them by id
+    // meanwhile. Errors are reported in the same order either way (ground truth first).
+    let (gt, preds_and_index) = std::thread::scope(|s| {
         let gt = s.spawn(|| {
             crate::json::from_slice_borrowed::<crate::dataset::EvalData<'_>>(&args.gt, &gt_bytes)
         });
         let preds = crate::json::from_slice_borrowed::<Vec<crate::dataset::PredictedAnswer<'_>>>(
             &args.pred,
             &pred_bytes,
-        );
+        )
+        .map(|p| {
+            let index = official::index_by_id(&args.pred, &p);
+            (p, index)
+        });
         (gt.join().expect("parser thread"), preds)
     });
-    let (gt, preds) = (gt?, preds?);
-    let index = official::index_predictions(&args.pred, &preds, &args.gt, &gt)?;
-    let items = official::select(&args.gt, &gt, &index)?;
+    let gt = gt?;
+    let (preds, index) = preds_and_index?;
+    let index = index?;
+    let items = official::select(&args.pred, &preds, &index, &args.gt, &gt)?;
     // The paper's behaviour accuracy needs only the items: computed beside the challenge.
     let (challenge, behavior) = rayon::join(
         || challenge::compute(&items, &judge),

@@ -13,6 +13,7 @@ use crate::dataset::{ChallengeTag, EvalData, EvalScene, PredictedAnswer, Stage};
 use anyhow::{anyhow, bail, Result};
 use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
+use std::borrow::Cow;
 use std::path::Path;
 
 /// One QA of the ground truth with its prediction.
@@ -47,18 +48,16 @@ impl Item<'_> {
     }
 }
 
-/// Checks a prediction list against the ground truth and indexes it by id: every id must
-/// be unique and belong to the ground truth, and every ground-truth QA must be answered.
-pub fn index_predictions<'p, 'd>(
-    pred_path: &Path,
-    preds: &'p [PredictedAnswer<'d>],
-    gt_path: &Path,
-    gt: &EvalData<'_>,
-) -> Result<HashMap<&'p str, &'p PredictedAnswer<'d>>> {
-    let mut by_id: HashMap<&str, (usize, &PredictedAnswer<'d>)> =
+/// Predictions by id: the position of each in the prediction list.
+pub type PredIndex<'d> = HashMap<Cow<'d, str>, usize>;
+
+/// Indexes a prediction list by id; every id must be unique. Needs only the predictions,
+/// so it runs while the ground truth is still being read.
+pub fn index_by_id<'d>(pred_path: &Path, preds: &[PredictedAnswer<'d>]) -> Result<PredIndex<'d>> {
+    let mut by_id: PredIndex<'d> =
         HashMap::with_capacity_and_hasher(preds.len(), Default::default());
     for (i, p) in preds.iter().enumerate() {
-        if let Some((first, _)) = by_id.insert(p.id.as_ref(), (i, p)) {
+        if let Some(first) = by_id.insert(p.id.clone(), i) {
             bail!(
                 "{}: at `[{i}].id`: duplicate id {:?} (also at `[{first}].id`)",
                 pred_path.display(),
@@ -66,29 +65,44 @@ pub fn index_predictions<'p, 'd>(
             );
         }
     }
-    // Per scene in parallel, merged in file order: (questions, ids without a prediction).
-    let scenes: Vec<_> = gt.iter().collect();
-    let per_scene: Vec<(usize, Vec<String>)> = scenes
+    Ok(by_id)
+}
+
+/// What the walk of one scene found.
+struct SceneWalk<'a> {
+    /// Its items (positions relative to the scene).
+    items: Vec<Item<'a>>,
+    /// How many QAs it has.
+    expected: usize,
+    /// Ids of its QAs without a prediction.
+    missing: Vec<String>,
+    /// Its first error other than a missing prediction.
+    error: Option<anyhow::Error>,
+}
+
+/// Walks the ground truth as the official script does and marks which QAs count, after
+/// checking the predictions against it: every ground-truth QA must be answered, and every
+/// prediction must belong to a QA (these errors come first). Scenes are independent, so
+/// they are walked in parallel; items and errors come out in file order all the same.
+pub fn select<'a>(
+    pred_path: &Path,
+    preds: &'a [PredictedAnswer<'_>],
+    by_id: &PredIndex<'_>,
+    gt_path: &Path,
+    gt: &'a EvalData<'_>,
+) -> Result<Vec<Item<'a>>> {
+    let scenes: Vec<(&'a String, &'a EvalScene<'_>)> = gt.iter().collect();
+    let walks: Vec<SceneWalk<'a>> = scenes
         .par_iter()
-        .map(|(scene, s)| {
-            let mut expected = 0usize;
-            let mut missing = Vec::new();
-            for (frame, f) in &s.key_frames {
-                for (i, _, _) in f.qa.in_order() {
-                    expected += 1;
-                    let id = format!("{scene}_{frame}_{i}");
-                    if !by_id.contains_key(id.as_str()) {
-                        missing.push(id);
-                    }
-                }
-            }
-            (expected, missing)
-        })
+        .map(|&(scene, s)| walk_scene(gt_path, scene, s, preds, by_id))
         .collect();
-    let expected: usize = per_scene.iter().map(|(n, _)| n).sum();
-    let missing: Vec<String> = per_scene.into_iter().flat_map(|(_, m)| m).collect();
+    let expected: usize = walks.iter().map(|w| w.expected).sum();
+    let missing: Vec<&str> = walks
+        .iter()
+        .flat_map(|w| w.missing.iter().map(String::as_str))
+        .collect();
     if !missing.is_empty() {
-        let shown: Vec<&str> = missing.iter().take(5).map(String::as_str).collect();
+        let shown: Vec<&str> = missing.iter().take(5).copied().collect();
         bail!(
             "{}: no prediction for {} of the {expected} questions of {} (ids {}{})",
             pred_path.display(),
@@ -121,30 +135,12 @@ pub fn index_predictions<'p, 'd>(
             by_id.len() - expected
         );
     }
-    Ok(by_id.into_iter().map(|(k, (_, p))| (k, p)).collect())
-}
-
-/// Walks the ground truth as the official script does and marks which QAs count. Scenes
-/// are independent, so they are walked in parallel; items and the first error come out in
-/// file order all the same.
-pub fn select<'a>(
-    gt_path: &Path,
-    gt: &'a EvalData<'_>,
-    preds: &HashMap<&str, &'a PredictedAnswer<'_>>,
-) -> Result<Vec<Item<'a>>> {
-    let scenes: Vec<(&'a String, &'a EvalScene<'_>)> = gt.iter().collect();
-    let per_scene: Vec<Result<Vec<Item<'a>>>> = scenes
-        .par_iter()
-        .map(|&(scene, s)| select_scene(gt_path, scene, s, preds))
-        .collect();
-    let mut items = Vec::with_capacity(
-        per_scene
-            .iter()
-            .map(|r| r.as_ref().map_or(0, Vec::len))
-            .sum(),
-    );
-    for scene_items in per_scene {
-        for mut item in scene_items? {
+    let mut items = Vec::with_capacity(expected);
+    for walk in walks {
+        if let Some(e) = walk.error {
+            return Err(e);
+        }
+        for mut item in walk.items {
             item.position = items.len();
             items.push(item);
         }
@@ -152,18 +148,33 @@ pub fn select<'a>(
     Ok(items)
 }
 
-/// The items of one scene (positions relative to the scene).
-fn select_scene<'a>(
+/// Walks one scene. After an error it only goes on looking for missing predictions, which
+/// are reported first.
+fn walk_scene<'a>(
     gt_path: &Path,
     scene: &'a str,
     s: &'a EvalScene<'_>,
-    preds: &HashMap<&str, &'a PredictedAnswer<'_>>,
-) -> Result<Vec<Item<'a>>> {
-    let mut items = Vec::new();
+    preds: &'a [PredictedAnswer<'_>],
+    by_id: &PredIndex<'_>,
+) -> SceneWalk<'a> {
+    let mut walk = SceneWalk {
+        items: Vec::new(),
+        expected: 0,
+        missing: Vec::new(),
+        error: None,
+    };
     for (frame, f) in &s.key_frames {
         let mut graph: Vec<Pair> = Vec::new();
         for (i, stage, qa) in f.qa.in_order() {
+            walk.expected += 1;
             let id = format!("{scene}_{frame}_{i}");
+            let Some(answer) = by_id.get(id.as_str()).and_then(|&k| preds.get(k)) else {
+                walk.missing.push(id);
+                continue;
+            };
+            if walk.error.is_some() {
+                continue;
+            }
             let at = || {
                 let stage_index =
                     f.qa.in_order()
@@ -175,38 +186,41 @@ fn select_scene<'a>(
                     stage.key()
                 )
             };
-            let tags = match qa.challenge_tags() {
-                None => bail!("{}: no `tag` (not an evaluation file?)", at()),
-                Some(Err(n)) => bail!("{}.tag: {n} is not a challenge tag (0..3)", at()),
-                Some(Ok(t)) => t,
-            };
-            let answer = preds
-                .get(id.as_str())
-                .ok_or_else(|| anyhow!("no prediction for {id}"))?
-                .answer
-                .as_ref();
-            let scored = if i == 0 {
-                graph = coords::match_result(answer, &qa.a)
-                    .map_err(|e| anyhow!("{}.A: {e}", at()))?
-                    .matched;
-                true
-            } else {
-                let q = coords::pairs(&qa.q).map_err(|e| anyhow!("{}.Q: {e}", at()))?;
-                q.iter().all(|p| graph.contains(p))
-            };
-            items.push(Item {
-                position: items.len(),
-                id,
-                scene,
-                frame,
-                stage,
-                question: &qa.q,
-                gt: &qa.a,
-                answer,
-                tags,
-                scored,
-            });
+            let answer = answer.answer.as_ref();
+            let position = walk.items.len();
+            let item = (|id: String| -> Result<Item<'a>> {
+                let tags = match qa.challenge_tags() {
+                    None => bail!("{}: no `tag` (not an evaluation file?)", at()),
+                    Some(Err(n)) => bail!("{}.tag: {n} is not a challenge tag (0..3)", at()),
+                    Some(Ok(t)) => t,
+                };
+                let scored = if i == 0 {
+                    graph = coords::match_result(answer, &qa.a)
+                        .map_err(|e| anyhow!("{}.A: {e}", at()))?
+                        .matched;
+                    true
+                } else {
+                    let q = coords::pairs(&qa.q).map_err(|e| anyhow!("{}.Q: {e}", at()))?;
+                    q.iter().all(|p| graph.contains(p))
+                };
+                Ok(Item {
+                    position,
+                    id,
+                    scene,
+                    frame,
+                    stage,
+                    question: &qa.q,
+                    gt: &qa.a,
+                    answer,
+                    tags,
+                    scored,
+                })
+            })(id);
+            match item {
+                Ok(item) => walk.items.push(item),
+                Err(e) => walk.error = Some(e),
+            }
         }
     }
-    Ok(items)
+    walk
 }

@@ -47,6 +47,17 @@ pub trait Walk {
         end: usize,
         each: impl FnMut(usize, usize),
     );
+
+    /// The longest non-empty match from `start` and its earliest rule: `(rule, end)`.
+    fn longest(&self, cache: &mut Self::Cache, hay: &str, start: usize) -> Option<(usize, usize)> {
+        let mut best = None;
+        self.walk(cache, hay, start, hay.len(), |at, rule| {
+            if at > start {
+                best = Some((rule, at));
+            }
+        });
+        best
+    }
 }
 
 /// Of the rules matching in a state, the first (they come in no particular order).
@@ -148,6 +159,37 @@ impl Walk for Table {
         if self.is_match_state(eoi) {
             report(end, eoi, &mut each);
         }
+    }
+
+    /// Only the last match state matters (the rules of the others are never asked), so
+    /// the walk remembers it and reads its rules once.
+    fn longest(&self, _: &mut (), hay: &str, start: usize) -> Option<(usize, usize)> {
+        let input = Input::new(hay).range(start..).anchored(Anchored::Yes);
+        let mut sid = self.start_state_forward(&input).ok()?;
+        let mut last = None;
+        for (at, &byte) in hay.as_bytes().iter().enumerate().skip(start) {
+            sid = self.next_state(sid, byte);
+            if self.is_special_state(sid) {
+                if self.is_match_state(sid) {
+                    if at > start {
+                        last = Some((at, sid));
+                    }
+                } else if self.is_dead_state(sid) || self.is_quit_state(sid) {
+                    break;
+                }
+            }
+        }
+        if !self.is_dead_state(sid) && !self.is_quit_state(sid) {
+            let eoi = self.next_eoi_state(sid);
+            if self.is_match_state(eoi) && hay.len() > start {
+                last = Some((hay.len(), eoi));
+            }
+        }
+        let (at, sid) = last?;
+        let rule = earliest(self.match_len(sid), |i| {
+            self.match_pattern(sid, i).as_usize()
+        })?;
+        Some((rule, at))
     }
 }
 

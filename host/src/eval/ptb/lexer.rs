@@ -7,22 +7,6 @@ use super::automata::{self, Alphabet, Automata, Walk};
 use super::rules::{Act, RULES};
 use std::borrow::Cow;
 
-/// The longest match of any rule at `start`, and on equal length the earliest rule.
-fn longest<A: Walk>(
-    dfa: &A,
-    cache: &mut A::Cache,
-    hay: &str,
-    start: usize,
-) -> Option<(usize, usize)> {
-    let mut best: Option<(usize, usize)> = None;
-    dfa.walk(cache, hay, start, hay.len(), |at, rule| {
-        if at > start {
-            best = Some((rule, at));
-        }
-    });
-    best
-}
-
 /// A token of the scanner's output stream.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Piece<'a> {
@@ -39,16 +23,12 @@ struct Caches<A: Walk> {
     parts: Vec<Option<(A::Cache, A::Cache)>>,
 }
 
-fn remove_soft_hyphens(s: &str) -> String {
+fn remove_soft_hyphens(s: Cow<'_, str>) -> Cow<'_, str> {
     if !s.contains('\u{AD}') {
-        return s.to_string();
+        return s;
     }
     let out: String = s.chars().filter(|&c| c != '\u{AD}').collect();
-    if out.is_empty() {
-        "-".to_string()
-    } else {
-        out
-    }
+    Cow::Owned(if out.is_empty() { "-".to_string() } else { out })
 }
 
 fn latex_quotes(tok: &str, left: bool) -> String {
@@ -72,11 +52,11 @@ fn latex_quotes(tok: &str, left: bool) -> String {
     s
 }
 
-fn replace_amp(s: &str) -> String {
+fn replace_amp(s: Cow<'_, str>) -> Cow<'_, str> {
     // `(?i:&amp;)` -> `&`
     let lower = s.to_ascii_lowercase();
     if !lower.contains("&amp;") {
-        return s.to_string();
+        return s;
     }
     let mut out = String::with_capacity(s.len());
     let mut i = 0;
@@ -90,7 +70,7 @@ fn replace_amp(s: &str) -> String {
             i += c.len_utf8();
         }
     }
-    out
+    Cow::Owned(out)
 }
 
 fn parens(s: &str) -> String {
@@ -294,7 +274,7 @@ fn scan_by<A: Walk>(
                 continue;
             }
         }
-        let Some((rule_index, end)) = longest(&c.all, &mut caches.all, hay, pos) else {
+        let Some((rule_index, end)) = c.all.longest(&mut caches.all, hay, pos) else {
             // The catch-all rule: an untokenizable character is deleted.
             let width = hay[pos..].chars().next().map_or(1, char::len_utf8);
             pos += width;
@@ -328,8 +308,8 @@ fn scan_by<A: Walk>(
             }
             Act::Sgml | Act::Frac => owned(original.replace(' ', "\u{A0}")),
             Act::Dash => Some(Cow::Borrowed("--")),
-            Act::Amp => owned(replace_amp(&original)),
-            Act::SoftHyphen => owned(remove_soft_hyphens(&original)),
+            Act::Amp => Some(replace_amp(original)),
+            Act::SoftHyphen => Some(remove_soft_hyphens(original)),
             Act::QuoteRight => owned(latex_quotes(&original, false)),
             Act::QuoteLeft => owned(latex_quotes(&original, true)),
             Act::FracChar => owned(

@@ -76,6 +76,11 @@ pub fn tokenize_lines(text: &str) -> Vec<String> {
             return lines;
         }
     }
+    in_one_piece(&t)
+}
+
+/// The lines of a whole scan of `t`.
+fn in_one_piece(t: &lexer::Text<'_>) -> Vec<String> {
     let mut lines = vec![String::new()];
     t.scan_span(0, t.len(), |p| push_piece(&mut lines, p));
     lines

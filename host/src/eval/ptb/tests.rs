@@ -243,3 +243,49 @@ mod ascii_scanner {
         }
     }
 }
+
+#[test]
+fn spans_scanned_in_parallel_equal_one_whole_scan() {
+    // Long texts of varied lines, cut into spans at different places by each seed; the
+    // fragments include rules that look ahead across a line feed ("etc.\nThe").
+    let fragments = [
+        "The ego vehicle is going straight.",
+        "etc.",
+        "U.S.",
+        "The",
+        "cannot",
+        "don't",
+        "<c1,CAM_FRONT,1088.3,497.5>",
+        "(left)",
+        "\"go\"",
+        "a \u{2013} b",
+        "ΣΟΦΟΣ",
+        "naïve",
+        "car \u{1F697} ahead",
+        "1/2",
+        "e.g.",
+        "Mr.",
+        "it's",
+        "...",
+        " ",
+        " ",
+        "\n",
+        "\n",
+        "\r\n",
+    ];
+    for seed in 1..=12u64 {
+        let mut state = seed;
+        let mut text = String::new();
+        while text.len() < 3 * SPAN + 5000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            text.push_str(fragments[(state >> 33) as usize % fragments.len()]);
+            text.push(' ');
+        }
+        for t in [text.clone(), text.replace(|c: char| !c.is_ascii(), "x")] {
+            let whole = in_one_piece(&lexer::Text::new(&t));
+            assert_eq!(tokenize_lines(&t), whole, "seed {seed}");
+        }
+    }
+}
