@@ -22,10 +22,10 @@ fuzz_target!(|data: &[u8]| {
     else {
         return;
     };
-    let Ok(index) = official::index_predictions(pp, &preds, gp, &gt) else {
+    let Ok(index) = official::index_by_id(pp, &preds) else {
         return;
     };
-    let Ok(items) = official::select(gp, &gt, &index) else {
+    let Ok(items) = official::select(pp, &preds, &index, gp, &gt) else {
         return;
     };
     let judge = Judge {

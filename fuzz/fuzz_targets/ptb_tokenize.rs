@@ -1,4 +1,5 @@
-//! The PTB tokenizer on arbitrary text: no panic, one line per line break, no empty token.
+//! The PTB tokenizer on arbitrary text: no panic, one line per line break, no empty token,
+//! and on ASCII text the precompiled ASCII tables give the tokens of the Unicode automata.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -10,6 +11,20 @@ fuzz_target!(|data: &[u8]| {
         for line in &lines {
             assert!(!line.contains('\n'));
             assert!(!line.contains("  ") && !line.starts_with(' ') && !line.ends_with(' '));
+        }
+        if text.is_ascii() {
+            use drivelm::eval::ptb::{scan_in, Alphabet, Piece};
+            let pieces = |alphabet| {
+                let mut out: Vec<Piece<'static>> = Vec::new();
+                scan_in(alphabet, text, |p| {
+                    out.push(match p {
+                        Piece::Word(w) => Piece::Word(w.into_owned().into()),
+                        Piece::Newline => Piece::Newline,
+                    })
+                });
+                out
+            };
+            assert_eq!(pieces(Alphabet::Ascii), pieces(Alphabet::Unicode));
         }
         let captions: Vec<&str> = text.split('\n').collect();
         let _ = drivelm::eval::ptb::coco_tokenize(&captions);
