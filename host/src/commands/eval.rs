@@ -106,31 +106,33 @@ fn build_judge(args: &EvalArgs) -> Result<Judge> {
 
 /// Computes the report.
 pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
+    rayon::scope(|_| evaluate_in_pool(args))
+}
+
+fn evaluate_in_pool(args: &EvalArgs) -> Result<EvalReport> {
     let judge = build_judge(args)?;
     // Ready (validate) the tokenizer tables while the files are read and parsed.
-    std::thread::spawn(crate::eval::ptb::prepare);
-    let (gt_bytes, pred_bytes) = std::thread::scope(|s| {
-        let gt = s.spawn(|| crate::json::map_file(&args.gt));
-        let preds = crate::json::map_file(&args.pred);
-        (gt.join().expect("reader thread"), preds)
-    });
+    rayon::spawn(crate::eval::ptb::prepare);
+    let (gt_bytes, pred_bytes) = rayon::join(
+        || crate::json::map_file(&args.gt),
+        || crate::json::map_file(&args.pred),
+    );
     let (gt_bytes, pred_bytes) = (gt_bytes?, pred_bytes?);
     // The ground truth takes longer to parse: the predictions' side indexes them by id
     // meanwhile. Errors are reported in the same order either way (ground truth first).
-    let (gt, preds_and_index) = std::thread::scope(|s| {
-        let gt = s.spawn(|| {
-            crate::json::from_slice_borrowed::<crate::dataset::EvalData<'_>>(&args.gt, &gt_bytes)
-        });
-        let preds = crate::json::from_slice_borrowed::<Vec<crate::dataset::PredictedAnswer<'_>>>(
-            &args.pred,
-            &pred_bytes,
-        )
-        .map(|p| {
-            let index = official::index_by_id(&args.pred, &p);
-            (p, index)
-        });
-        (gt.join().expect("parser thread"), preds)
-    });
+    let (gt, preds_and_index) = rayon::join(
+        || crate::json::from_slice_borrowed::<crate::dataset::EvalData<'_>>(&args.gt, &gt_bytes),
+        || {
+            crate::json::from_slice_borrowed::<Vec<crate::dataset::PredictedAnswer<'_>>>(
+                &args.pred,
+                &pred_bytes,
+            )
+            .map(|p| {
+                let index = official::index_by_id(&args.pred, &p);
+                (p, index)
+            })
+        },
+    );
     let gt = gt?;
     let (preds, index) = preds_and_index?;
     let index = index?;

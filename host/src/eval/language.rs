@@ -122,21 +122,44 @@ fn intern(captions: &[&str]) -> Vec<Split> {
     a
 }
 
-/// The n-gram counts of the captions' words and the number of distinct n-grams, each
-/// half counted on its own thread, the second then renamed into the first.
+/// Pieces the n-gram counting is cut into: more than the two cores, so that the pool
+/// balances them with ROUGE, which runs beside.
+const GRAM_PIECES: usize = 4;
+
+/// The n-gram counts of the captions' words and the number of distinct n-grams: pieces of
+/// about equal size counted on the thread pool, each with its own n-gram ids, then renamed
+/// into the first piece's.
 fn count_grams(words: &[&[u32]]) -> (Vec<NgramCounts>, usize) {
-    let count_all = |ws: &[&[u32]]| {
-        let mut grams = Grams::default();
-        let counts: Vec<NgramCounts> = ws.iter().map(|w| grams.count(w)).collect();
-        (grams, counts)
-    };
-    let (first, second) = words.split_at(halfway(words, |w| w.len()));
-    let ((mut grams, mut a), (other, mut b)) =
-        rayon::join(|| count_all(first), || count_all(second));
-    let map = grams.merge(&other);
-    b.par_iter_mut().for_each(|c| c.remap(&map));
-    a.append(&mut b);
-    (a, grams.len())
+    let total: usize = words.iter().map(|w| w.len()).sum();
+    let mut cuts = vec![0];
+    let mut acc = 0;
+    for (i, w) in words.iter().enumerate() {
+        acc += w.len();
+        if acc * GRAM_PIECES >= total * cuts.len() && cuts.len() < GRAM_PIECES {
+            cuts.push(i + 1);
+        }
+    }
+    cuts.push(words.len());
+    cuts.dedup();
+    let mut pieces: Vec<(Grams, Vec<NgramCounts>)> = cuts
+        .par_windows(2)
+        .map(|w| {
+            let mut grams = Grams::default();
+            let counts: Vec<NgramCounts> =
+                words[w[0]..w[1]].iter().map(|w| grams.count(w)).collect();
+            (grams, counts)
+        })
+        .collect();
+    if pieces.is_empty() {
+        return (Vec::new(), 0);
+    }
+    let (mut grams, mut all) = pieces.remove(0);
+    for (other, mut counts) in pieces {
+        let map = grams.merge(&other);
+        counts.par_iter_mut().for_each(|c| c.remap(&map));
+        all.append(&mut counts);
+    }
+    (all, grams.len())
 }
 
 /// Scores `predictions` against one reference each.

@@ -119,18 +119,24 @@ impl Judge {
             .as_ref()
             .map_or(1, |c| c.config().concurrency.max(1))
             .min(unique.len().max(1));
-        std::thread::scope(|s| {
-            for _ in 0..workers {
-                s.spawn(|| loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(user) = unique.get(i) else { break };
-                    let v = self.judge_one(user);
-                    if let Ok(mut r) = results.lock() {
-                        r[i] = Some(v);
-                    }
-                });
+        let work = || loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(user) = unique.get(i) else { break };
+            let v = self.judge_one(user);
+            if let Ok(mut r) = results.lock() {
+                r[i] = Some(v);
             }
-        });
+        };
+        if workers == 1 {
+            // The cache alone (or one request at a time): no thread to start.
+            work();
+        } else {
+            std::thread::scope(|s| {
+                for _ in 0..workers {
+                    s.spawn(work);
+                }
+            });
+        }
         let results = results.into_inner().unwrap_or_default();
         pair_user
             .iter()
