@@ -79,15 +79,23 @@ pub fn read_bytes(file: &Path) -> Result<Vec<u8>, JsonError> {
 }
 
 /// A file's bytes, mapped into memory rather than copied (most of the cost of reading a
-/// large file is the copy and the fresh pages it fills).
-pub struct Mapped {
-    map: Option<memmap2::Mmap>,
+/// large file is the copy and the fresh pages it fills); read into memory when the file
+/// cannot be mapped (a pipe, a process substitution, a character device).
+#[derive(Debug)]
+pub enum Mapped {
+    /// A regular file, mapped.
+    Map(memmap2::Mmap),
+    /// Anything else, read to its end.
+    Read(Vec<u8>),
 }
 
 impl std::ops::Deref for Mapped {
     type Target = [u8];
     fn deref(&self) -> &[u8] {
-        self.map.as_deref().unwrap_or(&[])
+        match self {
+            Mapped::Map(m) => m,
+            Mapped::Read(v) => v,
+        }
     }
 }
 
@@ -100,13 +108,47 @@ pub fn map_file(file: &Path) -> Result<Mapped, JsonError> {
         path: String::new(),
         message: format!("cannot read: {e}"),
     };
-    let f = std::fs::File::open(file).map_err(err)?;
-    if f.metadata().map_err(err)?.len() == 0 {
-        // An empty file cannot be mapped.
-        return Ok(Mapped { map: None });
+    let mut f = std::fs::File::open(file).map_err(err)?;
+    let meta = f.metadata().map_err(err)?;
+    if !meta.is_file() || meta.len() == 0 {
+        // Pipes report length 0 whatever they carry, and an empty file cannot be mapped.
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut f, &mut bytes).map_err(err)?;
+        return Ok(Mapped::Read(bytes));
     }
     // SAFETY: the map is read-only and lives as long as `Mapped`; a concurrent writer
     // could change the bytes under us, the documented caveat of file maps.
     let map = unsafe { memmap2::MmapOptions::new().populate().map(&f) }.map_err(err)?;
-    Ok(Mapped { map: Some(map) })
+    Ok(Mapped::Map(map))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::map_file;
+
+    // `/proc/self/fd` names the pipe.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn maps_files_and_reads_pipes_and_empty_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let full = dir.path().join("full.json");
+        std::fs::write(&full, b"[1, 2]").unwrap();
+        assert_eq!(&*map_file(&full).unwrap(), b"[1, 2]");
+        let empty = dir.path().join("empty.json");
+        std::fs::write(&empty, b"").unwrap();
+        assert!(map_file(&empty).unwrap().is_empty());
+        // A pipe's metadata says length 0 even while it carries bytes (as with
+        // `--pred <(...)`); its contents must still arrive.
+        let (reader, mut writer) = std::io::pipe().unwrap();
+        let feeder = std::thread::spawn(move || {
+            std::io::Write::write_all(&mut writer, &[b'7'; 100_000]).unwrap();
+        });
+        let path = format!("/proc/self/fd/{}", std::os::fd::AsRawFd::as_raw_fd(&reader));
+        let got = map_file(std::path::Path::new(&path)).unwrap();
+        feeder.join().unwrap();
+        assert_eq!(got.len(), 100_000);
+        let missing = dir.path().join("missing.json");
+        let e = map_file(&missing).unwrap_err();
+        assert!(e.to_string().contains("missing.json"), "{e}");
+    }
 }
