@@ -200,6 +200,49 @@ fn round_to_i8_special_values() {
     }
 }
 
+/// Blocks that take the quantizers' special paths, each alone and among ordinary blocks:
+/// subnormal maxima (the inverse scale overflows), infinities, NaN, zeros of both signs,
+/// exact halves and the largest floats. The dispatched quantizer (SIMD where available)
+/// equals the scalar reference.
+#[test]
+fn activation_quantizers_equal_reference_on_special_blocks() {
+    let ramp = |scale: f32| -> [f32; 32] { core::array::from_fn(|i| (i as f32 - 15.5) * scale) };
+    let mut special: std::vec::Vec<[f32; 32]> = std::vec![
+        ramp(1e-40),
+        ramp(-1e-44),
+        ramp(1.0),
+        ramp(3.0e36),
+        [0.0; 32],
+        [-0.0; 32],
+        core::array::from_fn(|i| if i == 3 { f32::INFINITY } else { i as f32 }),
+        core::array::from_fn(|i| if i == 9 { f32::NAN } else { -(i as f32) }),
+        core::array::from_fn(|i| if i % 2 == 0 { f32::MAX } else { -f32::MAX }),
+        core::array::from_fn(|i| (i as f32 - 16.0) + 0.5),
+    ];
+    special.push(core::array::from_fn(|i| if i == 0 { 1e-39 } else { 0.0 }));
+    for (pick, block) in special.iter().enumerate() {
+        for len in [1usize, 17, 19] {
+            let x: std::vec::Vec<f32> = (0..len)
+                .flat_map(|b| {
+                    if b == len / 2 {
+                        *block
+                    } else {
+                        ramp(0.25 + b as f32)
+                    }
+                })
+                .collect();
+            let mut want = std::vec![0u8; 34 * len];
+            q8_0::quantize_into(&x, &mut want).unwrap();
+            let mut buf = std::vec![0u8; 34 * len];
+            assert_eq!(
+                quantize_activation(&x, &mut buf).unwrap().bytes(),
+                &want[..],
+                "special block {pick} among {len}"
+            );
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(3000))]
 
@@ -212,14 +255,17 @@ proptest! {
             1 => any::<u32>().prop_map(f32::from_bits),
             1 => Just(0.0f32),
             1 => (-3i32..3).prop_map(|k| k as f32 + 0.5),
-        ], 32 * 4),
+        ], 32 * 19),
         scale_exp in -140i32..20,
+        blocks in 1usize..=19,
     ) {
+        // Up to 19 blocks: two full eight-block chunks of the AVX2 path and a remainder.
         let s = 2f32.powi(scale_exp);
-        let x: std::vec::Vec<f32> = vals.iter().map(|v| v * s).collect();
-        let mut want = [0u8; 34 * 4];
-        q8_0::quantize_into(&x, &mut want).unwrap();
-        let mut buf = [0u8; 34 * 4];
+        let x: std::vec::Vec<f32> = vals[..32 * blocks].iter().map(|v| v * s).collect();
+        let mut want = [0u8; 34 * 19];
+        let want = &mut want[..34 * blocks];
+        q8_0::quantize_into(&x, want).unwrap();
+        let mut buf = [0u8; 34 * 19];
         let got = quantize_activation(&x, &mut buf).unwrap();
         prop_assert_eq!(got.bytes(), &want[..]);
     }
