@@ -78,17 +78,22 @@ fn splits_alike(caption: &str) -> bool {
     }
 }
 
-/// Where to cut `items` in two halves of about equal `weight`.
-fn halfway<T>(items: &[T], weight: impl Fn(&T) -> usize) -> usize {
+/// Where to cut `items` into at most `pieces` runs of about equal `weight`: the
+/// boundaries, from 0 to `items.len()`, without repeats (a run ends at the first item that
+/// brings its share of the total weight up to its fraction).
+fn cuts<T>(items: &[T], pieces: usize, weight: impl Fn(&T) -> usize) -> Vec<usize> {
     let total: usize = items.iter().map(&weight).sum();
+    let mut cuts = vec![0];
     let mut acc = 0;
-    items
-        .iter()
-        .position(|x| {
-            acc += weight(x);
-            2 * acc >= total
-        })
-        .map_or(items.len(), |i| i + 1)
+    for (i, x) in items.iter().enumerate() {
+        acc += weight(x);
+        if cuts.len() < pieces && acc * pieces >= total * cuts.len() {
+            cuts.push(i + 1);
+        }
+    }
+    cuts.push(items.len());
+    cuts.dedup();
+    cuts
 }
 
 /// A caption's ROUGE tokens, and its BLEU words when they differ from those.
@@ -109,7 +114,8 @@ fn intern(captions: &[&str]) -> Vec<Split> {
             .collect();
         (vocab, split)
     };
-    let (first, second) = captions.split_at(halfway(captions, |c| c.len()));
+    let halfway = cuts(captions, 2, |c| c.len()).get(1).copied().unwrap_or(0);
+    let (first, second) = captions.split_at(halfway);
     let ((mut vocab, mut a), (other, mut b)) =
         rayon::join(|| split_all(first), || split_all(second));
     let map = vocab.merge(&other);
@@ -130,18 +136,7 @@ const GRAM_PIECES: usize = 4;
 /// about equal size counted on the thread pool, each with its own n-gram ids, then renamed
 /// into the first piece's.
 fn count_grams(words: &[&[u32]]) -> (Vec<NgramCounts>, usize) {
-    let total: usize = words.iter().map(|w| w.len()).sum();
-    let mut cuts = vec![0];
-    let mut acc = 0;
-    for (i, w) in words.iter().enumerate() {
-        acc += w.len();
-        if acc * GRAM_PIECES >= total * cuts.len() && cuts.len() < GRAM_PIECES {
-            cuts.push(i + 1);
-        }
-    }
-    cuts.push(words.len());
-    cuts.dedup();
-    let mut pieces: Vec<(Grams, Vec<NgramCounts>)> = cuts
+    let mut pieces: Vec<(Grams, Vec<NgramCounts>)> = cuts(words, GRAM_PIECES, |w| w.len())
         .par_windows(2)
         .map(|w| {
             let mut grams = Grams::default();
@@ -245,10 +240,36 @@ pub fn evaluate(predictions: &[&str], references: &[&str]) -> Result<LanguageEva
 
 #[cfg(test)]
 mod split_tests {
-    use super::splits_alike;
+    use super::{cuts, splits_alike};
     use proptest::prelude::*;
 
+    #[test]
+    fn cuts_at_the_first_item_that_reaches_each_share() {
+        assert_eq!(cuts(&[1, 1, 1, 1], 2, |w| *w), [0, 2, 4]);
+        assert_eq!(cuts(&[3, 1, 1, 1], 2, |w| *w), [0, 1, 4]);
+        assert_eq!(cuts(&[1, 1, 1, 1, 1, 1, 1, 1], 4, |w| *w), [0, 2, 4, 6, 8]);
+        // One heavy item ends several shares at once: fewer pieces, never empty ones.
+        assert_eq!(cuts(&[1, 9, 1, 1], 4, |w| *w), [0, 2, 3, 4]);
+        assert_eq!(cuts(&[0, 0], 2, |w| *w), [0, 1, 2]);
+        assert_eq!(cuts::<usize>(&[], 4, |w| *w), [0]);
+    }
+
     proptest! {
+        /// The boundaries start at 0, end at the length, increase strictly, and give at
+        /// most the asked number of pieces.
+        #[test]
+        fn cuts_cover_the_items_in_order(
+            w in prop::collection::vec(0usize..50, 0..40),
+            pieces in 1usize..6,
+        ) {
+            let c = cuts(&w, pieces, |x| *x);
+            prop_assert_eq!(c[0], 0);
+            prop_assert_eq!(*c.last().unwrap(), w.len());
+            prop_assert!(c.windows(2).all(|p| p[0] < p[1]));
+            prop_assert!(c.len() <= pieces + 1);
+        }
+
+
         #[test]
         fn splits_alike_exactly_when_the_two_splits_agree(
             s in "[ a\t\n\x0b\x0c\r\x1c\x1fb\u{a0}\u{2003}\u{85}]{0,8}"
