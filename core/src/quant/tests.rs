@@ -200,44 +200,61 @@ fn round_to_i8_special_values() {
     }
 }
 
-/// Blocks that take the quantizers' special paths, each alone and among ordinary blocks:
-/// subnormal maxima (the inverse scale overflows), infinities, NaN, zeros of both signs,
-/// exact halves and the largest floats. The dispatched quantizer (SIMD where available)
-/// equals the scalar reference.
+/// Blocks that take the quantizers' special paths: subnormal maxima (the inverse scale
+/// overflows), a scale that rounds to zero, rounding ties and the floats just below them (a
+/// scale of exactly 1), huge values, zeros of both signs, infinities, NaN and the largest
+/// floats. Each one alone, and at every position of a 19-block input (every lane of the
+/// AVX2 path's two full eight-block chunks and of its partial one): the dispatched
+/// quantizer (SIMD where available) equals the scalar reference.
 #[test]
 fn activation_quantizers_equal_reference_on_special_blocks() {
     let ramp = |scale: f32| -> [f32; 32] { core::array::from_fn(|i| (i as f32 - 15.5) * scale) };
-    let mut special: std::vec::Vec<[f32; 32]> = std::vec![
+    let tiny = f32::from_bits(1); // 2^-149
+    let special: [[f32; 32]; 12] = [
         ramp(1e-40),
         ramp(-1e-44),
-        ramp(1.0),
+        // max 31 x 2^-149: max / 127 rounds to 0.
+        core::array::from_fn(|i| i as f32 * tiny),
+        // max 127, so the scale is 1 and every other value k + 0.5 is a tie.
+        core::array::from_fn(|i| if i == 0 { 127.0 } else { i as f32 - 16.5 }),
+        // Scale 1 again, and the floats just below k + 0.5 (0.49999997 + 0.5 rounds to 1).
+        core::array::from_fn(|i| {
+            if i == 0 {
+                127.0
+            } else {
+                f32::from_bits((i as f32 - 16.5).abs().to_bits() - 1).copysign(i as f32 - 16.5)
+            }
+        }),
         ramp(3.0e36),
         [0.0; 32],
         [-0.0; 32],
         core::array::from_fn(|i| if i == 3 { f32::INFINITY } else { i as f32 }),
         core::array::from_fn(|i| if i == 9 { f32::NAN } else { -(i as f32) }),
         core::array::from_fn(|i| if i % 2 == 0 { f32::MAX } else { -f32::MAX }),
-        core::array::from_fn(|i| (i as f32 - 16.0) + 0.5),
+        core::array::from_fn(|i| if i == 0 { 1e-39 } else { 0.0 }),
     ];
-    special.push(core::array::from_fn(|i| if i == 0 { 1e-39 } else { 0.0 }));
+    let check = |x: &[f32], what: &str| {
+        let mut want = std::vec![0u8; 34 * (x.len() / 32)];
+        q8_0::quantize_into(x, &mut want).unwrap();
+        let mut buf = std::vec![0u8; want.len()];
+        let got = quantize_activation(x, &mut buf).unwrap();
+        assert_eq!(got.bytes(), &want[..], "{what}");
+    };
     for (pick, block) in special.iter().enumerate() {
-        for len in [1usize, 17, 19] {
-            let x: std::vec::Vec<f32> = (0..len)
+        check(block, &std::format!("special block {pick} alone"));
+        for at in 0..19 {
+            let x: std::vec::Vec<f32> = (0..19)
                 .flat_map(|b| {
-                    if b == len / 2 {
+                    if b == at {
                         *block
                     } else {
                         ramp(0.25 + b as f32)
                     }
                 })
                 .collect();
-            let mut want = std::vec![0u8; 34 * len];
-            q8_0::quantize_into(&x, &mut want).unwrap();
-            let mut buf = std::vec![0u8; 34 * len];
-            assert_eq!(
-                quantize_activation(&x, &mut buf).unwrap().bytes(),
-                &want[..],
-                "special block {pick} among {len}"
+            check(
+                &x,
+                &std::format!("special block {pick} at block {at} of 19"),
             );
         }
     }

@@ -78,9 +78,10 @@ fn splits_alike(caption: &str) -> bool {
     }
 }
 
-/// Where to cut `items` into at most `pieces` runs of about equal `weight`: the
-/// boundaries, from 0 to `items.len()`, without repeats (a run ends at the first item that
-/// brings its share of the total weight up to its fraction).
+/// Where to cut `items` into at most `pieces` (at least 1) runs of about equal `weight`:
+/// the boundaries, from 0 to `items.len()`, without repeats. Cut `j` follows the first item
+/// after cut `j - 1` at which the running weight reaches `j / pieces` of the total, so an
+/// item heavier than a share delays the following cuts by one item each.
 fn cuts<T>(items: &[T], pieces: usize, weight: impl Fn(&T) -> usize) -> Vec<usize> {
     let total: usize = items.iter().map(&weight).sum();
     let mut cuts = vec![0];
@@ -248,8 +249,10 @@ mod split_tests {
         assert_eq!(cuts(&[1, 1, 1, 1], 2, |w| *w), [0, 2, 4]);
         assert_eq!(cuts(&[3, 1, 1, 1], 2, |w| *w), [0, 1, 4]);
         assert_eq!(cuts(&[1, 1, 1, 1, 1, 1, 1, 1], 4, |w| *w), [0, 2, 4, 6, 8]);
-        // One heavy item ends several shares at once: fewer pieces, never empty ones.
+        // A heavy item passes several shares: the later cuts follow one item each, and
+        // pieces run out at the end (never empty ones).
         assert_eq!(cuts(&[1, 9, 1, 1], 4, |w| *w), [0, 2, 3, 4]);
+        assert_eq!(cuts(&[1, 9, 1, 1, 1, 1], 4, |w| *w), [0, 2, 3, 4, 6]);
         assert_eq!(cuts(&[0, 0], 2, |w| *w), [0, 1, 2]);
         assert_eq!(cuts::<usize>(&[], 4, |w| *w), [0]);
     }
