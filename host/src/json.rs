@@ -71,11 +71,16 @@ pub fn read<T: DeserializeOwned>(file: &Path) -> Result<T, JsonError> {
 
 /// Reads a file's bytes, with the error type of this module.
 pub fn read_bytes(file: &Path) -> Result<Vec<u8>, JsonError> {
-    std::fs::read(file).map_err(|e| JsonError {
+    std::fs::read(file).map_err(cannot_read(file))
+}
+
+/// The error for a file that cannot be opened or read.
+fn cannot_read(file: &Path) -> impl Fn(std::io::Error) -> JsonError + Copy + '_ {
+    move |e| JsonError {
         file: file.to_path_buf(),
         path: String::new(),
         message: format!("cannot read: {e}"),
-    })
+    }
 }
 
 /// A file's bytes, mapped into memory rather than copied (most of the cost of reading a
@@ -103,11 +108,7 @@ impl std::ops::Deref for Mapped {
 /// changed while mapped (as for any reader, a file rewritten mid-read gives garbage; here
 /// it gives it without a copy to hide behind, so tools that write it should rename).
 pub fn map_file(file: &Path) -> Result<Mapped, JsonError> {
-    let err = |e: std::io::Error| JsonError {
-        file: file.to_path_buf(),
-        path: String::new(),
-        message: format!("cannot read: {e}"),
-    };
+    let err = cannot_read(file);
     let mut f = std::fs::File::open(file).map_err(err)?;
     let meta = f.metadata().map_err(err)?;
     if !meta.is_file() || meta.len() == 0 {

@@ -139,10 +139,12 @@ const GRAM_PIECES: usize = 4;
 fn count_grams(words: &[&[u32]]) -> (Vec<NgramCounts>, usize) {
     let mut pieces: Vec<(Grams, Vec<NgramCounts>)> = cuts(words, GRAM_PIECES, |w| w.len())
         .par_windows(2)
-        .map(|w| {
+        .map(|span| {
             let mut grams = Grams::default();
-            let counts: Vec<NgramCounts> =
-                words[w[0]..w[1]].iter().map(|w| grams.count(w)).collect();
+            let counts: Vec<NgramCounts> = words[span[0]..span[1]]
+                .iter()
+                .map(|w| grams.count(w))
+                .collect();
             (grams, counts)
         })
         .collect();
@@ -271,7 +273,6 @@ mod split_tests {
             prop_assert!(c.windows(2).all(|p| p[0] < p[1]));
             prop_assert!(c.len() <= pieces + 1);
         }
-
 
         #[test]
         fn splits_alike_exactly_when_the_two_splits_agree(
