@@ -13,6 +13,7 @@
 
 #![deny(missing_docs)]
 
+pub mod agent;
 pub mod analyze;
 pub mod atomic;
 pub mod commands;

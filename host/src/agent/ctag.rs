@@ -1,0 +1,110 @@
+//! c-tags: DriveLM's references to an object of the key frame, `<cN,CAMERA,x,y>` (object
+//! number, camera, pixel centre of its box in that camera; issues #153 and #157 of the
+//! DriveLM repository). QAs that name the same c-tag are about the same object, which is
+//! what the graph's object-level edges join.
+
+use regex::Regex;
+use std::sync::OnceLock;
+
+/// A c-tag found in a text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CTag<'a> {
+    /// The whole tag, `<c1,CAM_FRONT,86.0,131.0>`.
+    pub text: &'a str,
+    /// Byte offset of its `<`.
+    pub offset: usize,
+}
+
+/// Something that starts like a c-tag (`<c` and a digit) but is not one.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("malformed c-tag at byte {offset}: `{snippet}` (expected <cN,CAMERA,x,y>)")]
+pub struct MalformedCTag {
+    /// Byte offset of its `<`.
+    pub offset: usize,
+    /// The text from there to the next `>` (at most 40 bytes).
+    pub snippet: String,
+}
+
+fn tag_regex() -> &'static Regex {
+    static RE: OnceLock<Regex> = OnceLock::new();
+    RE.get_or_init(|| {
+        Regex::new(r"^<c[0-9]+,[A-Z][A-Z0-9_]*,-?[0-9]+(?:\.[0-9]+)?,-?[0-9]+(?:\.[0-9]+)?>")
+            .expect("valid regex")
+    })
+}
+
+/// Longest snippet a malformed-tag error quotes.
+const SNIPPET_BYTES: usize = 40;
+
+/// Every c-tag of `text` in order, or the first malformed one.
+pub fn find(text: &str) -> Result<Vec<CTag<'_>>, MalformedCTag> {
+    let bytes = text.as_bytes();
+    let mut out = Vec::new();
+    let mut from = 0;
+    while let Some(k) = memchr::memmem::find(&bytes[from..], b"<c") {
+        let at = from + k;
+        if !bytes.get(at + 2).is_some_and(u8::is_ascii_digit) {
+            from = at + 2;
+            continue;
+        }
+        match tag_regex().find(&text[at..]) {
+            Some(m) => {
+                out.push(CTag {
+                    text: &text[at..at + m.end()],
+                    offset: at,
+                });
+                from = at + m.end();
+            }
+            None => {
+                let rest = &text[at..];
+                let mut end = rest.find('>').map_or(rest.len(), |e| e + 1).min(SNIPPET_BYTES);
+                while !rest.is_char_boundary(end) {
+                    end -= 1;
+                }
+                return Err(MalformedCTag {
+                    offset: at,
+                    snippet: rest[..end].to_string(),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The distinct c-tags of `text` in order of first appearance, or the first malformed one.
+pub fn distinct(text: &str) -> Result<Vec<&str>, MalformedCTag> {
+    let mut out: Vec<&str> = Vec::new();
+    for t in find(text)? {
+        if !out.contains(&t.text) {
+            out.push(t.text);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_tags_in_order() {
+        let t = "Will <c1,CAM_BACK,1088.3,497.5> be in the moving direction of <c2,CAM_BACK,864.2,468.3>? <c1,CAM_BACK,1088.3,497.5>";
+        let tags = find(t).unwrap();
+        assert_eq!(tags.len(), 3);
+        assert_eq!(tags[0].text, "<c1,CAM_BACK,1088.3,497.5>");
+        assert_eq!(tags[0].offset, 5);
+        assert_eq!(distinct(t).unwrap().len(), 2);
+        assert!(find("a <cat> and <c>").unwrap().is_empty());
+        assert_eq!(find("<c12,CAM_FRONT,-3,7>").unwrap().len(), 1);
+    }
+
+    #[test]
+    fn malformed_tags_are_reported_with_their_offset() {
+        let e = find("What about <c1,CAM_FRONT,86.0>?").unwrap_err();
+        assert_eq!(e.offset, 11);
+        assert_eq!(e.snippet, "<c1,CAM_FRONT,86.0>");
+        assert!(e.to_string().contains("byte 11"));
+        let e = find("x <c3,CAM_FRONT,1.0,2.0").unwrap_err();
+        assert_eq!(e.snippet, "<c3,CAM_FRONT,1.0,2.0");
+    }
+}
