@@ -33,6 +33,11 @@ enum Command {
     TrainMotion(commands::train_motion::TrainMotionArgs),
     /// Evaluate the motion stage (float and quantized) against the paper's baselines.
     EvalMotion(commands::eval_motion::EvalMotionArgs),
+    /// Answer the GVQA graph of each key frame (P1 -> P2 -> P3 -> B with context), plan the
+    /// motion (M) from the answered behaviour, and score the run.
+    Agent(Box<commands::agent::AgentArgs>),
+    /// Fit the `prior` backend (the most frequent answer of each question template).
+    FitPrior(commands::fit_prior::FitPriorArgs),
     /// The main job: generate small val and ped splits and evaluate the shipped motion
     /// model (float, Q8_0, Q4_0 with the guard) beside the baselines.
     Demo(commands::demo::DemoArgs),
@@ -41,6 +46,8 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Agent(args) => commands::agent::run(args),
+        Command::FitPrior(args) => commands::fit_prior::run(args),
         Command::Analyze(args) => commands::analyze::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Extract(args) => commands::extract::run(args),

@@ -78,6 +78,31 @@ pub struct EvalArgs {
     pub motion: Option<PathBuf>,
 }
 
+impl EvalArgs {
+    /// The arguments of `drivelm eval --pred PRED --gt GT` with every other option at its
+    /// command-line default (no judge).
+    pub fn files(pred: PathBuf, gt: PathBuf) -> EvalArgs {
+        // Parsed through clap, so the defaults are the command's own and stay in one place.
+        #[derive(clap::Parser)]
+        struct Wrapper {
+            #[command(flatten)]
+            args: EvalArgs,
+        }
+        let argv = [
+            "eval".into(),
+            "--pred".into(),
+            pred.into_os_string(),
+            "--gt".into(),
+            gt.into_os_string(),
+        ];
+        match <Wrapper as clap::Parser>::try_parse_from(argv) {
+            Ok(w) => w.args,
+            // Two paths always parse; reaching this is a bug in the argument definitions.
+            Err(e) => unreachable!("eval arguments: {e}"),
+        }
+    }
+}
+
 fn build_judge(args: &EvalArgs) -> Result<Judge> {
     let cache = args.judge_cache.as_ref().map(JudgeCache::new);
     let client = match args.judge {

@@ -1,11 +1,14 @@
 //! The subcommands of `drivelm`: each module holds its arguments (clap) and its `run`.
 
+pub mod agent;
 pub mod analyze;
+pub mod backend;
 pub mod convert;
 pub mod demo;
 pub mod eval;
 pub mod eval_motion;
 pub mod extract;
+pub mod fit_prior;
 pub mod generate;
 pub mod sim_eval;
 pub mod train_motion;

@@ -50,15 +50,20 @@ impl MotionSample {
         &self,
         ctx: BehaviorContext,
     ) -> Result<MotionRequest, drivelm_core::motion::RequestError> {
-        let behavior = match ctx {
-            BehaviorContext::GroundTruth => Some((
-                self.behavior.speed.index() as u8,
-                self.behavior.steer.index() as u8,
-            )),
+        self.request_with(match ctx {
+            BehaviorContext::GroundTruth => Some(self.behavior),
             BehaviorContext::None => None,
-        };
+        })
+    }
+
+    /// The request the planner gets for this sample when told `behavior` (the agent's B
+    /// answer, or none).
+    pub fn request_with(
+        &self,
+        behavior: Option<Behavior>,
+    ) -> Result<MotionRequest, drivelm_core::motion::RequestError> {
         MotionRequest::from_raw(
-            behavior,
+            behavior.map(|b| (b.speed.index() as u8, b.steer.index() as u8)),
             Some(self.ego_speed),
             self.command as u8,
             &self.agents,

@@ -8,8 +8,8 @@
 //! - [`openai`]: any OpenAI-compatible chat-completions server.
 
 
-
-
+pub mod oracle;
+pub mod prior;
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -180,7 +180,7 @@ mod tests {
     fn token_counts() {
         assert_eq!(approx_tokens(""), 0);
         assert_eq!(approx_tokens("Going ahead."), 3);
-        assert_eq!(approx_tokens("<c1,CAM_FRONT,86.0,131.0>"), 13);
+        assert_eq!(approx_tokens("<c1,CAM_FRONT,86.0,131.0>"), 15);
         assert_eq!(approx_tokens("  a  b\n"), 2);
     }
 

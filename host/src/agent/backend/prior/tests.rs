@@ -1,0 +1,134 @@
+use super::*;
+use crate::agent::prompt::{build, ContextPair};
+use crate::dataset::{DriveLmData, KeyFrame, ObjectInfo, Qa, QaSet, Scene};
+use indexmap::IndexMap;
+
+fn object(desc: &str) -> ObjectInfo {
+    ObjectInfo {
+        category: "Vehicle".into(),
+        status: None,
+        visual_description: desc.into(),
+        bbox_2d: vec![0.0, 0.0, 1.0, 1.0],
+        extra: Default::default(),
+    }
+}
+
+fn frame(tag: &str, desc: &str, going: &str, behaviour: &str) -> KeyFrame {
+    let mut infos = IndexMap::new();
+    infos.insert(tag.to_string(), object(desc));
+    let d = desc.trim_end_matches('.').to_lowercase();
+    let qa = QaSet {
+        perception: vec![
+            Qa::new(format!("What is the moving status of object {tag}?"), going),
+            Qa::new(
+                format!("What is the visual description of {tag}?"),
+                desc.to_string(),
+            ),
+        ],
+        prediction: vec![Qa::new(
+            format!("Where is the {d} that is to the front of the ego vehicle going?"),
+            format!("The {d} is going straight."),
+        )],
+        planning: vec![Qa::new(
+            "What is the priority of the objects?",
+            format!("{tag}."),
+        )],
+        behavior: vec![Qa::new("Predict the behavior of the ego vehicle.", behaviour)],
+        extra: Default::default(),
+    };
+    KeyFrame {
+        key_object_infos: Some(infos),
+        qa,
+        image_paths: None,
+        extra: Default::default(),
+    }
+}
+
+fn data() -> DriveLmData {
+    let straight = "The ego vehicle is going straight. The ego vehicle is driving slowly.";
+    let left = "The ego vehicle is steering to the left. The ego vehicle is driving slowly.";
+    let frames = [
+        frame("<c1,CAM_FRONT,1.0,2.0>", "Blue car.", "Going ahead.", straight),
+        frame("<c1,CAM_FRONT,5.0,6.0>", "Red van.", "Going ahead.", straight),
+        frame("<c2,CAM_FRONT,3.0,4.0>", "Grey car.", "Stopped.", left),
+    ];
+    let mut key_frames = IndexMap::new();
+    for (i, f) in frames.into_iter().enumerate() {
+        key_frames.insert(format!("f{i}"), f);
+    }
+    let mut d = DriveLmData::new();
+    d.insert(
+        "s".into(),
+        Scene {
+            scene_description: None,
+            key_frames,
+            extra: Default::default(),
+        },
+    );
+    d
+}
+
+fn prior() -> Prior {
+    Prior::new(fit(&data(), "train.json").unwrap()).unwrap()
+}
+
+#[test]
+fn answers_with_the_most_frequent_template_answer_for_the_named_object() {
+    let p = prior();
+    assert_eq!(
+        p.answer_prompt("What is the moving status of object <c7,CAM_FRONT,9.0,9.0>?"),
+        "Going ahead."
+    );
+    assert_eq!(
+        p.answer_prompt("Where is the red van that is to the front of the ego vehicle going?"),
+        "The red van is going straight."
+    );
+    assert_eq!(
+        p.answer_prompt("Predict the behavior of the ego vehicle."),
+        "The ego vehicle is going straight. The ego vehicle is driving slowly."
+    );
+    assert_eq!(p.file().fitted_on.qas, 15);
+    assert_eq!(p.file().descriptions, vec!["blue car", "grey car", "red van"]);
+}
+
+#[test]
+fn multiple_choice_picks_the_letter_of_the_most_frequent_offered_option() {
+    let p = prior();
+    let q = "What is the moving status of object <c3,CAM_FRONT,1.0,1.0>? Please select the correct answer from the following options: A. Turn left. B. Stopped. C. Going ahead. D. Back up.";
+    assert_eq!(p.answer_prompt(q), "C");
+    let q = "What is the moving status of object <c3,CAM_FRONT,1.0,1.0>? Please select the correct answer from the following options: A. Turn left. B. Stopped. C. Turn right. D. Back up.";
+    assert_eq!(p.answer_prompt(q), "B");
+}
+
+#[test]
+fn free_c_tags_come_from_the_context() {
+    let p = prior();
+    let q = "What is the priority of the objects?";
+    // Without context the c-tag answer cannot be rendered: the global fallback answers.
+    assert_eq!(p.answer_prompt(q), p.file().fallback);
+    let ctx = [ContextPair {
+        question: "What is the moving status of object <c4,CAM_FRONT,7.0,8.0>?",
+        answer: "Going ahead.",
+    }];
+    assert_eq!(p.answer_prompt(&build(&ctx, q)), "<c4,CAM_FRONT,7.0,8.0>.");
+}
+
+#[test]
+fn unseen_templates_borrow_from_the_nearest_known_one() {
+    let p = prior();
+    assert_eq!(
+        p.answer_prompt("Please predict the behavior of the ego vehicle now."),
+        "The ego vehicle is going straight. The ego vehicle is driving slowly."
+    );
+}
+
+#[test]
+fn a_prior_file_round_trips() {
+    let f = fit(&data(), "train.json").unwrap();
+    let text = serde_json::to_string(&f).unwrap();
+    let back: PriorFile = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, f);
+    let mut wrong = f.clone();
+    wrong.version = 99;
+    assert!(Prior::new(wrong).is_err());
+}

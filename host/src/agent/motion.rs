@@ -1,0 +1,80 @@
+//! The motion stage (M) of the agent: the onboard runtime plans from the behaviour the
+//! agent read out of its B answer, with a quantized container, exactly as `eval-motion`
+//! runs the container (so with the oracle's behaviour the figures equal its B* row).
+
+use crate::dataset::motion::MotionFrame;
+use crate::motion::data::sample_of;
+use crate::motion::sample::MotionSample;
+use anyhow::{anyhow, Result};
+use drivelm_core::behavior::Behavior;
+use drivelm_core::container::Container;
+use drivelm_core::motion::{Arena, GuardFlags, MotionModel, MotionPlanner};
+use drivelm_core::{Trajectory, HORIZON};
+use serde::{Deserialize, Serialize};
+
+/// What M produced for one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MotionRecord {
+    /// The behaviour the planner was told (`None`: planned without one).
+    pub behavior: Option<Behavior>,
+    /// The trajectory to drive (the guard's output).
+    pub plan: Trajectory<HORIZON>,
+    /// The model's own trajectory, before the guard.
+    pub model_plan: Trajectory<HORIZON>,
+    /// Behaviour bins of the model's trajectory.
+    pub plan_behavior: Behavior,
+    /// The guard's flags (`GuardFlags` bits).
+    pub guard: GuardFlags,
+    /// The ground-truth future.
+    pub truth: Trajectory<HORIZON>,
+}
+
+/// A planner over a container's bytes, with arenas sized for it.
+pub struct MotionStage<'a> {
+    planner: MotionPlanner<'a>,
+    arena: (usize, usize),
+}
+
+impl<'a> MotionStage<'a> {
+    /// Loads the container (its parse and model checks are the runtime's own).
+    pub fn new(container: &'a [u8]) -> Result<MotionStage<'a>> {
+        let c = Container::parse(container).map_err(|e| anyhow!("{e}"))?;
+        let model = MotionModel::from_container(&c).map_err(|e| anyhow!("{e}"))?;
+        let arena = model.arena_len();
+        Ok(MotionStage {
+            planner: MotionPlanner::new(model),
+            arena,
+        })
+    }
+
+    /// Scratch memory for one planning thread.
+    pub fn scratch(&self) -> (Vec<f32>, Vec<u8>) {
+        (vec![0.0; self.arena.0], vec![0; self.arena.1])
+    }
+
+    /// Plans a frame's motion record when told `behavior`.
+    pub fn plan(
+        &self,
+        id: &str,
+        motion: &MotionFrame,
+        behavior: Option<Behavior>,
+        scratch: &mut (Vec<f32>, Vec<u8>),
+    ) -> Result<MotionRecord> {
+        let sample: MotionSample = sample_of(id.to_string(), motion)?;
+        let req = sample
+            .request_with(behavior)
+            .map_err(|e| anyhow!("{id}: motion request: {e}"))?;
+        let p = self
+            .planner
+            .plan(&req, &mut Arena::new(&mut scratch.0, &mut scratch.1))
+            .map_err(|e| anyhow!("{id}: {e}"))?;
+        Ok(MotionRecord {
+            behavior,
+            plan: p.trajectory,
+            model_plan: p.model_trajectory,
+            plan_behavior: p.behavior,
+            guard: p.flags,
+            truth: sample.future,
+        })
+    }
+}

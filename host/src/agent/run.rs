@@ -1,0 +1,461 @@
+//! The runner: answers a chunk of key frames through a backend, wave by wave, then reads
+//! the behaviour and plans the motion.
+//!
+//! A frame's QAs are asked in waves ([`QaGraph::waves`]): wave 0 holds every QA that waits
+//! for no answer of the agent (all of them in `none` and `gt` modes), wave k the QAs whose
+//! latest context parent is in wave k - 1. One backend call answers a wave across the
+//! whole chunk, so batching backends see large batches and the answering order is always
+//! parents first. A QA whose context parent has no answer is not asked (an error item).
+
+use super::backend::{Backend, BackendError, Image, Query, Reply};
+use super::behavior;
+use super::frame::AgentFrame;
+use super::graph::QaGraph;
+use super::motion::MotionStage;
+use super::prompt::{self, ContextMode, ContextPair};
+use super::record::{
+    BehaviorRecord, ErrorKind, FrameRecord, ImageRecord, ObjectRecord, QaError, QaRecord,
+    StageSeconds, StageTokens,
+};
+use crate::dataset::Stage;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Where image paths of the data point to on this machine.
+#[derive(Debug, Clone)]
+pub struct ImageResolver {
+    /// Relative paths are taken from here (the data file's folder by default).
+    pub root: PathBuf,
+    /// Prefix rewrites `FROM -> TO`, the first that matches applied before `root`.
+    pub prefixes: Vec<(String, String)>,
+}
+
+impl ImageResolver {
+    /// The file an image path of the data names.
+    pub fn resolve(&self, path: &str) -> PathBuf {
+        let rewritten = self
+            .prefixes
+            .iter()
+            .find_map(|(from, to)| path.strip_prefix(from.as_str()).map(|rest| format!("{to}{rest}")))
+            .unwrap_or_else(|| path.to_string());
+        let p = Path::new(&rewritten);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.root.join(p)
+        }
+    }
+}
+
+/// How a run answers.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Context mode.
+    pub context: ContextMode,
+    /// System message for chat backends.
+    pub system: Option<String>,
+    /// Image paths.
+    pub images: ImageResolver,
+}
+
+/// Time spent in one chunk, seconds: in backend calls, in planning, and in all the rest
+/// (graph, prompts, reading answers, records): the runner's own overhead.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ChunkTiming {
+    /// Wall time of the whole chunk.
+    pub total: f64,
+    /// Wall time inside `Backend::answer`.
+    pub backend: f64,
+    /// Wall time of the motion stage.
+    pub motion: f64,
+}
+
+impl ChunkTiming {
+    /// The runner's own time: everything but the backend and the motion stage.
+    pub fn overhead(&self) -> f64 {
+        (self.total - self.backend - self.motion).max(0.0)
+    }
+
+    /// Adds another chunk's times.
+    pub fn add(&mut self, o: &ChunkTiming) {
+        self.total += o.total;
+        self.backend += o.backend;
+        self.motion += o.motion;
+    }
+}
+
+/// A frame being answered.
+struct Work<'f> {
+    frame: &'f AgentFrame,
+    graph: QaGraph,
+    context: Vec<Vec<usize>>,
+    waves: Vec<usize>,
+    images: Vec<Image>,
+    image_records: Vec<ImageRecord>,
+    issues: Vec<String>,
+    /// Why the frame's QAs are not asked at all, and whether a resume should retry.
+    blocked: Option<(String, bool)>,
+    results: Vec<Option<Result<Reply, BackendError>>>,
+    not_asked: Vec<Option<String>>,
+}
+
+impl Work<'_> {
+    fn answer(&self, qa: usize) -> Option<&str> {
+        match self.results.get(qa) {
+            Some(Some(Ok(r))) => Some(r.text.as_str()),
+            _ => None,
+        }
+    }
+}
+
+/// The answering machinery of a run.
+pub struct Runner<'a> {
+    backend: &'a dyn Backend,
+    motion: Option<&'a MotionStage<'a>>,
+    options: RunOptions,
+}
+
+impl<'a> Runner<'a> {
+    /// A runner over `backend`, planning with `motion` when given.
+    pub fn new(
+        backend: &'a dyn Backend,
+        motion: Option<&'a MotionStage<'a>>,
+        options: RunOptions,
+    ) -> Self {
+        Runner {
+            backend,
+            motion,
+            options,
+        }
+    }
+
+    /// The options.
+    pub fn options(&self) -> &RunOptions {
+        &self.options
+    }
+
+    /// Answers a chunk of frames; one record per frame, in order.
+    pub fn run_chunk(&self, frames: &[&AgentFrame]) -> (Vec<FrameRecord>, ChunkTiming) {
+        let started = Instant::now();
+        let mut timing = ChunkTiming::default();
+        let mut work: Vec<Work<'_>> = frames.par_iter().map(|f| self.prepare(f)).collect();
+        let last_wave = work
+            .iter()
+            .flat_map(|w| w.waves.iter().copied())
+            .max()
+            .unwrap_or(0);
+        for wave in 0..=last_wave {
+            timing.backend += self.ask_wave(&mut work, wave);
+        }
+        let motion_started = Instant::now();
+        let read: Vec<_> = work.par_iter().map(|w| self.behavior_and_motion(w)).collect();
+        timing.motion = motion_started.elapsed().as_secs_f64();
+        let records = work
+            .into_iter()
+            .zip(read)
+            .map(|(w, r)| finish(w, r))
+            .collect();
+        timing.total = started.elapsed().as_secs_f64();
+        (records, timing)
+    }
+
+    fn prepare<'f>(&self, frame: &'f AgentFrame) -> Work<'f> {
+        let graph = QaGraph::build(frame);
+        let context = graph.context(frame, self.options.context);
+        let waves = graph.waves(&context, self.options.context);
+        let mut issues: Vec<String> = frame.input_errors.clone();
+        issues.extend(graph.issues.iter().map(|i| i.message.clone()));
+        let mut blocked = (!graph.is_acyclic()).then(|| {
+            (
+                format!("{}: the QA links form a cycle", frame.id()),
+                false,
+            )
+        });
+        let (images, image_records, image_problem) = self.load_images(frame);
+        if let Some(problem) = image_problem {
+            if self.backend.needs_images() && blocked.is_none() {
+                // The file may appear later: a resumed run tries again.
+                blocked = Some((problem, true));
+            } else {
+                issues.push(problem);
+            }
+        }
+        let n = frame.qas.len();
+        Work {
+            frame,
+            graph,
+            context,
+            waves,
+            images,
+            image_records,
+            issues,
+            blocked,
+            results: vec![None; n],
+            not_asked: vec![None; n],
+        }
+    }
+
+    /// The frame's images (read only for backends that look at them), their records, and
+    /// the first problem with them.
+    fn load_images(&self, frame: &AgentFrame) -> (Vec<Image>, Vec<ImageRecord>, Option<String>) {
+        let mut images = Vec::new();
+        let mut records = Vec::new();
+        let mut problem = None;
+        if frame.images.is_empty() {
+            problem = Some(format!("{}: the frame has no image (image_paths)", frame.id()));
+        }
+        for (camera, path) in &frame.images {
+            let file = self.options.images.resolve(path);
+            records.push(ImageRecord {
+                camera: camera.clone(),
+                path: file.display().to_string(),
+            });
+            if !self.backend.needs_images() {
+                if problem.is_none() && !file.is_file() {
+                    problem = Some(format!(
+                        "{}: image_paths.{camera}: {} not found",
+                        frame.id(),
+                        file.display()
+                    ));
+                }
+                continue;
+            }
+            let loaded = std::fs::read(&file)
+                .map_err(|e| format!("{}: cannot read: {e}", file.display()))
+                .and_then(|b| Image::sniff(camera.clone(), Arc::from(b)));
+            match loaded {
+                Ok(img) => images.push(img),
+                Err(e) => {
+                    problem.get_or_insert(format!(
+                        "{}: image_paths.{camera}: {e}",
+                        frame.id()
+                    ));
+                }
+            }
+        }
+        (images, records, problem)
+    }
+
+    /// Asks every QA of `wave` across the chunk in one backend call; returns the call's time.
+    fn ask_wave(&self, work: &mut [Work<'_>], wave: usize) -> f64 {
+        let mode = self.options.context;
+        let mut asked: Vec<(usize, usize)> = Vec::new();
+        let mut prompts: Vec<String> = Vec::new();
+        let mut ids: Vec<String> = Vec::new();
+        for (wi, w) in work.iter_mut().enumerate() {
+            if w.blocked.is_some() {
+                continue;
+            }
+            for &qa in &w.graph.order {
+                if w.waves[qa] != wave {
+                    continue;
+                }
+                let q = &w.frame.qas[qa];
+                let mut pairs = Vec::with_capacity(w.context[qa].len());
+                let mut missing = None;
+                for &p in &w.context[qa] {
+                    let parent = &w.frame.qas[p];
+                    let answer = if mode == ContextMode::Gt {
+                        Some(parent.truth.as_str())
+                    } else {
+                        w.answer(p)
+                    };
+                    match answer {
+                        Some(a) => pairs.push(ContextPair {
+                            question: &parent.question,
+                            answer: a,
+                        }),
+                        None => missing = Some(p),
+                    }
+                }
+                if let Some(p) = missing {
+                    w.not_asked[qa] = Some(format!(
+                        "context parent {} has no answer",
+                        w.frame.qa_id(w.frame.qas[p].index)
+                    ));
+                    continue;
+                }
+                prompts.push(prompt::build(&pairs, &q.question));
+                ids.push(w.frame.qa_id(q.index));
+                asked.push((wi, qa));
+            }
+        }
+        if asked.is_empty() {
+            return 0.0;
+        }
+        let queries: Vec<Query<'_>> = asked
+            .iter()
+            .zip(prompts.iter().zip(&ids))
+            .map(|(&(wi, qa), (p, id))| Query {
+                id,
+                system: self.options.system.as_deref(),
+                prompt: p,
+                images: &work[wi].images,
+                truth: Some(&work[wi].frame.qas[qa].truth),
+            })
+            .collect();
+        let started = Instant::now();
+        let mut replies = self.backend.answer(&queries);
+        let seconds = started.elapsed().as_secs_f64();
+        drop(queries);
+        // A backend that returns too few replies leaves the rest as errors, never shifted.
+        replies.resize_with(asked.len(), || {
+            Err(BackendError::Permanent("the backend returned no reply".into()))
+        });
+        for ((wi, qa), r) in asked.into_iter().zip(replies) {
+            work[wi].results[qa] = Some(r);
+        }
+        seconds
+    }
+
+    /// The behaviour read from the B answer, and the motion planned from it.
+    fn behavior_and_motion(&self, w: &Work<'_>) -> Read {
+        let frame = w.frame;
+        let b_qa = frame.qas.iter().position(|q| q.stage == Stage::Behavior);
+        let behavior = b_qa.map(|qa| {
+            let q = &frame.qas[qa];
+            let truth = frame
+                .motion
+                .as_ref()
+                .map(|m| m.ego.behavior)
+                .or_else(|| behavior::read(&q.question, &q.truth).ok().map(|r| r.0));
+            let (predicted, source, error) = match w.answer(qa) {
+                Some(a) => match behavior::read(&q.question, a) {
+                    Ok((b, s)) => (Some(b), Some(s), None),
+                    Err(e) => (None, None, Some(e)),
+                },
+                None => (None, None, Some("no answer".to_string())),
+            };
+            BehaviorRecord {
+                qa,
+                truth,
+                predicted,
+                source,
+                error,
+            }
+        });
+        let mut read = Read {
+            behavior,
+            motion: None,
+            issue: None,
+            seconds: 0.0,
+        };
+        let (Some(stage), Some(m)) = (self.motion, frame.motion.as_ref()) else {
+            return read;
+        };
+        if w.blocked.is_some() {
+            return read;
+        }
+        let started = Instant::now();
+        let commanded = read.behavior.as_ref().and_then(|b| b.predicted);
+        let mut scratch = stage.scratch();
+        match stage.plan(&frame.id(), m, commanded, &mut scratch) {
+            Ok(r) => read.motion = Some(r),
+            Err(e) => read.issue = Some(format!("motion: {e:#}")),
+        }
+        read.seconds = started.elapsed().as_secs_f64();
+        read
+    }
+}
+
+/// What follows the answers of a frame: the behaviour and the motion.
+struct Read {
+    behavior: Option<BehaviorRecord>,
+    motion: Option<super::motion::MotionRecord>,
+    issue: Option<String>,
+    seconds: f64,
+}
+
+fn finish(w: Work<'_>, read: Read) -> FrameRecord {
+    let frame = w.frame;
+    let mut complete = true;
+    let mut seconds = StageSeconds {
+        motion: read.seconds,
+        ..StageSeconds::default()
+    };
+    let mut tokens = StageTokens::default();
+    let mut issues = w.issues;
+    issues.extend(read.issue);
+    if let Some((why, transient)) = &w.blocked {
+        issues.push(why.clone());
+        complete &= !transient;
+    }
+    let mut qas = Vec::with_capacity(frame.qas.len());
+    for (i, (q, result)) in frame.qas.iter().zip(w.results).enumerate() {
+        let stage = Stage::ALL.iter().position(|s| *s == q.stage).unwrap_or(0);
+        let mut rec = QaRecord {
+            id: frame.qa_id(q.index),
+            stage: q.stage,
+            node: q.node,
+            question: q.question.clone(),
+            truth: q.truth.clone(),
+            tags: q.tags.clone(),
+            context: w.context[i].iter().map(|&p| frame.qas[p].index).collect(),
+            answer: None,
+            error: None,
+            seconds: 0.0,
+            prompt_tokens: 0,
+            completion_tokens: 0,
+            cached: false,
+        };
+        match result {
+            Some(Ok(r)) => {
+                seconds.qa[stage] += r.seconds;
+                tokens.prompt[stage] += r.prompt_tokens;
+                tokens.completion[stage] += r.completion_tokens;
+                rec.answer = Some(r.text);
+                rec.seconds = r.seconds;
+                rec.prompt_tokens = r.prompt_tokens;
+                rec.completion_tokens = r.completion_tokens;
+                rec.cached = r.cached;
+            }
+            Some(Err(e)) => {
+                complete &= !e.is_transient();
+                rec.error = Some(QaError {
+                    kind: ErrorKind::Backend,
+                    transient: e.is_transient(),
+                    message: e.to_string(),
+                });
+            }
+            None => {
+                let (message, transient) = match (&w.blocked, &w.not_asked[i]) {
+                    (Some((why, t)), _) => (why.clone(), *t),
+                    (None, Some(why)) => (why.clone(), true),
+                    (None, None) => ("not asked".to_string(), true),
+                };
+                complete &= !transient;
+                rec.error = Some(QaError {
+                    kind: ErrorKind::NotAsked,
+                    message,
+                    transient,
+                });
+            }
+        }
+        qas.push(rec);
+    }
+    FrameRecord {
+        scene: frame.scene.clone(),
+        frame: frame.frame.clone(),
+        complete,
+        images: w.image_records,
+        objects: frame
+            .objects
+            .iter()
+            .map(|(tag, o)| ObjectRecord {
+                tag: tag.clone(),
+                category: o.category.clone(),
+                description: o.visual_description.clone(),
+                bbox: o.bbox_2d.clone(),
+            })
+            .collect(),
+        qas,
+        edges: w.graph.edges,
+        behavior: read.behavior,
+        motion: read.motion,
+        issues,
+        seconds,
+        tokens,
+    }
+}

@@ -1,0 +1,78 @@
+//! The options that choose a question-answering backend, shared by `agent`, `ablate`,
+//! `serve` and `demo`, and the options that name a data file.
+
+use crate::agent::backend::oracle::Oracle;
+use crate::agent::backend::prior::Prior;
+use crate::agent::backend::Backend;
+use anyhow::{bail, Result};
+use std::path::{Path, PathBuf};
+
+/// Which backend answers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendKind {
+    /// The ground truth (upper bound; needs the data's answers).
+    Oracle,
+    /// The most frequent training answer of the question's template (`--prior FILE`).
+    Prior,
+}
+
+/// Backend options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BackendArgs {
+    /// The backend.
+    #[arg(long, value_enum, default_value_t = BackendKind::Prior)]
+    pub backend: BackendKind,
+    /// The prior file (from `drivelm fit-prior`) for `--backend prior`.
+    #[arg(long)]
+    pub prior: Option<PathBuf>,
+}
+
+impl BackendArgs {
+    /// Builds the chosen backend.
+    pub fn build(&self) -> Result<Box<dyn Backend>> {
+        Ok(match self.backend {
+            BackendKind::Oracle => Box::new(Oracle),
+            BackendKind::Prior => match &self.prior {
+                Some(p) => Box::new(Prior::read(p)?),
+                None => bail!("--backend prior needs --prior FILE (write one with `drivelm fit-prior`)"),
+            },
+        })
+    }
+}
+
+/// The data a command reads: `--data DIR --split NAME` (the generator's layout,
+/// `DIR/NAME.json`) or `--input FILE`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DataArgs {
+    /// Folder of a generated data set.
+    #[arg(long, conflicts_with = "input")]
+    pub data: Option<PathBuf>,
+    /// Split to read from `--data` (`DIR/<split>.json`; the command says its default).
+    #[arg(long)]
+    pub split: Option<String>,
+    /// A DriveLM-nuScenes v1.1 file (generated or official) instead of `--data`.
+    #[arg(long)]
+    pub input: Option<PathBuf>,
+}
+
+impl DataArgs {
+    /// The data file; `default_split` when no `--split` is given.
+    pub fn file(&self, default_split: &str) -> Result<PathBuf> {
+        match (&self.data, &self.input) {
+            (_, Some(f)) => Ok(f.clone()),
+            (Some(d), None) => Ok(d.join(format!(
+                "{}.json",
+                self.split.as_deref().unwrap_or(default_split)
+            ))),
+            (None, None) => bail!("give --data DIR (with --split) or --input FILE"),
+        }
+    }
+}
+
+/// The folder a data file's relative image paths start from.
+pub fn data_folder(file: &Path) -> PathBuf {
+    match file.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
