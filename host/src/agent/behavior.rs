@@ -36,7 +36,9 @@ pub fn read(question: &str, answer: &str) -> Result<(Behavior, BehaviorSource), 
     }
     Behavior::spot_in_text(answer)
         .map(|b| (b, BehaviorSource::Phrases))
-        .map_err(|e| format!("not a behaviour sentence, option letter or speed and steering phrases: {e}"))
+        .map_err(|e| {
+            format!("not a behaviour sentence, option letter or speed and steering phrases: {e}")
+        })
 }
 
 #[cfg(test)]
@@ -57,7 +59,11 @@ mod tests {
             read("q", "I think it is going straight while driving fast.").unwrap(),
             (fast, BehaviorSource::Phrases)
         );
-        assert!(read("q", "B").unwrap_err().contains("options cannot be read"));
-        assert!(read("q", "Accelerate.").unwrap_err().contains("not a behaviour"));
+        assert!(read("q", "B")
+            .unwrap_err()
+            .contains("options cannot be read"));
+        assert!(read("q", "Accelerate.")
+            .unwrap_err()
+            .contains("not a behaviour"));
     }
 }

@@ -57,7 +57,10 @@ pub fn find(text: &str) -> Result<Vec<CTag<'_>>, MalformedCTag> {
             }
             None => {
                 let rest = &text[at..];
-                let mut end = rest.find('>').map_or(rest.len(), |e| e + 1).min(SNIPPET_BYTES);
+                let mut end = rest
+                    .find('>')
+                    .map_or(rest.len(), |e| e + 1)
+                    .min(SNIPPET_BYTES);
                 while !rest.is_char_boundary(end) {
                     end -= 1;
                 }

@@ -24,7 +24,9 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 /// Why an edge exists.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum EdgeKind {
     /// An explicit `con_down` link.
@@ -36,7 +38,9 @@ pub enum EdgeKind {
 }
 
 /// An edge `parent -> child` between QA positions of the frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize,
+)]
 pub struct Edge {
     /// The parent QA (position in the frame's QAs).
     pub parent: usize,

@@ -69,7 +69,10 @@ impl Job<'_> {
             backend: self.backend.name(),
             context: self.options.context,
             questions: self.questions.clone(),
-            container: self.container.as_ref().map(|(p, _)| p.display().to_string()),
+            container: self
+                .container
+                .as_ref()
+                .map(|(p, _)| p.display().to_string()),
             system: self.options.system.clone(),
             images: format!(
                 "root {} prefixes {:?}",
@@ -85,7 +88,8 @@ impl Job<'_> {
         let (mut dir, mut recorded) = RunDir::open(&self.out, &config)?;
         let stage = match &self.container {
             Some((p, bytes)) => Some(
-                MotionStage::new(bytes).with_context(|| format!("{}: motion container", p.display()))?,
+                MotionStage::new(bytes)
+                    .with_context(|| format!("{}: motion container", p.display()))?,
             ),
             None => None,
         };

@@ -8,16 +8,16 @@
 //! - [`backend`]: the question-answering backends (oracle, prior, OpenAI-compatible);
 
 pub mod backend;
+pub mod behavior;
 pub mod ctag;
 pub mod frame;
 pub mod graph;
-pub mod prompt;
-pub mod select;
-pub mod behavior;
+pub mod job;
 pub mod motion;
+pub mod outputs;
+pub mod prompt;
 pub mod record;
 pub mod run;
-pub mod job;
-pub mod outputs;
 pub mod rundir;
+pub mod select;
 pub mod summary;

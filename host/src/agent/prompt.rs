@@ -153,7 +153,10 @@ mod tests {
 
     #[test]
     fn no_context_is_the_bare_question() {
-        assert_eq!(build(&[], "Is the ego vehicle at a junction?"), "Is the ego vehicle at a junction?");
+        assert_eq!(
+            build(&[], "Is the ego vehicle at a junction?"),
+            "Is the ego vehicle at a junction?"
+        );
     }
 
     #[test]
@@ -176,7 +179,10 @@ mod tests {
              Question: Predict the behavior of the ego vehicle.\nBe brief."
         );
         let s = split(&p);
-        assert_eq!(s.question, "Predict the behavior of the ego vehicle.\nBe brief.");
+        assert_eq!(
+            s.question,
+            "Predict the behavior of the ego vehicle.\nBe brief."
+        );
         assert!(s.context.starts_with("Q: Is the ego"));
         assert!(s.context.ends_with("A: Going ahead. "));
     }

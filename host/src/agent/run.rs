@@ -38,7 +38,10 @@ impl ImageResolver {
         let rewritten = self
             .prefixes
             .iter()
-            .find_map(|(from, to)| path.strip_prefix(from.as_str()).map(|rest| format!("{to}{rest}")))
+            .find_map(|(from, to)| {
+                path.strip_prefix(from.as_str())
+                    .map(|rest| format!("{to}{rest}"))
+            })
             .unwrap_or_else(|| path.to_string());
         let p = Path::new(&rewritten);
         if p.is_absolute() {
@@ -70,6 +73,12 @@ pub struct ChunkTiming {
     pub backend: f64,
     /// Wall time of the motion stage.
     pub motion: f64,
+    /// Of the rest: building graphs, contexts and reading images.
+    pub prepare: f64,
+    /// Of the rest: building prompts and batches.
+    pub prompts: f64,
+    /// Of the rest: reading behaviours and assembling records.
+    pub records: f64,
 }
 
 impl ChunkTiming {
@@ -83,6 +92,9 @@ impl ChunkTiming {
         self.total += o.total;
         self.backend += o.backend;
         self.motion += o.motion;
+        self.prepare += o.prepare;
+        self.prompts += o.prompts;
+        self.records += o.records;
     }
 }
 
@@ -141,22 +153,30 @@ impl<'a> Runner<'a> {
         let started = Instant::now();
         let mut timing = ChunkTiming::default();
         let mut work: Vec<Work<'_>> = frames.par_iter().map(|f| self.prepare(f)).collect();
+        timing.prepare = started.elapsed().as_secs_f64();
         let last_wave = work
             .iter()
             .flat_map(|w| w.waves.iter().copied())
             .max()
             .unwrap_or(0);
+        let asking = Instant::now();
         for wave in 0..=last_wave {
             timing.backend += self.ask_wave(&mut work, wave);
         }
+        timing.prompts = asking.elapsed().as_secs_f64() - timing.backend;
         let motion_started = Instant::now();
-        let read: Vec<_> = work.par_iter().map(|w| self.behavior_and_motion(w)).collect();
+        let read: Vec<_> = work
+            .par_iter()
+            .map(|w| self.behavior_and_motion(w))
+            .collect();
         timing.motion = motion_started.elapsed().as_secs_f64();
+        let finishing = Instant::now();
         let records = work
             .into_iter()
             .zip(read)
             .map(|(w, r)| finish(w, r))
             .collect();
+        timing.records = finishing.elapsed().as_secs_f64();
         timing.total = started.elapsed().as_secs_f64();
         (records, timing)
     }
@@ -167,12 +187,8 @@ impl<'a> Runner<'a> {
         let waves = graph.waves(&context, self.options.context);
         let mut issues: Vec<String> = frame.input_errors.clone();
         issues.extend(graph.issues.iter().map(|i| i.message.clone()));
-        let mut blocked = (!graph.is_acyclic()).then(|| {
-            (
-                format!("{}: the QA links form a cycle", frame.id()),
-                false,
-            )
-        });
+        let mut blocked = (!graph.is_acyclic())
+            .then(|| (format!("{}: the QA links form a cycle", frame.id()), false));
         let (images, image_records, image_problem) = self.load_images(frame);
         if let Some(problem) = image_problem {
             if self.backend.needs_images() && blocked.is_none() {
@@ -204,7 +220,10 @@ impl<'a> Runner<'a> {
         let mut records = Vec::new();
         let mut problem = None;
         if frame.images.is_empty() {
-            problem = Some(format!("{}: the frame has no image (image_paths)", frame.id()));
+            problem = Some(format!(
+                "{}: the frame has no image (image_paths)",
+                frame.id()
+            ));
         }
         for (camera, path) in &frame.images {
             let file = self.options.images.resolve(path);
@@ -228,10 +247,7 @@ impl<'a> Runner<'a> {
             match loaded {
                 Ok(img) => images.push(img),
                 Err(e) => {
-                    problem.get_or_insert(format!(
-                        "{}: image_paths.{camera}: {e}",
-                        frame.id()
-                    ));
+                    problem.get_or_insert(format!("{}: image_paths.{camera}: {e}", frame.id()));
                 }
             }
         }
@@ -302,7 +318,9 @@ impl<'a> Runner<'a> {
         drop(queries);
         // A backend that returns too few replies leaves the rest as errors, never shifted.
         replies.resize_with(asked.len(), || {
-            Err(BackendError::Permanent("the backend returned no reply".into()))
+            Err(BackendError::Permanent(
+                "the backend returned no reply".into(),
+            ))
         });
         for ((wi, qa), r) in asked.into_iter().zip(replies) {
             work[wi].results[qa] = Some(r);

@@ -148,7 +148,10 @@ fn differences(old: &RunConfig, new: &RunConfig) -> String {
     if let (Some(a), Some(b)) = (a.as_object(), b.as_object()) {
         for (k, v) in a {
             if b.get(k) != Some(v) {
-                out.push(format!("{k}: {v} there, {} now", b.get(k).unwrap_or(&serde_json::Value::Null)));
+                out.push(format!(
+                    "{k}: {v} there, {} now",
+                    b.get(k).unwrap_or(&serde_json::Value::Null)
+                ));
             }
         }
     }

@@ -88,7 +88,12 @@ impl PatternSet {
     /// Reads a pattern file; a bad regular expression or tag names its place.
     pub fn read(path: &Path) -> Result<PatternSet> {
         let file: PatternFile = crate::json::read(path)?;
-        let lists = [file.perception, file.prediction, file.planning, file.behavior];
+        let lists = [
+            file.perception,
+            file.prediction,
+            file.planning,
+            file.behavior,
+        ];
         let mut stages: [Vec<(Regex, Option<Vec<u8>>)>; 4] = Default::default();
         for ((stage, list), out) in Stage::ALL.iter().zip(lists).zip(stages.iter_mut()) {
             for (i, e) in list.into_iter().enumerate() {

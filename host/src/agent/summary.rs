@@ -82,7 +82,10 @@ pub struct RunSummary {
 
 /// The figures of `records`; `samples` are the frames' motion records (by frame id order
 /// of `records`, `None` where a frame has none), for the collision metrics.
-pub fn summarize(records: &[&FrameRecord], motion: &[Option<&crate::dataset::motion::MotionFrame>]) -> anyhow::Result<RunSummary> {
+pub fn summarize(
+    records: &[&FrameRecord],
+    motion: &[Option<&crate::dataset::motion::MotionFrame>],
+) -> anyhow::Result<RunSummary> {
     let mut stages: Vec<StageSummary> = Stage::ALL
         .iter()
         .map(|&stage| StageSummary {
@@ -183,7 +186,15 @@ pub fn render(s: &RunSummary) -> String {
     let _ = writeln!(
         out,
         "{:<11} {:>7} {:>8} {:>6} {:>9} {:>8} {:>9} {:>11} {:>11}",
-        "stage", "QAs", "answered", "failed", "not asked", "exact %", "backend s", "prompt tok", "answer tok"
+        "stage",
+        "QAs",
+        "answered",
+        "failed",
+        "not asked",
+        "exact %",
+        "backend s",
+        "prompt tok",
+        "answer tok"
     );
     for st in &s.stages {
         let _ = writeln!(

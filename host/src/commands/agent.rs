@@ -135,15 +135,13 @@ pub fn read_container(run: &RunArgs) -> Result<Option<Vec<u8>>> {
     if run.no_motion {
         return Ok(None);
     }
-    std::fs::read(&run.container)
-        .map(Some)
-        .with_context(|| {
-            format!(
-                "{}: cannot read the motion container (run from the repository root, pass \
+    std::fs::read(&run.container).map(Some).with_context(|| {
+        format!(
+            "{}: cannot read the motion container (run from the repository root, pass \
                  --container, or --no-motion)",
-                run.container.display()
-            )
-        })
+            run.container.display()
+        )
+    })
 }
 
 /// Prints a run's tables and timing.
@@ -155,13 +153,16 @@ pub fn print_outcome(o: &Outcome, out: &std::path::Path) {
     let t = &o.timing;
     if o.answered_now > 0 && t.total > 0.0 {
         println!(
-            "answered {} frames in {:.2} s: backend {:.2} s, motion {:.2} s, runner {:.3} s ({:.1} % of the total)",
+            "answered {} frames in {:.2} s: backend {:.2} s, motion {:.2} s, runner {:.3} s ({:.1} % of the total: graphs {:.3}, prompts {:.3}, records {:.3})",
             o.answered_now,
             t.total,
             t.backend,
             t.motion,
             t.overhead(),
-            100.0 * t.overhead() / t.total
+            100.0 * t.overhead() / t.total,
+            t.prepare,
+            t.prompts,
+            t.records
         );
     }
     println!("run folder: {}", out.display());

@@ -34,7 +34,9 @@ impl BackendArgs {
             BackendKind::Oracle => Box::new(Oracle),
             BackendKind::Prior => match &self.prior {
                 Some(p) => Box::new(Prior::read(p)?),
-                None => bail!("--backend prior needs --prior FILE (write one with `drivelm fit-prior`)"),
+                None => {
+                    bail!("--backend prior needs --prior FILE (write one with `drivelm fit-prior`)")
+                }
             },
         })
     }

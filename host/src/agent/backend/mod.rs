@@ -7,7 +7,6 @@
 //!   language-only baseline);
 //! - [`openai`]: any OpenAI-compatible chat-completions server.
 
-
 pub mod oracle;
 pub mod prior;
 
@@ -141,7 +140,10 @@ pub fn approx_tokens(text: &str) -> u64 {
 
 /// Runs `answer_one` over a batch on the rayon pool and shares the batch's wall time out
 /// evenly, for local backends whose answers are independent and cheap.
-pub fn answer_in_parallel<F>(queries: &[Query<'_>], answer_one: F) -> Vec<Result<Reply, BackendError>>
+pub fn answer_in_parallel<F>(
+    queries: &[Query<'_>],
+    answer_one: F,
+) -> Vec<Result<Reply, BackendError>>
 where
     F: Fn(&Query<'_>) -> Result<String, BackendError> + Sync,
 {

@@ -57,11 +57,7 @@ pub fn fit(data: &DriveLmData, file: &str) -> anyhow::Result<PriorFile> {
             let slot_free = all
                 .iter()
                 .find(|c| template::free_slots(&c.answer) == 0)
-                .filter(|c| {
-                    !all.iter()
-                        .take(CANDIDATES)
-                        .any(|k| k.answer == c.answer)
-                })
+                .filter(|c| !all.iter().take(CANDIDATES).any(|k| k.answer == c.answer))
                 .cloned();
             let candidates = all.into_iter().take(CANDIDATES).collect();
             (

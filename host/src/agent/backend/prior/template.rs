@@ -264,7 +264,10 @@ mod tests {
         let l = lex();
         let q = "Where is the blue car that is to the front left of the ego vehicle going?";
         let (t, s) = question_template(q, &l);
-        assert_eq!(t, "Where is the <D1> that is to the front left of the ego vehicle going?");
+        assert_eq!(
+            t,
+            "Where is the <D1> that is to the front left of the ego vehicle going?"
+        );
         assert_eq!(s.descriptions, vec!["blue car"]);
         let a = answer_template("The blue car is going straight. Blue car.", &s, &l);
         assert_eq!(a, "The <D1> is going straight. <D1^>.");

@@ -33,7 +33,10 @@ fn frame(tag: &str, desc: &str, going: &str, behaviour: &str) -> KeyFrame {
             "What is the priority of the objects?",
             format!("{tag}."),
         )],
-        behavior: vec![Qa::new("Predict the behavior of the ego vehicle.", behaviour)],
+        behavior: vec![Qa::new(
+            "Predict the behavior of the ego vehicle.",
+            behaviour,
+        )],
         extra: Default::default(),
     };
     KeyFrame {
@@ -48,8 +51,18 @@ fn data() -> DriveLmData {
     let straight = "The ego vehicle is going straight. The ego vehicle is driving slowly.";
     let left = "The ego vehicle is steering to the left. The ego vehicle is driving slowly.";
     let frames = [
-        frame("<c1,CAM_FRONT,1.0,2.0>", "Blue car.", "Going ahead.", straight),
-        frame("<c1,CAM_FRONT,5.0,6.0>", "Red van.", "Going ahead.", straight),
+        frame(
+            "<c1,CAM_FRONT,1.0,2.0>",
+            "Blue car.",
+            "Going ahead.",
+            straight,
+        ),
+        frame(
+            "<c1,CAM_FRONT,5.0,6.0>",
+            "Red van.",
+            "Going ahead.",
+            straight,
+        ),
         frame("<c2,CAM_FRONT,3.0,4.0>", "Grey car.", "Stopped.", left),
     ];
     let mut key_frames = IndexMap::new();
@@ -88,7 +101,10 @@ fn answers_with_the_most_frequent_template_answer_for_the_named_object() {
         "The ego vehicle is going straight. The ego vehicle is driving slowly."
     );
     assert_eq!(p.file().fitted_on.qas, 15);
-    assert_eq!(p.file().descriptions, vec!["blue car", "grey car", "red van"]);
+    assert_eq!(
+        p.file().descriptions,
+        vec!["blue car", "grey car", "red van"]
+    );
 }
 
 #[test]
