@@ -1,9 +1,10 @@
 //! The GVQA graph of a key frame: a DAG over its selected QAs, built from
 //!
 //! - **links**: the explicit `con_down` lists of DriveLM-CARLA-style data (`[chain, layer]`
-//!   node ids). An id names every QA with that `(cluster, layer)`; where several do (one
-//!   per object), those about the same objects as the child (`object_tags`) are meant when
-//!   there are any, else all of them — which reproduces the generator's own rule;
+//!   node ids). An id names every QA with that `(cluster, layer)`; where several do (the
+//!   per-object chain holds one node per object), a link from a QA of the same chain means
+//!   those about the same objects as the child (`object_tags`), and a link from another
+//!   chain means all of them — DriveLM-CARLA's rule, which the generator follows;
 //! - **object edges**: a QA whose *question* names a c-tag depends on every QA of an
 //!   earlier stage whose question names the same c-tag (questions only: the graph must not
 //!   depend on answers the agent has yet to give);
@@ -72,32 +73,74 @@ pub struct QaGraph {
     pub issues: Vec<GraphIssue>,
 }
 
-fn link_targets(qas: &[AgentQa], child: &AgentQa, id: (u8, u8)) -> Vec<usize> {
-    let named: Vec<usize> = (0..qas.len())
-        .filter(|&p| qas[p].node == Some(id) && qas[p].index != child.index)
-        .collect();
-    if named.len() > 1 {
-        if let Some(tags) = &child.object_tags {
-            let same: Vec<usize> = named
-                .iter()
-                .copied()
-                .filter(|&p| qas[p].object_tags.as_ref() == Some(tags))
-                .collect();
-            if !same.is_empty() {
-                return same;
+/// QAs by node id, for resolving links.
+struct NodeIndex(Vec<((u8, u8), usize)>);
+
+impl NodeIndex {
+    fn new(qas: &[AgentQa]) -> NodeIndex {
+        let mut v: Vec<((u8, u8), usize)> = qas
+            .iter()
+            .enumerate()
+            .filter_map(|(i, q)| q.node.map(|n| (n, i)))
+            .collect();
+        v.sort_unstable();
+        NodeIndex(v)
+    }
+
+    fn named(&self, id: (u8, u8)) -> &[((u8, u8), usize)] {
+        let start = self.0.partition_point(|(n, _)| *n < id);
+        let end = self.0.partition_point(|(n, _)| *n <= id);
+        &self.0[start..end]
+    }
+}
+
+/// The QAs a link of `child` to node `id` means (see the module documentation).
+fn link_targets(
+    qas: &[AgentQa],
+    nodes: &NodeIndex,
+    child: usize,
+    id: (u8, u8),
+    out: &mut Vec<usize>,
+) {
+    out.clear();
+    out.extend(
+        nodes
+            .named(id)
+            .iter()
+            .map(|(_, p)| *p)
+            .filter(|&p| p != child),
+    );
+    // Several QAs hold one id in a per-object chain (one per object); a link from inside
+    // that chain means the child's own object, a link from another chain means them all.
+    let same_chain = qas[child].node.is_some_and(|n| n.0 == id.0);
+    if out.len() > 1 && same_chain {
+        if let Some(tags) = &qas[child].object_tags {
+            let same = |p: &usize| qas[*p].object_tags.as_ref() == Some(tags);
+            if out.iter().any(same) {
+                out.retain(same);
             }
         }
     }
-    named
 }
 
-fn question_tags(frame: &AgentFrame, issues: &mut Vec<GraphIssue>) -> Vec<Vec<String>> {
+/// Each QA's question c-tags as small ids (distinct per frame), and the malformed ones.
+fn question_tags(frame: &AgentFrame, issues: &mut Vec<GraphIssue>) -> Vec<Vec<u32>> {
+    let mut names: Vec<&str> = Vec::new();
     frame
         .qas
         .iter()
         .enumerate()
         .map(|(i, q)| match ctag::distinct(&q.question) {
-            Ok(t) => t.into_iter().map(str::to_string).collect(),
+            Ok(t) => t
+                .into_iter()
+                .map(|t| match names.iter().position(|n| *n == t) {
+                    Some(k) => k as u32,
+                    None => {
+                        names.push(t);
+                        (names.len() - 1) as u32
+                    }
+                })
+                .collect(),
             Err(e) => {
                 issues.push(GraphIssue {
                     qa: i,
@@ -119,9 +162,12 @@ impl QaGraph {
         let qas = &frame.qas;
         let mut issues = Vec::new();
         let mut edges = Vec::new();
+        let nodes = NodeIndex::new(qas);
+        let mut targets = Vec::new();
         for (c, child) in qas.iter().enumerate() {
             for &id in &child.con_down {
-                for p in link_targets(qas, child, id) {
+                link_targets(qas, &nodes, c, id, &mut targets);
+                for &p in &targets {
                     if qas[p].stage > child.stage {
                         issues.push(GraphIssue {
                             qa: c,
@@ -143,40 +189,60 @@ impl QaGraph {
                 }
             }
         }
+        // Object edges: the QAs naming each c-tag, joined across stages.
         let tags = question_tags(frame, &mut issues);
-        for c in 0..qas.len() {
-            for p in 0..qas.len() {
-                if qas[p].stage < qas[c].stage && tags[c].iter().any(|t| tags[p].contains(t)) {
-                    edges.push(Edge {
-                        parent: p,
-                        child: c,
-                        kind: EdgeKind::Object,
-                    });
-                }
+        let tag_count = tags
+            .iter()
+            .flatten()
+            .map(|t| *t as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let mut naming: Vec<Vec<usize>> = vec![Vec::new(); tag_count];
+        for (q, t) in tags.iter().enumerate() {
+            for &t in t {
+                naming[t as usize].push(q);
             }
-            if qas[c].stage == Stage::Behavior {
-                for p in (0..qas.len()).filter(|&p| qas[p].stage < Stage::Behavior) {
-                    edges.push(Edge {
-                        parent: p,
-                        child: c,
-                        kind: EdgeKind::Stage,
-                    });
+        }
+        for list in &naming {
+            for &c in list {
+                for &p in list {
+                    if qas[p].stage < qas[c].stage {
+                        edges.push(Edge {
+                            parent: p,
+                            child: c,
+                            kind: EdgeKind::Object,
+                        });
+                    }
                 }
             }
         }
-        edges.sort_by_key(|e| (e.child, e.parent, e.kind));
+        for (c, q) in qas.iter().enumerate() {
+            if q.stage == Stage::Behavior {
+                edges.extend(
+                    (0..qas.len())
+                        .filter(|&p| qas[p].stage < Stage::Behavior)
+                        .map(|p| Edge {
+                            parent: p,
+                            child: c,
+                            kind: EdgeKind::Stage,
+                        }),
+                );
+            }
+        }
+        edges.sort_unstable_by_key(|e| (e.child, e.parent, e.kind));
         edges.dedup();
         let order = topological_order(qas, &edges, &mut issues, frame);
         let position = inverse(&order, qas.len());
         let mut parents: Vec<Vec<usize>> = vec![Vec::new(); qas.len()];
+        // Edges are sorted by child then parent: a parent repeats only for several kinds.
         for e in &edges {
             let list = &mut parents[e.child];
-            if !list.contains(&e.parent) {
+            if list.last() != Some(&e.parent) {
                 list.push(e.parent);
             }
         }
         for list in &mut parents {
-            list.sort_by_key(|&p| position[p]);
+            list.sort_unstable_by_key(|&p| position[p]);
         }
         QaGraph {
             edges,
@@ -252,11 +318,13 @@ fn topological_order(
     let n = qas.len();
     let mut indegree = vec![0usize; n];
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-    let mut seen = std::collections::HashSet::new();
+    let mut last: Option<(usize, usize)> = None;
     for e in edges {
-        if seen.insert((e.parent, e.child)) {
+        // Sorted by (child, parent): equal pairs are adjacent.
+        if last != Some((e.child, e.parent)) {
             indegree[e.child] += 1;
             children[e.parent].push(e.child);
+            last = Some((e.child, e.parent));
         }
     }
     let key = |q: usize| Reverse((qas[q].stage, qas[q].index, q));

@@ -80,7 +80,7 @@ pub struct ContextPair<'a> {
 
 fn push_flat(out: &mut String, text: &str) {
     let mut rest = text;
-    while let Some(at) = rest.find(['\r', '\n']) {
+    while let Some(at) = memchr::memchr2(b'\r', b'\n', rest.as_bytes()) {
         out.push_str(&rest[..at]);
         out.push(' ');
         let skip = if rest[at..].starts_with("\r\n") { 2 } else { 1 };

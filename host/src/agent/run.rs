@@ -101,6 +101,8 @@ impl ChunkTiming {
 /// A frame being answered.
 struct Work<'f> {
     frame: &'f AgentFrame,
+    /// The QAs' ids, `scene_frame_index`.
+    ids: Vec<String>,
     graph: QaGraph,
     context: Vec<Vec<usize>>,
     waves: Vec<usize>,
@@ -199,8 +201,10 @@ impl<'a> Runner<'a> {
             }
         }
         let n = frame.qas.len();
+        let ids = frame.qas.iter().map(|q| frame.qa_id(q.index)).collect();
         Work {
             frame,
+            ids,
             graph,
             context,
             waves,
@@ -259,7 +263,6 @@ impl<'a> Runner<'a> {
         let mode = self.options.context;
         let mut asked: Vec<(usize, usize)> = Vec::new();
         let mut prompts: Vec<String> = Vec::new();
-        let mut ids: Vec<String> = Vec::new();
         for (wi, w) in work.iter_mut().enumerate() {
             if w.blocked.is_some() {
                 continue;
@@ -287,14 +290,10 @@ impl<'a> Runner<'a> {
                     }
                 }
                 if let Some(p) = missing {
-                    w.not_asked[qa] = Some(format!(
-                        "context parent {} has no answer",
-                        w.frame.qa_id(w.frame.qas[p].index)
-                    ));
+                    w.not_asked[qa] = Some(format!("context parent {} has no answer", w.ids[p]));
                     continue;
                 }
                 prompts.push(prompt::build(&pairs, &q.question));
-                ids.push(w.frame.qa_id(q.index));
                 asked.push((wi, qa));
             }
         }
@@ -303,9 +302,9 @@ impl<'a> Runner<'a> {
         }
         let queries: Vec<Query<'_>> = asked
             .iter()
-            .zip(prompts.iter().zip(&ids))
-            .map(|(&(wi, qa), (p, id))| Query {
-                id,
+            .zip(&prompts)
+            .map(|(&(wi, qa), p)| Query {
+                id: &work[wi].ids[qa],
                 system: self.options.system.as_deref(),
                 prompt: p,
                 images: &work[wi].images,
@@ -401,10 +400,10 @@ fn finish(w: Work<'_>, read: Read) -> FrameRecord {
         complete &= !transient;
     }
     let mut qas = Vec::with_capacity(frame.qas.len());
-    for (i, (q, result)) in frame.qas.iter().zip(w.results).enumerate() {
+    for (i, ((q, result), id)) in frame.qas.iter().zip(w.results).zip(w.ids).enumerate() {
         let stage = Stage::ALL.iter().position(|s| *s == q.stage).unwrap_or(0);
         let mut rec = QaRecord {
-            id: frame.qa_id(q.index),
+            id,
             stage: q.stage,
             node: q.node,
             question: q.question.clone(),

@@ -83,8 +83,18 @@ pub struct AgentArgs {
     pub out: PathBuf,
 }
 
+/// A data file's frames under a selection.
+pub struct Loaded {
+    /// The data file.
+    pub file: PathBuf,
+    /// Its frames with the selected QAs.
+    pub frames: Vec<AgentFrame>,
+    /// The selection's description.
+    pub questions: String,
+}
+
 /// The frames of a data file under a selection.
-pub fn load_frames(file: &std::path::Path, run: &RunArgs) -> Result<(Vec<AgentFrame>, String)> {
+pub fn load_frames(file: &std::path::Path, run: &RunArgs) -> Result<Loaded> {
     let data = crate::dataset::read_dataset(file)?;
     let selection = Selection::parse(&run.questions, run.convert_seed)?;
     let mut frames =
@@ -95,14 +105,16 @@ pub fn load_frames(file: &std::path::Path, run: &RunArgs) -> Result<(Vec<AgentFr
     if frames.is_empty() {
         bail!("{}: no key frames", file.display());
     }
-    Ok((frames, selection.describe()))
+    Ok(Loaded {
+        file: file.to_path_buf(),
+        frames,
+        questions: selection.describe(),
+    })
 }
 
 /// Runs one agent job over loaded frames.
 pub fn run_job(
-    file: &std::path::Path,
-    frames: &[AgentFrame],
-    questions: String,
+    data: &Loaded,
     backend: &dyn crate::agent::backend::Backend,
     context: ContextMode,
     run: &RunArgs,
@@ -110,16 +122,19 @@ pub fn run_job(
     container: Option<&[u8]>,
 ) -> Result<Outcome> {
     Job {
-        data: file.to_path_buf(),
-        frames,
-        questions,
+        data: data.file.clone(),
+        frames: &data.frames,
+        questions: data.questions.clone(),
         backend,
         container: container.map(|b| (run.container.clone(), b)),
         options: RunOptions {
             context,
             system: run.system.clone(),
             images: ImageResolver {
-                root: run.image_root.clone().unwrap_or_else(|| data_folder(file)),
+                root: run
+                    .image_root
+                    .clone()
+                    .unwrap_or_else(|| data_folder(&data.file)),
                 prefixes: run.image_prefixes.clone(),
             },
         },
@@ -171,13 +186,11 @@ pub fn print_outcome(o: &Outcome, out: &std::path::Path) {
 /// Runs `drivelm agent`.
 pub fn run(a: &AgentArgs) -> Result<()> {
     let file = a.data.file("val")?;
-    let (frames, questions) = load_frames(&file, &a.run)?;
+    let loaded = load_frames(&file, &a.run)?;
     let backend = a.backend.build()?;
     let container = read_container(&a.run)?;
     let outcome = run_job(
-        &file,
-        &frames,
-        questions,
+        &loaded,
         backend.as_ref(),
         a.context,
         &a.run,

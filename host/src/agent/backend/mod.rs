@@ -122,17 +122,27 @@ pub trait Backend: Send + Sync {
 pub fn approx_tokens(text: &str) -> u64 {
     let mut n = 0u64;
     let mut in_word = false;
+    if text.is_ascii() {
+        // The common case, byte by byte (the same rule as below for ASCII).
+        for &b in text.as_bytes() {
+            if b.is_ascii_alphanumeric() {
+                n += u64::from(!in_word);
+                in_word = true;
+            } else {
+                in_word = false;
+                // `char::is_whitespace` on ASCII: `is_ascii_whitespace` plus the vertical tab.
+                n += u64::from(!(b.is_ascii_whitespace() || b == 0x0B));
+            }
+        }
+        return n;
+    }
     for c in text.chars() {
         if c.is_alphanumeric() {
-            if !in_word {
-                n += 1;
-                in_word = true;
-            }
+            n += u64::from(!in_word);
+            in_word = true;
         } else {
             in_word = false;
-            if !c.is_whitespace() {
-                n += 1;
-            }
+            n += u64::from(!c.is_whitespace());
         }
     }
     n
@@ -184,6 +194,7 @@ mod tests {
         assert_eq!(approx_tokens("Going ahead."), 3);
         assert_eq!(approx_tokens("<c1,CAM_FRONT,86.0,131.0>"), 15);
         assert_eq!(approx_tokens("  a  b\n"), 2);
+        assert_eq!(approx_tokens("naïve café"), 2);
     }
 
     #[test]

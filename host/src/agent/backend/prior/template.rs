@@ -47,7 +47,7 @@ impl Lexicon {
         let word = |i: usize| b.get(i).is_some_and(|c| c.is_ascii_alphanumeric());
         self.matcher
             .find_iter(text)
-            .filter(|m| !(m.start() > 0 && word(m.start() - 1)) && !word(m.end()))
+            .filter(|m| (m.start() == 0 || !word(m.start() - 1)) && !word(m.end()))
             .map(|m| (m.start(), m.end()))
             .collect()
     }

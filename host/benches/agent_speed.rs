@@ -1,0 +1,119 @@
+//! The agent runner's own overhead beside its backend, in one run: generated train and val
+//! splits (cached in `target/bench-agent`), the prior fitted on train, then the runner over
+//! every val key frame in each context mode, several rounds. Prints, per mode, the median
+//! round's wall time split into backend calls, the motion stage (Q4_0 container, guard on)
+//! and the runner's own work (graphs, prompts, reading behaviours, records), and the share
+//! of the runner's own work in the whole.
+//!
+//! `cargo bench -p drivelm --bench agent_speed` (env `ROUNDS`, default 7; `THREADS` to size
+//! the rayon pool, default all cores).
+
+use drivelm::agent::backend::prior::{fit, Prior};
+use drivelm::agent::frame::AgentFrame;
+use drivelm::agent::motion::MotionStage;
+use drivelm::agent::prompt::ContextMode;
+use drivelm::agent::run::{ChunkTiming, ImageResolver, RunOptions, Runner};
+use drivelm::agent::select::{self, Selection};
+use drivelm::gvqa_gen::generate::generate;
+use drivelm::gvqa_gen::splits::Split;
+use std::path::{Path, PathBuf};
+
+/// Scenes of each split: about 800 val key frames, 45,000 QAs.
+const TRAIN_SCENES: u64 = 4;
+const VAL_SCENES: u64 = 4;
+const SEED: u64 = 99;
+/// Frames per chunk, as `drivelm agent` answers them.
+const CHUNK: usize = drivelm::commands::agent::DEFAULT_CHUNK;
+
+fn data_dir(root: &Path) -> PathBuf {
+    let dir = root.join("target/bench-agent");
+    for (split, scenes) in [(Split::Train, TRAIN_SCENES), (Split::Val, VAL_SCENES)] {
+        if !dir.join(format!("{}.json", split.name())).exists() {
+            generate(split, scenes, SEED, &dir, |_| {}).expect("generate");
+        }
+    }
+    dir
+}
+
+fn round(runner: &Runner<'_>, frames: &[AgentFrame]) -> ChunkTiming {
+    let refs: Vec<&AgentFrame> = frames.iter().collect();
+    let mut t = ChunkTiming::default();
+    for chunk in refs.chunks(CHUNK) {
+        let (records, ct) = runner.run_chunk(chunk);
+        std::hint::black_box(records);
+        t.add(&ct);
+    }
+    t
+}
+
+fn main() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let rounds: usize = std::env::var("ROUNDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(7);
+    if let Some(n) = std::env::var("THREADS").ok().and_then(|s| s.parse().ok()) {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .expect("rayon pool");
+    }
+    let dir = data_dir(&root);
+    let train = drivelm::dataset::read_dataset(&dir.join("train.json")).expect("train");
+    let prior = Prior::new(fit(&train, "train.json").expect("fit")).expect("prior");
+    let val = drivelm::dataset::read_dataset(&dir.join("val.json")).expect("val");
+    let frames = select::frames(&val, &Selection::All).expect("frames");
+    let qas: usize = frames.iter().map(|f| f.qas.len()).sum();
+    let container = std::fs::read(root.join("models/motion-q4_0.dlmc")).expect("container");
+    let stage = MotionStage::new(&container).expect("model");
+    println!(
+        "{} val key frames, {qas} QAs, chunks of {CHUNK}, {} threads, median of {rounds} rounds",
+        frames.len(),
+        rayon::current_num_threads()
+    );
+    println!(
+        "{:<6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>11}",
+        "mode",
+        "total ms",
+        "backend",
+        "motion",
+        "runner",
+        "graphs",
+        "prompts",
+        "records",
+        "runner %",
+        "runner/QA"
+    );
+    for mode in ContextMode::ALL {
+        let runner = Runner::new(
+            &prior,
+            Some(&stage),
+            RunOptions {
+                context: mode,
+                system: None,
+                images: ImageResolver {
+                    root: dir.clone(),
+                    prefixes: Vec::new(),
+                },
+            },
+        );
+        round(&runner, &frames);
+        let mut all: Vec<ChunkTiming> = (0..rounds).map(|_| round(&runner, &frames)).collect();
+        all.sort_by(|a, b| a.total.total_cmp(&b.total));
+        let t = all[all.len() / 2];
+        let ms = |s: f64| 1e3 * s;
+        println!(
+            "{:<6} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7.2}% {:>8.0} ns",
+            mode.name(),
+            ms(t.total),
+            ms(t.backend),
+            ms(t.motion),
+            ms(t.overhead()),
+            ms(t.prepare),
+            ms(t.prompts),
+            ms(t.records),
+            100.0 * t.overhead() / t.total,
+            1e9 * t.overhead() / qas as f64
+        );
+    }
+}

@@ -1,0 +1,234 @@
+//! The agent on generated data: the graph reproduces every generated link, the oracle
+//! scores 100 % and drives exactly like the ground-truth behaviour (the B* row of
+//! `eval-motion`), and the CLI runs the prior end to end and resumes.
+
+use drivelm::agent::frame::AgentFrame;
+use drivelm::agent::graph::{EdgeKind, QaGraph};
+use drivelm::agent::select::{self, Selection};
+use drivelm::dataset::{read_dataset, Stage};
+use drivelm::gvqa_gen::generate::generate;
+use drivelm::gvqa_gen::splits::Split;
+use drivelm::motion::data::read_split;
+use drivelm::motion::evaluate::{container_plans, score};
+use drivelm::motion::sample::BehaviorContext;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+struct Fixture {
+    _dir: tempfile::TempDir,
+    out: PathBuf,
+}
+
+/// One val and one train scene, generated once for every test of this file.
+fn data() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().to_path_buf();
+        generate(Split::Val, 1, 21, &out, |_| {}).unwrap();
+        generate(Split::Train, 1, 21, &out, |_| {}).unwrap();
+        Fixture { _dir: dir, out }
+    })
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn drivelm(args: &[&str], dir: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_drivelm"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "drivelm {args:?} in {}: {}",
+        dir.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn frames(sel: &Selection) -> Vec<AgentFrame> {
+    let d = read_dataset(&data().out.join("val.json")).unwrap();
+    select::frames(&d, sel).unwrap()
+}
+
+#[test]
+fn the_graph_reproduces_every_generated_link_and_orders_parents_first() {
+    let frames = frames(&Selection::All);
+    let mut links = 0;
+    for f in &frames {
+        let g = QaGraph::build(f);
+        assert!(g.issues.is_empty(), "{:?}", g.issues);
+        assert!(g.is_acyclic());
+        for (c, q) in f.qas.iter().enumerate() {
+            let down: BTreeSet<(u8, u8)> = g
+                .edges
+                .iter()
+                .filter(|e| e.child == c && e.kind == EdgeKind::Link)
+                .map(|e| f.qas[e.parent].node.unwrap())
+                .collect();
+            let up: BTreeSet<(u8, u8)> = g
+                .edges
+                .iter()
+                .filter(|e| e.parent == c && e.kind == EdgeKind::Link)
+                .map(|e| f.qas[e.child].node.unwrap())
+                .collect();
+            assert_eq!(
+                down,
+                q.con_down.iter().copied().collect(),
+                "{} con_down",
+                f.qa_id(c)
+            );
+            assert_eq!(
+                up,
+                q.con_up.iter().copied().collect(),
+                "{} con_up",
+                f.qa_id(c)
+            );
+            links += down.len();
+        }
+        let pos: Vec<usize> = {
+            let mut p = vec![0; f.qas.len()];
+            for (i, &q) in g.order.iter().enumerate() {
+                p[q] = i;
+            }
+            p
+        };
+        for e in &g.edges {
+            assert!(pos[e.parent] < pos[e.child], "{}: {e:?}", f.id());
+        }
+        let stages: Vec<Stage> = g.order.iter().map(|&q| f.qas[q].stage).collect();
+        assert!(stages.windows(2).all(|w| w[0] <= w[1]), "stage order");
+    }
+    assert!(links > 10 * frames.len(), "{links} links");
+}
+
+#[test]
+fn the_oracle_scores_everything_and_drives_like_the_true_behaviour() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("oracle");
+    let data_dir = data().out.to_str().unwrap();
+    drivelm(
+        &[
+            "agent",
+            "--data",
+            data_dir,
+            "--backend",
+            "oracle",
+            "--questions",
+            "challenge",
+            "--quiet",
+            "--out",
+            run.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let scores: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("scores.json")).unwrap()).unwrap();
+    let c = &scores["challenge"]["challenge"];
+    assert_eq!(c["accuracy"], 1.0, "{c}");
+    // F1 with the reference's 1e-8 epsilons: just below 100 for perfect matches.
+    assert!(c["match_f1"].as_f64().unwrap() > 99.9999, "{c}");
+    let b = &scores["summary"]["behavior"]["accuracy"];
+    assert_eq!(
+        (
+            b["overall"].as_f64(),
+            b["speed"].as_f64(),
+            b["steer"].as_f64()
+        ),
+        (Some(1.0), Some(1.0), Some(1.0))
+    );
+    let paper = &scores["challenge"]["paper"]["behavior"]["report"];
+    assert_eq!(paper["overall"], 1.0);
+    // The motion figures are those of the container with the ground-truth behaviour.
+    let samples = read_split(&data().out, "val").unwrap();
+    let bytes = std::fs::read(repo().join("models/motion-q4_0.dlmc")).unwrap();
+    let (_, guarded, flags) =
+        container_plans(&bytes, &samples, BehaviorContext::GroundTruth).unwrap();
+    let (planning, consistency, interventions) = score(&samples, &guarded, Some(&flags));
+    let m = &scores["summary"]["motion"];
+    assert_eq!(m["planning"], serde_json::to_value(planning).unwrap());
+    assert_eq!(m["behavior_consistency"], consistency);
+    assert_eq!(m["guard_interventions"], interventions.unwrap());
+    assert_eq!(m["without_behavior"], 0);
+    // output.json holds every question of questions.json, in the official format.
+    let out: Vec<serde_json::Value> =
+        serde_json::from_slice(&std::fs::read(run.join("output.json")).unwrap()).unwrap();
+    let n: usize = frames(&Selection::Challenge { seed: 0 })
+        .iter()
+        .map(|f| f.qas.len())
+        .sum();
+    assert_eq!(out.len(), n);
+    assert!(out.iter().all(|p| p["answer"] == p["gt_answer"]));
+}
+
+#[test]
+fn the_prior_runs_from_the_command_line_and_a_rerun_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let prior = dir.path().join("prior.json");
+    let data_dir = data().out.to_str().unwrap();
+    let fitted = drivelm(
+        &[
+            "fit-prior",
+            "--data",
+            data_dir,
+            "--out",
+            prior.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(fitted.contains("question templates"), "{fitted}");
+    let run = dir.path().join("run");
+    let args = [
+        "agent",
+        "--data",
+        data_dir,
+        "--backend",
+        "prior",
+        "--prior",
+        prior.to_str().unwrap(),
+        "--context",
+        "graph",
+        "--limit",
+        "20",
+        "--quiet",
+        "--out",
+        run.to_str().unwrap(),
+    ];
+    let text = drivelm(&args, dir.path());
+    assert!(text.contains("behaviour accuracy over 20 frames"), "{text}");
+    assert!(text.contains("answered 20 frames"), "{text}");
+    // Nothing left to answer the second time; the scores are the same.
+    let before = std::fs::read(run.join("scores.json")).unwrap();
+    let again = drivelm(&args, dir.path());
+    assert!(!again.contains("frames in"), "{again}");
+    assert_eq!(std::fs::read(run.join("scores.json")).unwrap(), before);
+    // Other settings in the same folder are refused.
+    let out = Command::new(env!("CARGO_BIN_EXE_drivelm"))
+        .args([
+            "agent",
+            "--data",
+            data_dir,
+            "--backend",
+            "oracle",
+            "--limit",
+            "20",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&run)
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("other settings") && err.contains("backend"),
+        "{err}"
+    );
+}
