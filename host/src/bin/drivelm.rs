@@ -36,6 +36,9 @@ enum Command {
     /// Answer the GVQA graph of each key frame (P1 -> P2 -> P3 -> B with context), plan the
     /// motion (M) from the answered behaviour, and score the run.
     Agent(Box<commands::agent::AgentArgs>),
+    /// The context ablation (none / chain / graph / gt) on val and ped: behaviour accuracy
+    /// and motion metrics beside Command Mean and the ground-truth behaviour.
+    Ablate(Box<commands::ablate::AblateArgs>),
     /// Fit the `prior` backend (the most frequent answer of each question template).
     FitPrior(commands::fit_prior::FitPriorArgs),
     /// The main job: generate small val and ped splits and evaluate the shipped motion
@@ -47,6 +50,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Agent(args) => commands::agent::run(args),
+        Command::Ablate(args) => commands::ablate::run(args),
         Command::FitPrior(args) => commands::fit_prior::run(args),
         Command::Analyze(args) => commands::analyze::run(args),
         Command::Eval(args) => commands::eval::run(args),

@@ -1,5 +1,6 @@
 //! The subcommands of `drivelm`: each module holds its arguments (clap) and its `run`.
 
+pub mod ablate;
 pub mod agent;
 pub mod analyze;
 pub mod backend;

@@ -1,5 +1,5 @@
 //! Fitting the prior: count the answer templates of every question template over a train
-//! split.
+//! split, and the context tables ([`super::context`]) over its graphs.
 
 use super::template::{self, description_key, Lexicon};
 use super::{Candidate, FittedOn, PriorFile, TemplateStats, FORMAT, VERSION};
@@ -10,6 +10,13 @@ use std::collections::{BTreeMap, HashMap};
 /// challenge (21 behaviour sentences, `convert_data.py`), so that a multiple-choice question
 /// finds the most frequent of whichever options it offers.
 pub const CANDIDATES: usize = 32;
+
+/// The `k` most frequent answers, most frequent first, ties in text order.
+pub(super) fn ranked_top(counts: HashMap<String, u64>, k: usize) -> Vec<Candidate> {
+    let mut v = ranked(counts);
+    v.truncate(k);
+    v
+}
 
 fn ranked(counts: HashMap<String, u64>) -> Vec<Candidate> {
     let mut v: Vec<Candidate> = counts
@@ -70,6 +77,8 @@ pub fn fit(data: &DriveLmData, file: &str) -> anyhow::Result<PriorFile> {
             )
         })
         .collect();
+    let graphs = crate::agent::select::frames(data, &crate::agent::select::Selection::All)?;
+    let context = super::context::fit_tables(&graphs, &lexicon, CANDIDATES);
     let fallback = ranked(overall)
         .into_iter()
         .next()
@@ -85,6 +94,7 @@ pub fn fit(data: &DriveLmData, file: &str) -> anyhow::Result<PriorFile> {
         },
         descriptions: lexicon.words().to_vec(),
         templates,
+        context,
         fallback,
     })
 }

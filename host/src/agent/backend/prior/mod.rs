@@ -15,7 +15,11 @@
 //!    template (Jaccard similarity of their word sets);
 //! 4. when no candidate fits, the most frequent slot-free answer of the template, else of
 //!    the whole training set (multiple choice: option A).
+//!
+//! With context in the prompt, the candidates given the answer of the most informative
+//! context parent ([`context`]) are tried before step 2's.
 
+pub mod context;
 mod fit;
 pub mod template;
 
@@ -79,6 +83,8 @@ pub struct PriorFile {
     pub descriptions: Vec<String>,
     /// Question template -> statistics, in template order.
     pub templates: BTreeMap<String, TemplateStats>,
+    /// Question template -> its context tables, best first.
+    pub context: BTreeMap<String, Vec<context::ContextTable>>,
     /// The most frequent slot-free answer of all training.
     pub fallback: String,
 }
@@ -213,38 +219,55 @@ impl Prior {
             .filter(|t| !slots.tags.iter().any(|s| s == t))
             .collect();
         let stats = self.stats_for(&template);
+        let given = self.file.context.get(&template).and_then(|tables| {
+            context::conditioned(tables, &context::pairs(parts.context), &self.lexicon)
+        });
         match options {
-            Some(opts) => self.choose_option(stats, &slots, &free, &opts),
-            None => self.open_answer(stats, &slots, &free),
+            Some(opts) => self.choose_option(given, stats, &slots, &free, &opts),
+            None => self.open_answer(given, stats, &slots, &free),
         }
     }
 
+    /// Rendered candidates: those given the context first, then the template's.
     fn renderings<'a>(
         &'a self,
+        given: Option<&'a [Candidate]>,
         stats: Option<&'a TemplateStats>,
         slots: &'a Slots,
         free: &'a [&'a str],
     ) -> impl Iterator<Item = String> + 'a {
-        stats
+        given
             .into_iter()
-            .flat_map(|s| s.candidates.iter().chain(s.slot_free.iter()))
+            .flatten()
+            .chain(
+                stats
+                    .into_iter()
+                    .flat_map(|s| s.candidates.iter().chain(s.slot_free.iter())),
+            )
             .filter_map(move |c| template::render(&c.answer, slots, free))
     }
 
-    fn open_answer(&self, stats: Option<&TemplateStats>, slots: &Slots, free: &[&str]) -> String {
-        self.renderings(stats, slots, free)
+    fn open_answer(
+        &self,
+        given: Option<&[Candidate]>,
+        stats: Option<&TemplateStats>,
+        slots: &Slots,
+        free: &[&str],
+    ) -> String {
+        self.renderings(given, stats, slots, free)
             .next()
             .unwrap_or_else(|| self.file.fallback.clone())
     }
 
     fn choose_option(
         &self,
+        given: Option<&[Candidate]>,
         stats: Option<&TemplateStats>,
         slots: &Slots,
         free: &[&str],
         options: &[&str; 4],
     ) -> String {
-        self.renderings(stats, slots, free)
+        self.renderings(given, stats, slots, free)
             .find_map(|a| options.iter().position(|o| *o == a))
             .map_or(LETTERS[0], |i| LETTERS[i])
             .to_string()
