@@ -9,6 +9,7 @@
 //! - [`trajectory_file`]: the trajectory file format of `drivelm analyze`;
 //! - [`analyze`]: behaviour sentences, trajectory tokens, collisions and planning metrics;
 //! - [`eval`]: the DriveLM challenge evaluation (exact) and the paper's metrics;
+//! - [`llm`]: the OpenAI-compatible chat client of the judge and the agent;
 //! - [`commands`]: the subcommands of the `drivelm` binary.
 
 #![deny(missing_docs)]
@@ -21,6 +22,7 @@ pub mod dataset;
 pub mod eval;
 pub mod gvqa_gen;
 pub mod json;
+pub mod llm;
 pub mod motion;
 pub mod sim;
 pub mod trajectory_file;

@@ -254,6 +254,26 @@ fn a_rerun_is_served_by_the_cache() {
 }
 
 #[test]
+fn reasoning_blocks_are_removed_before_the_score_is_read() {
+    // Without the removal the numbers of the block would make "several numbers".
+    const REPLY: &str = "<think>It names 2 of the 3 objects: 60 or 70.</think>\n\n65";
+    let dir = tempfile::tempdir().unwrap();
+    let srv = TestServer::start(|_, _| (200, ok(REPLY), Duration::ZERO));
+    let v = judge(config(&srv.url), Some(JudgeCache::new(dir.path()))).judge_all(&[("a", "b")]);
+    assert_eq!(v, [Verdict::Score(65.0, REPLY.into())]);
+    // The cache keeps the reply as received, and a cached reply is read the same way.
+    let cache = JudgeCache::new(dir.path());
+    let entry = cache.get("judge-model", SYSTEM, &user_message("a", "b"));
+    assert_eq!(entry.unwrap().as_deref(), Some(REPLY));
+    let offline = Judge {
+        model: "judge-model".into(),
+        cache: Some(cache),
+        client: None,
+    };
+    assert_eq!(offline.judge_all(&[("a", "b")])[0].score(), Some(65.0));
+}
+
+#[test]
 fn concurrency_is_bounded_and_identical_prompts_are_asked_once() {
     let srv = TestServer::start(|_, _| (200, ok("60"), Duration::from_millis(150)));
     let mut cfg = config(&srv.url);

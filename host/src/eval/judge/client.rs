@@ -1,9 +1,7 @@
-//! An OpenAI-compatible chat-completions client for the judge: `POST {base}/chat/completions`
-//! with the official messages, blocking HTTP (ureq), a timeout per request, retries with
-//! exponential backoff on transport errors, 429 and 5xx replies and malformed bodies.
+//! The judge's client: the shared chat client ([`crate::llm::ChatClient`]) with the
+//! judge's model and sampling parameters, sending the official two messages.
 
-use serde_json::{json, Value};
-use std::sync::Arc;
+use crate::llm::{self, ChatRequest, ClientConfig, Message, RequestError, Role};
 use std::time::Duration;
 
 /// How to reach the judge.
@@ -44,42 +42,30 @@ impl JudgeConfig {
             concurrency: 8,
         }
     }
+
+    /// The transport part of the configuration.
+    pub fn client_config(&self) -> ClientConfig {
+        ClientConfig {
+            base_url: self.base_url.clone(),
+            api_key: self.api_key.clone(),
+            timeout: self.timeout,
+            retries: self.retries,
+            backoff: self.backoff,
+        }
+    }
 }
 
-/// A chat-completions client.
+/// The judge's chat client.
 pub struct ChatClient {
     config: JudgeConfig,
-    agent: ureq::Agent,
-}
-
-/// Why one request failed after its retries.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct RequestError(pub String);
-
-/// Whether a failure may pass on a new attempt.
-enum Failure {
-    Retry(String, Option<Duration>),
-    Fatal(String),
+    chat: llm::ChatClient,
 }
 
 impl ChatClient {
     /// A client for `config`.
     pub fn new(config: JudgeConfig) -> Self {
-        // ring rather than the default aws-lc provider keeps the build free of a long C
-        // compile; a judge client does not need post-quantum key exchange.
-        #[allow(deprecated)]
-        let provider = rustls::crypto::ring::default_provider();
-        let tls = ureq::tls::TlsConfig::builder()
-            .unversioned_rustls_crypto_provider(Arc::new(provider))
-            .build();
-        let agent: ureq::Agent = ureq::Agent::config_builder()
-            .timeout_global(Some(config.timeout))
-            .http_status_as_error(false)
-            .tls_config(tls)
-            .build()
-            .into();
-        ChatClient { config, agent }
+        let chat = llm::ChatClient::new(config.client_config());
+        ChatClient { config, chat }
     }
 
     /// The configuration.
@@ -87,87 +73,19 @@ impl ChatClient {
         &self.config
     }
 
-    fn attempt(&self, body: &str) -> Result<String, Failure> {
-        let url = format!(
-            "{}/chat/completions",
-            self.config.base_url.trim_end_matches('/')
-        );
-        let mut req = self
-            .agent
-            .post(&url)
-            .header("Content-Type", "application/json");
-        if let Some(key) = &self.config.api_key {
-            req = req.header("Authorization", &format!("Bearer {key}"));
-        }
-        let mut resp = req
-            .send(body)
-            .map_err(|e| Failure::Retry(format!("{url}: {e}"), None))?;
-        let status = resp.status().as_u16();
-        let retry_after = resp
-            .headers()
-            .get("retry-after")
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.trim().parse::<u64>().ok())
-            .map(Duration::from_secs);
-        let text = resp
-            .body_mut()
-            .read_to_string()
-            .map_err(|e| Failure::Retry(format!("{url}: reading the reply: {e}"), None))?;
-        let short: String = text.chars().take(200).collect();
-        if status == 429 || status >= 500 {
-            return Err(Failure::Retry(
-                format!("{url}: HTTP {status}: {short}"),
-                retry_after,
-            ));
-        }
-        if status >= 400 {
-            return Err(Failure::Fatal(format!("{url}: HTTP {status}: {short}")));
-        }
-        let v: Value = serde_json::from_str(&text).map_err(|e| {
-            Failure::Retry(format!("{url}: reply is not JSON ({e}): {short}"), None)
-        })?;
-        match v
-            .pointer("/choices/0/message/content")
-            .and_then(Value::as_str)
-        {
-            Some(c) => Ok(c.to_string()),
-            None => Err(Failure::Retry(
-                format!("{url}: reply has no choices[0].message.content: {short}"),
-                None,
-            )),
-        }
-    }
-
-    /// Sends one chat request and returns the reply text.
+    /// Sends one chat request (the system and user messages as plain strings) and returns
+    /// the reply text as received.
     pub fn ask(&self, system: &str, user: &str) -> Result<String, RequestError> {
-        let body = json!({
-            "model": self.config.model,
-            "messages": [
-                {"role": "system", "content": system},
-                {"role": "user", "content": user},
+        let request = ChatRequest {
+            model: self.config.model.clone(),
+            messages: vec![
+                Message::text(Role::System, system),
+                Message::text(Role::User, user),
             ],
-            "temperature": self.config.temperature,
-            "max_tokens": self.config.max_tokens,
-        })
-        .to_string();
-        let mut wait = self.config.backoff;
-        let mut last = String::new();
-        for attempt in 0..=self.config.retries {
-            match self.attempt(&body) {
-                Ok(reply) => return Ok(reply),
-                Err(Failure::Fatal(m)) => return Err(RequestError(m)),
-                Err(Failure::Retry(m, after)) => {
-                    last = m;
-                    if attempt < self.config.retries {
-                        std::thread::sleep(after.unwrap_or(wait).min(Duration::from_secs(60)));
-                        wait = wait.saturating_mul(2);
-                    }
-                }
-            }
-        }
-        Err(RequestError(format!(
-            "{last} (gave up after {} attempts)",
-            self.config.retries + 1
-        )))
+            temperature: self.config.temperature,
+            top_p: None,
+            max_tokens: self.config.max_tokens,
+        };
+        self.chat.send(&request).map(|r| r.content)
     }
 }

@@ -1,19 +1,21 @@
 //! The LLM judge of the challenge's "ChatGPT score": the official prompts, a cache, an
-//! OpenAI-compatible client with bounded concurrency, and robust reading of the score.
+//! OpenAI-compatible client with bounded concurrency, and robust reading of the score
+//! (after the reasoning blocks of reasoning models are removed, as the official script
+//! does; the cache keeps the reply as received).
 
 mod cache;
 mod client;
 mod parse;
 mod prompt;
 
+pub use crate::llm::RequestError;
 pub use cache::{cache_key, CacheEntry, JudgeCache};
-pub use client::{ChatClient, JudgeConfig, RequestError};
+pub use client::{ChatClient, JudgeConfig};
 pub use parse::{parse_score, python_float};
 pub use prompt::{user_message, INSTRUCTION, SYSTEM};
 
+use crate::llm::{map_bounded, strip_think};
 use rustc_hash::FxHashMap as HashMap;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 /// Where judge scores come from.
 pub struct Judge {
@@ -49,7 +51,7 @@ impl Judge {
         if let Some(cache) = &self.cache {
             match cache.get(&self.model, SYSTEM, user) {
                 Ok(Some(reply)) => {
-                    return match parse_score(&reply) {
+                    return match parse_score(&strip_think(&reply)) {
                         Ok(s) => Verdict::Score(s, reply),
                         Err(e) => Verdict::Failed(format!("cached reply: {e}")),
                     }
@@ -68,7 +70,7 @@ impl Judge {
             });
         };
         match client.ask(SYSTEM, user) {
-            Ok(reply) => match parse_score(&reply) {
+            Ok(reply) => match parse_score(&strip_think(&reply)) {
                 Ok(s) => {
                     if let Some(cache) = &self.cache {
                         if let Err(e) = cache.put(&self.model, SYSTEM, user, &reply) {
@@ -112,41 +114,15 @@ impl Judge {
                 })
             })
             .collect();
-        let results: Mutex<Vec<Option<Verdict>>> = Mutex::new(vec![None; unique.len()]);
-        let next = AtomicUsize::new(0);
+        // One worker reads the cache alone without starting a thread.
         let workers = self
             .client
             .as_ref()
-            .map_or(1, |c| c.config().concurrency.max(1))
-            .min(unique.len().max(1));
-        let work = || loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(user) = unique.get(i) else { break };
-            let v = self.judge_one(user);
-            if let Ok(mut r) = results.lock() {
-                r[i] = Some(v);
-            }
-        };
-        if workers == 1 {
-            // The cache alone (or one request at a time): no thread to start.
-            work();
-        } else {
-            std::thread::scope(|s| {
-                for _ in 0..workers {
-                    s.spawn(work);
-                }
-            });
-        }
-        let results = results.into_inner().unwrap_or_default();
+            .map_or(1, |c| c.config().concurrency.max(1));
+        let results = map_bounded(&unique, workers, |user| self.judge_one(user));
         pair_user
             .iter()
-            .map(|&u| {
-                results
-                    .get(user_slot[u])
-                    .cloned()
-                    .flatten()
-                    .unwrap_or_else(|| Verdict::Failed("judge worker stopped".into()))
-            })
+            .map(|&u| results[user_slot[u]].clone())
             .collect()
     }
 }
