@@ -7,7 +7,7 @@
 //!   language-only baseline);
 //! - [`openai`]: any OpenAI-compatible chat-completions server.
 
-
+pub mod openai;
 
 
 
