@@ -10,6 +10,7 @@
 //! - [`analyze`]: behaviour sentences, trajectory tokens, collisions and planning metrics;
 //! - [`eval`]: the DriveLM challenge evaluation (exact) and the paper's metrics;
 //! - [`llm`]: the OpenAI-compatible chat client of the judge and the agent;
+//! - [`serve`]: an OpenAI-compatible HTTP server over any agent backend;
 //! - [`commands`]: the subcommands of the `drivelm` binary.
 
 #![deny(missing_docs)]
@@ -24,6 +25,7 @@ pub mod gvqa_gen;
 pub mod json;
 pub mod llm;
 pub mod motion;
+pub mod serve;
 pub mod sim;
 pub mod trajectory_file;
 
