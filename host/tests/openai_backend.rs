@@ -295,18 +295,18 @@ fn retry_after_is_obeyed() {
 fn a_slow_reply_times_out_and_the_retry_succeeds() {
     let srv = TestServer::start(|n, _| match n {
         0 => Canned {
-            delay: Duration::from_millis(1500),
+            delay: Duration::from_millis(1000),
             ..ok("late", None)
         },
         _ => ok("in time", None),
     });
     let mut c = config(&srv.url);
-    c.timeout = Duration::from_millis(300);
+    c.timeout = Duration::from_millis(250);
     let started = Instant::now();
     let r = one(&backend(c), query("q", &[])).unwrap();
     assert_eq!(r.text, "in time");
     assert!(
-        started.elapsed() < Duration::from_millis(1400),
+        started.elapsed() < Duration::from_millis(900),
         "{:?}",
         started.elapsed()
     );

@@ -445,3 +445,27 @@ fn shutdown_finishes_the_request_in_flight() {
         "the late request never reached the backend"
     );
 }
+
+#[test]
+fn bad_settings_are_refused_by_name() {
+    for (tune, field) in [
+        (
+            Box::new(|c: &mut ServeConfig| c.workers = 0) as Box<dyn Fn(&mut ServeConfig)>,
+            "workers",
+        ),
+        (Box::new(|c: &mut ServeConfig| c.queue = 0), "queue"),
+        (
+            Box::new(|c: &mut ServeConfig| c.addr = "999.0.0.1:0".into()),
+            "999.0.0.1:0",
+        ),
+    ] {
+        let mut c = ServeConfig::new("m");
+        c.addr = "127.0.0.1:0".into();
+        tune(&mut c);
+        let e = serve::start(Arc::new(Echo::default()), c)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains(field), "{e}");
+    }
+}

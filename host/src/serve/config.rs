@@ -25,7 +25,8 @@ pub struct ServeConfig {
     pub model_name: String,
     /// Worker threads answering chat requests.
     pub workers: usize,
-    /// Chat requests that may wait for a worker; past that they get HTTP 429 at once.
+    /// Chat requests that may wait for a worker (at least 1); past that they get HTTP 429
+    /// at once.
     pub queue: usize,
     /// Largest request body read, bytes; longer ones get HTTP 413.
     pub max_body: usize,

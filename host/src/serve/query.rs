@@ -4,7 +4,8 @@
 //!
 //! The prompt is the user message's string content, or its text parts joined by `"\n"`,
 //! leaving out each camera label: a text part that is exactly `<NAME>:` (letters, digits,
-//! `_` and `-`) directly before an image part names that image instead. This is the shape
+//! `_` and `-`) directly before an image part names that image instead (unlabelled images
+//! are named `image1`, `image2`, ... by position). This is the shape
 //! [`crate::agent::backend::openai`] sends, so its requests give back exactly its prompt.
 
 use super::error::ApiError;

@@ -92,6 +92,12 @@ pub fn start(backend: Arc<dyn Backend>, config: ServeConfig) -> Result<ServerHan
     if config.workers == 0 {
         bail!("workers: the server needs at least one worker");
     }
+    // A zero-length channel hands a request over only to a worker blocked in `recv` at
+    // that instant, and only one worker waits there at a time: idle workers would see
+    // requests refused.
+    if config.queue == 0 {
+        bail!("queue: at least one request must be able to wait for a worker");
+    }
     let server = tiny_http::Server::http(config.addr.as_str())
         .map_err(|e| anyhow!("cannot listen on {}: {e}", config.addr))?;
     let addr = server
