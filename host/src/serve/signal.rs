@@ -15,18 +15,17 @@ const FORCED_EXIT: i32 = 130;
 pub fn serve_until_signal(handle: ServerHandle) -> Result<()> {
     let stopper = handle.stopper();
     let addr = handle.addr();
-    ctrlc::set_handler(move || {
+    let on_signal = move || {
         if stopper.is_stopping() {
-            eprintln!("server on {addr}: second signal, exiting without waiting for the workers");
+            eprintln!("server on {addr}: second signal, exiting without waiting");
             std::process::exit(FORCED_EXIT);
         }
-        eprintln!("server on {addr}: shutting down after the requests in progress (signal again to exit now)");
+        eprintln!(
+            "server on {addr}: finishing the requests in progress (signal again to exit now)"
+        );
         stopper.stop();
-    }).with_context(|| {
-        format!(
-            "server on {}: cannot install the signal handler",
-            handle.addr()
-        )
-    })?;
+    };
+    ctrlc::set_handler(on_signal)
+        .with_context(|| format!("server on {addr}: cannot install the signal handler"))?;
     handle.wait()
 }
