@@ -41,6 +41,11 @@ enum Command {
     Ablate(Box<commands::ablate::AblateArgs>),
     /// Fit the `prior` backend (the most frequent answer of each question template).
     FitPrior(commands::fit_prior::FitPriorArgs),
+    /// Write teacher-forcing pairs (prompt with ground-truth context, answer, images) as
+    /// JSON lines.
+    ExportPairs(Box<commands::export_pairs::ExportPairsArgs>),
+    /// Serve a backend over an OpenAI-compatible chat-completions API.
+    Serve(Box<commands::serve::ServeArgs>),
     /// The main job: generate small val and ped splits and evaluate the shipped motion
     /// model (float, Q8_0, Q4_0 with the guard) beside the baselines.
     Demo(commands::demo::DemoArgs),
@@ -60,6 +65,8 @@ fn main() -> ExitCode {
         Command::SimEval(args) => commands::sim_eval::run(args),
         Command::TrainMotion(args) => commands::train_motion::run(args),
         Command::EvalMotion(args) => commands::eval_motion::run(args),
+        Command::Serve(args) => commands::serve::run(args),
+        Command::ExportPairs(args) => commands::export_pairs::run(args),
         Command::Demo(args) => commands::demo::run(args),
     };
     match result {

@@ -1,6 +1,7 @@
 //! The options that choose a question-answering backend, shared by `agent`, `ablate`,
 //! `serve` and `demo`, and the options that name a data file.
 
+use crate::agent::backend::openai::{self, OpenAiBackend, OpenAiConfig};
 use crate::agent::backend::oracle::Oracle;
 use crate::agent::backend::prior::Prior;
 use crate::agent::backend::Backend;
@@ -14,6 +15,8 @@ pub enum BackendKind {
     Oracle,
     /// The most frequent training answer of the question's template (`--prior FILE`).
     Prior,
+    /// Any OpenAI-compatible chat-completions server (`--openai-url`, `--openai-model`).
+    Openai,
 }
 
 /// Backend options.
@@ -25,6 +28,33 @@ pub struct BackendArgs {
     /// The prior file (from `drivelm fit-prior`) for `--backend prior`.
     #[arg(long)]
     pub prior: Option<PathBuf>,
+    /// Base URL of the OpenAI-compatible API (`--backend openai`).
+    #[arg(long, env = "OPENAI_BASE_URL", default_value = "http://127.0.0.1:8000/v1")]
+    pub openai_url: String,
+    /// Model name sent to the API.
+    #[arg(long, env = "OPENAI_MODEL", default_value = "drivelm")]
+    pub openai_model: String,
+    /// Environment variable holding the API key (may be unset for local servers).
+    #[arg(long, default_value = "OPENAI_API_KEY")]
+    pub openai_key_env: String,
+    /// Response cache folder: a rerun sends nothing already answered.
+    #[arg(long)]
+    pub openai_cache: Option<PathBuf>,
+    /// Requests in flight at once.
+    #[arg(long, default_value_t = openai::DEFAULT_CONCURRENCY)]
+    pub openai_concurrency: usize,
+    /// Timeout of one attempt, seconds.
+    #[arg(long, default_value_t = openai::DEFAULT_TIMEOUT.as_secs_f64())]
+    pub openai_timeout: f64,
+    /// Retries of a failed request (exponential backoff).
+    #[arg(long, default_value_t = openai::DEFAULT_RETRIES)]
+    pub openai_retries: u32,
+    /// Sampling temperature.
+    #[arg(long, default_value_t = 0.0)]
+    pub openai_temperature: f64,
+    /// Reply length limit, tokens.
+    #[arg(long, default_value_t = openai::DEFAULT_MAX_TOKENS)]
+    pub openai_max_tokens: u32,
 }
 
 impl BackendArgs {

@@ -1,0 +1,91 @@
+//! Teacher-forcing pairs for training any model on the graph: each QA's prompt with its
+//! context filled from the *ground-truth* answers of its context parents (the training
+//! counterpart of `gt` context; `none` gives bare questions), its answer and its images,
+//! one JSON object per line:
+//!
+//! ```json
+//! {"id": "scene_frame_3", "stage": "prediction", "prompt": "Context: Q: ... A: ...\nQuestion: ...",
+//!  "answer": "...", "images": [{"camera": "CAM_FRONT", "path": "data/train/s/f.png"}]}
+//! ```
+
+use super::frame::AgentFrame;
+use super::graph::QaGraph;
+use super::prompt::{self, ContextMode, ContextPair};
+use super::run::ImageResolver;
+use crate::dataset::Stage;
+use serde::Serialize;
+use std::io::Write;
+use std::path::Path;
+
+#[derive(Serialize)]
+struct Pair<'a> {
+    id: String,
+    stage: Stage,
+    prompt: String,
+    answer: &'a str,
+    images: Vec<Image>,
+}
+
+#[derive(Serialize)]
+struct Image {
+    camera: String,
+    path: String,
+}
+
+/// Writes the pairs of `frames` under `mode` to `out` (atomically); returns their count.
+pub fn write_pairs(
+    frames: &[AgentFrame],
+    mode: ContextMode,
+    images: &ImageResolver,
+    out: &Path,
+) -> anyhow::Result<usize> {
+    // Parents always contribute their ground truth here, whatever the mode's own answers.
+    let parents_mode = if mode == ContextMode::Gt {
+        ContextMode::Graph
+    } else {
+        mode
+    };
+    let mut count = 0;
+    crate::atomic::write_atomic(out, |w| {
+        for f in frames {
+            let graph = QaGraph::build(f);
+            let context = graph.context(f, parents_mode);
+            let imgs: Vec<Image> = f
+                .images
+                .iter()
+                .map(|(camera, p)| Image {
+                    camera: camera.clone(),
+                    path: images.resolve(p).display().to_string(),
+                })
+                .collect();
+            for &qa in &graph.order {
+                let q = &f.qas[qa];
+                let pairs: Vec<ContextPair<'_>> = context[qa]
+                    .iter()
+                    .map(|&p| ContextPair {
+                        question: &f.qas[p].question,
+                        answer: &f.qas[p].truth,
+                    })
+                    .collect();
+                let line = Pair {
+                    id: f.qa_id(q.index),
+                    stage: q.stage,
+                    prompt: prompt::build(&pairs, &q.question),
+                    answer: &q.truth,
+                    images: imgs
+                        .iter()
+                        .map(|i| Image {
+                            camera: i.camera.clone(),
+                            path: i.path.clone(),
+                        })
+                        .collect(),
+                };
+                serde_json::to_writer(&mut *w, &line)?;
+                w.write_all(b"\n")?;
+                count += 1;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(count)
+}

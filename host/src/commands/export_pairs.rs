@@ -1,0 +1,45 @@
+//! `drivelm export-pairs --data DIR --split train --context graph --out pairs.jsonl`.
+
+use super::agent::{load_frames, RunArgs};
+use super::backend::{data_folder, DataArgs};
+use crate::agent::export::write_pairs;
+use crate::agent::prompt::ContextMode;
+use crate::agent::run::ImageResolver;
+use anyhow::Result;
+use std::path::PathBuf;
+
+/// Writes teacher-forcing pairs (prompt with ground-truth context, answer, image paths) as
+/// JSON lines, for training any model on the graph.
+#[derive(Debug, clap::Args)]
+pub struct ExportPairsArgs {
+    /// The data (`--split` defaults to `train`).
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// Which parents' ground-truth answers each prompt holds (`gt` is `graph`).
+    #[arg(long, value_enum, default_value_t = ContextMode::Graph)]
+    pub context: ContextMode,
+    /// Question selection and image options (the motion options are not used).
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// The JSON-lines file to write (atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs `drivelm export-pairs`.
+pub fn run(a: &ExportPairsArgs) -> Result<()> {
+    let file = a.data.file("train")?;
+    let loaded = load_frames(&file, &a.run)?;
+    let images = ImageResolver {
+        root: a.run.image_root.clone().unwrap_or_else(|| data_folder(&file)),
+        prefixes: a.run.image_prefixes.clone(),
+    };
+    let n = write_pairs(&loaded.frames, a.context, &images, &a.out)?;
+    println!(
+        "{}: {n} pairs from {} frames ({} context)",
+        a.out.display(),
+        loaded.frames.len(),
+        a.context.name()
+    );
+    Ok(())
+}
