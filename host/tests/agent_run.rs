@@ -14,7 +14,7 @@ use drivelm::motion::sample::BehaviorContext;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 struct Fixture {
     _dir: tempfile::TempDir,
@@ -231,4 +231,146 @@ fn the_prior_runs_from_the_command_line_and_a_rerun_resumes() {
         err.contains("other settings") && err.contains("backend"),
         "{err}"
     );
+}
+
+/// Answers every request with HTTP 200 and a body that is not JSON, until stopped.
+fn garbage_server() -> (Arc<tiny_http::Server>, u16, std::thread::JoinHandle<()>) {
+    let server = Arc::new(tiny_http::Server::http("127.0.0.1:0").unwrap());
+    let port = server.server_addr().to_ip().unwrap().port();
+    let s = server.clone();
+    let thread = std::thread::spawn(move || {
+        for req in s.incoming_requests() {
+            let _ = req.respond(tiny_http::Response::from_string("<html>oops</html>"));
+        }
+    });
+    (server, port, thread)
+}
+
+/// Starts `drivelm serve` with `args` on `port` and waits until it answers; the port may
+/// take a moment to be free again after the previous server.
+fn start_serve(args: &[&str], port: u16) -> std::process::Child {
+    let url = format!("http://127.0.0.1:{port}/v1/models");
+    let agent: ureq::Agent = ureq::Agent::config_builder()
+        .timeout_global(Some(std::time::Duration::from_secs(2)))
+        .build()
+        .into();
+    for _ in 0..100 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_drivelm"))
+            .args(args)
+            .arg("--addr")
+            .arg(format!("127.0.0.1:{port}"))
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        for _ in 0..100 {
+            if let Ok(Some(_)) = child.try_wait() {
+                break; // could not bind yet: start it again
+            }
+            if agent.get(&url).call().is_ok() {
+                return child;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    panic!("drivelm serve did not come up on port {port}");
+}
+
+#[test]
+fn the_openai_backend_through_drivelm_serve_gives_the_priors_answers_and_resumes_after_garbage() {
+    let dir = tempfile::tempdir().unwrap();
+    let prior = dir.path().join("prior.json");
+    let data_dir = data().out.to_str().unwrap();
+    drivelm(
+        &[
+            "fit-prior",
+            "--data",
+            data_dir,
+            "--out",
+            prior.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    let common = [
+        "agent",
+        "--data",
+        data_dir,
+        "--context",
+        "graph",
+        "--limit",
+        "6",
+        "--quiet",
+    ];
+    let direct = dir.path().join("direct");
+    let mut args: Vec<&str> = common.to_vec();
+    args.extend([
+        "--backend",
+        "prior",
+        "--prior",
+        prior.to_str().unwrap(),
+        "--out",
+        direct.to_str().unwrap(),
+    ]);
+    drivelm(&args, dir.path());
+
+    // A server that answers garbage: every QA is an error item, nothing is invented.
+    let (server, port, thread) = garbage_server();
+    let url = format!("http://127.0.0.1:{port}/v1");
+    let remote = dir.path().join("remote");
+    let mut args: Vec<&str> = common.to_vec();
+    args.extend([
+        "--backend",
+        "openai",
+        "--openai-url",
+        &url,
+        "--openai-retries",
+        "0",
+        "--out",
+        remote.to_str().unwrap(),
+    ]);
+    drivelm(&args, dir.path());
+    let records = drivelm::agent::rundir::read_records(&remote.join("frames.jsonl")).unwrap();
+    assert_eq!(records.len(), 6);
+    for r in records.values() {
+        assert!(!r.complete);
+        let e = r.qas[0].error.as_ref().unwrap();
+        assert!(e.transient && e.message.contains("not JSON"), "{e:?}");
+    }
+    server.unblock();
+    thread.join().unwrap();
+    drop(server);
+
+    // `drivelm serve --backend prior` on the same address: the resumed run completes with
+    // exactly the prior's own answers.
+    let mut child = start_serve(
+        &[
+            "serve",
+            "--backend",
+            "prior",
+            "--prior",
+            prior.to_str().unwrap(),
+        ],
+        port,
+    );
+    let text = drivelm(&args, dir.path());
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(text.contains("answered 6 frames"), "{text}");
+    let answers = |run: &Path| -> Vec<(String, String)> {
+        let v: Vec<serde_json::Value> =
+            serde_json::from_slice(&std::fs::read(run.join("output.json")).unwrap()).unwrap();
+        v.iter()
+            .map(|p| {
+                (
+                    p["id"].as_str().unwrap().into(),
+                    p["answer"].as_str().unwrap().into(),
+                )
+            })
+            .collect()
+    };
+    let (a, b) = (answers(&direct), answers(&remote));
+    assert!(a.len() > 100);
+    assert_eq!(a, b);
 }

@@ -24,7 +24,7 @@ pub mod motion;
 pub mod outputs;
 pub mod prompt;
 pub mod record;
-pub mod rundir;
 pub mod run;
+pub mod rundir;
 pub mod select;
 pub mod summary;

@@ -44,6 +44,8 @@ enum Command {
     /// Write teacher-forcing pairs (prompt with ground-truth context, answer, images) as
     /// JSON lines.
     ExportPairs(Box<commands::export_pairs::ExportPairsArgs>),
+    /// Ask one question to a backend and print the answer.
+    Ask(Box<commands::ask::AskArgs>),
     /// Serve a backend over an OpenAI-compatible chat-completions API.
     Serve(Box<commands::serve::ServeArgs>),
     /// The main job: generate small val and ped splits and evaluate the shipped motion
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
         Command::TrainMotion(args) => commands::train_motion::run(args),
         Command::EvalMotion(args) => commands::eval_motion::run(args),
         Command::Serve(args) => commands::serve::run(args),
+        Command::Ask(args) => commands::ask::run(args),
         Command::ExportPairs(args) => commands::export_pairs::run(args),
         Command::Demo(args) => commands::demo::run(args),
     };

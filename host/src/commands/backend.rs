@@ -29,7 +29,11 @@ pub struct BackendArgs {
     #[arg(long)]
     pub prior: Option<PathBuf>,
     /// Base URL of the OpenAI-compatible API (`--backend openai`).
-    #[arg(long, env = "OPENAI_BASE_URL", default_value = "http://127.0.0.1:8000/v1")]
+    #[arg(
+        long,
+        env = "OPENAI_BASE_URL",
+        default_value = "http://127.0.0.1:8000/v1"
+    )]
     pub openai_url: String,
     /// Model name sent to the API.
     #[arg(long, env = "OPENAI_MODEL", default_value = "drivelm")]
@@ -58,6 +62,17 @@ pub struct BackendArgs {
 }
 
 impl BackendArgs {
+    /// The options at their command-line defaults (the environment included).
+    pub fn defaults() -> Result<BackendArgs> {
+        // Parsed through clap, so the defaults stay in the attributes above.
+        #[derive(clap::Parser)]
+        struct Wrapper {
+            #[command(flatten)]
+            args: BackendArgs,
+        }
+        Ok(<Wrapper as clap::Parser>::try_parse_from(["drivelm"])?.args)
+    }
+
     /// Builds the chosen backend.
     pub fn build(&self) -> Result<Box<dyn Backend>> {
         Ok(match self.backend {
@@ -68,7 +83,25 @@ impl BackendArgs {
                     bail!("--backend prior needs --prior FILE (write one with `drivelm fit-prior`)")
                 }
             },
+            BackendKind::Openai => Box::new(OpenAiBackend::new(self.openai_config()?)?),
         })
+    }
+
+    fn openai_config(&self) -> Result<OpenAiConfig> {
+        if !(self.openai_timeout > 0.0 && self.openai_timeout.is_finite()) {
+            bail!("--openai-timeout must be a positive number of seconds");
+        }
+        let mut c = OpenAiConfig::new(&self.openai_url, &self.openai_model);
+        c.api_key = std::env::var(&self.openai_key_env)
+            .ok()
+            .filter(|k| !k.is_empty());
+        c.cache_dir = self.openai_cache.clone();
+        c.concurrency = self.openai_concurrency;
+        c.timeout = std::time::Duration::from_secs_f64(self.openai_timeout);
+        c.retries = self.openai_retries;
+        c.temperature = self.openai_temperature;
+        c.max_tokens = self.openai_max_tokens;
+        Ok(c)
     }
 }
 

@@ -31,7 +31,11 @@ pub fn run(a: &ExportPairsArgs) -> Result<()> {
     let file = a.data.file("train")?;
     let loaded = load_frames(&file, &a.run)?;
     let images = ImageResolver {
-        root: a.run.image_root.clone().unwrap_or_else(|| data_folder(&file)),
+        root: a
+            .run
+            .image_root
+            .clone()
+            .unwrap_or_else(|| data_folder(&file)),
         prefixes: a.run.image_prefixes.clone(),
     };
     let n = write_pairs(&loaded.frames, a.context, &images, &a.out)?;

@@ -3,6 +3,7 @@
 pub mod ablate;
 pub mod agent;
 pub mod analyze;
+pub mod ask;
 pub mod backend;
 pub mod convert;
 pub mod demo;
