@@ -9,6 +9,7 @@
 //! - [`trajectory_file`]: the trajectory file format of `drivelm analyze`;
 //! - [`analyze`]: behaviour sentences, trajectory tokens, collisions and planning metrics;
 //! - [`eval`]: the DriveLM challenge evaluation (exact) and the paper's metrics;
+//! - [`report`]: the HTML report of a run folder;
 //! - [`commands`]: the subcommands of the `drivelm` binary.
 
 #![deny(missing_docs)]
@@ -22,6 +23,7 @@ pub mod eval;
 pub mod gvqa_gen;
 pub mod json;
 pub mod motion;
+pub mod report;
 pub mod sim;
 pub mod trajectory_file;
 

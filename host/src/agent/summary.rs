@@ -10,10 +10,10 @@ use crate::motion::evaluate::score;
 use crate::motion::sample::MotionSample;
 use drivelm_core::behavior::{BehaviorAccuracy, BehaviorAccuracyReport};
 use drivelm_core::metrics::PlanningReport;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One stage's figures.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageSummary {
     /// The stage.
     pub stage: Stage,
@@ -36,7 +36,7 @@ pub struct StageSummary {
 }
 
 /// Behaviour accuracy of the B answers.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BehaviorSummary {
     /// Frames with a B QA and a known true behaviour.
     pub frames: u64,
@@ -49,7 +49,7 @@ pub struct BehaviorSummary {
 }
 
 /// The motion stage's figures.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotionSummary {
     /// Planning metrics (L2, ADE, FDE, collisions).
     pub planning: PlanningReport,
@@ -64,7 +64,7 @@ pub struct MotionSummary {
 }
 
 /// A run's figures.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
     /// Frames.
     pub frames: usize,

@@ -41,6 +41,9 @@ enum Command {
     Ablate(Box<commands::ablate::AblateArgs>),
     /// Fit the `prior` backend (the most frequent answer of each question template).
     FitPrior(commands::fit_prior::FitPriorArgs),
+    /// Write one self-contained HTML page of a run folder: its figures, then per key frame
+    /// the images with objects and trajectories, behaviour, motion, the QA graph and table.
+    Report(commands::report::ReportArgs),
     /// The main job: generate small val and ped splits and evaluate the shipped motion
     /// model (float, Q8_0, Q4_0 with the guard) beside the baselines.
     Demo(commands::demo::DemoArgs),
@@ -52,6 +55,7 @@ fn main() -> ExitCode {
         Command::Agent(args) => commands::agent::run(args),
         Command::Ablate(args) => commands::ablate::run(args),
         Command::FitPrior(args) => commands::fit_prior::run(args),
+        Command::Report(args) => commands::report::run(args),
         Command::Analyze(args) => commands::analyze::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Extract(args) => commands::extract::run(args),

@@ -11,5 +11,6 @@ pub mod eval_motion;
 pub mod extract;
 pub mod fit_prior;
 pub mod generate;
+pub mod report;
 pub mod sim_eval;
 pub mod train_motion;
