@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what DriveLM-RS needs on a Debian machine that has Rust through rustup:
-# the Cortex-M target, rustfmt and clippy, and QEMU for the device tests.
+# the Cortex-M target, rustfmt and clippy, QEMU for the device tests and headless Chromium
+# for the report test (it renders `drivelm report`'s page).
 # Safe to run again: it only installs what is missing. Run as root (or with sudo available).
 # `setup.sh --java` installs only what the conformance checks need beyond Rust: a Java
 # runtime (for Stanford's PTBTokenizer) and Python's venv module.
@@ -12,6 +13,7 @@ if [ "${1:-}" = "--java" ]; then
   python3 -m venv --help >/dev/null 2>&1 || need_apt+=(python3-venv)
 else
   command -v qemu-system-arm >/dev/null 2>&1 || need_apt+=(qemu-system-arm)
+  command -v chromium >/dev/null 2>&1 || need_apt+=(chromium)
 fi
 
 if ((${#need_apt[@]})); then
@@ -32,3 +34,4 @@ for component in rustfmt clippy; do
 done
 
 qemu-system-arm --version | head -n 1
+chromium --version
