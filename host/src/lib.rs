@@ -11,6 +11,7 @@
 //! - [`eval`]: the DriveLM challenge evaluation (exact) and the paper's metrics;
 //! - [`llm`]: the OpenAI-compatible chat client of the judge and the agent;
 //! - [`serve`]: an OpenAI-compatible HTTP server over any agent backend;
+//! - [`report`]: the HTML report of a run folder;
 //! - [`commands`]: the subcommands of the `drivelm` binary.
 
 #![deny(missing_docs)]
@@ -25,6 +26,7 @@ pub mod gvqa_gen;
 pub mod json;
 pub mod llm;
 pub mod motion;
+pub mod report;
 pub mod serve;
 pub mod sim;
 pub mod trajectory_file;

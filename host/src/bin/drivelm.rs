@@ -48,8 +48,11 @@ enum Command {
     Ask(Box<commands::ask::AskArgs>),
     /// Serve a backend over an OpenAI-compatible chat-completions API.
     Serve(Box<commands::serve::ServeArgs>),
-    /// The main job: generate small val and ped splits and evaluate the shipped motion
-    /// model (float, Q8_0, Q4_0 with the guard) beside the baselines.
+    /// Write one self-contained HTML page of a run folder: its figures, then per key frame
+    /// the images with objects and trajectories, behaviour, motion, the QA graph and table.
+    Report(commands::report::ReportArgs),
+    /// The main job: generate small splits, answer the GVQA graph with the prior, plan the
+    /// motion with the shipped container, score, ablate the context and write a report.
     Demo(commands::demo::DemoArgs),
 }
 
@@ -59,6 +62,7 @@ fn main() -> ExitCode {
         Command::Agent(args) => commands::agent::run(args),
         Command::Ablate(args) => commands::ablate::run(args),
         Command::FitPrior(args) => commands::fit_prior::run(args),
+        Command::Report(args) => commands::report::run(args),
         Command::Analyze(args) => commands::analyze::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Extract(args) => commands::extract::run(args),

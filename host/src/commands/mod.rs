@@ -13,6 +13,7 @@ pub mod export_pairs;
 pub mod extract;
 pub mod fit_prior;
 pub mod generate;
+pub mod report;
 pub mod serve;
 pub mod sim_eval;
 pub mod train_motion;
