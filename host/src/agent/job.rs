@@ -113,7 +113,7 @@ impl Job<'_> {
         bar.finish_and_clear();
         let mut records = Vec::with_capacity(self.frames.len());
         for f in self.frames {
-            let r = recorded.remove(&f.id()).with_context(|| {
+            let r = recorded.swap_remove(&f.id()).with_context(|| {
                 format!("{}: no record of frame {}", dir.path().display(), f.id())
             })?;
             records.push(r);

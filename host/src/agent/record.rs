@@ -140,6 +140,9 @@ pub struct FrameRecord {
     pub qas: Vec<QaRecord>,
     /// The graph's edges.
     pub edges: Vec<Edge>,
+    /// The answering order (positions in `qas`): parents first, stage by stage; QAs a
+    /// cycle left unasked follow in (stage, index) order, so each appears once.
+    pub order: Vec<usize>,
     /// The behaviour, when the frame has a B QA.
     pub behavior: Option<BehaviorRecord>,
     /// The motion plan, when the frame has a motion record.

@@ -231,6 +231,8 @@ impl<'a> Runner<'a> {
         }
         for (camera, path) in &frame.images {
             let file = self.options.images.resolve(path);
+            // Recorded absolute, so that a report or a resume from another folder finds it.
+            let file = std::path::absolute(&file).unwrap_or(file);
             records.push(ImageRecord {
                 camera: camera.clone(),
                 path: file.display().to_string(),
@@ -377,6 +379,19 @@ impl<'a> Runner<'a> {
     }
 }
 
+/// The graph's answering order with the QAs it could not order (a cycle) appended.
+fn complete_order(order: &[usize], frame: &AgentFrame) -> Vec<usize> {
+    let mut out = order.to_vec();
+    if out.len() < frame.qas.len() {
+        let mut rest: Vec<usize> = (0..frame.qas.len())
+            .filter(|q| !order.contains(q))
+            .collect();
+        rest.sort_by_key(|&q| (frame.qas[q].stage, frame.qas[q].index));
+        out.extend(rest);
+    }
+    out
+}
+
 /// What follows the answers of a frame: the behaviour and the motion.
 struct Read {
     behavior: Option<BehaviorRecord>,
@@ -467,6 +482,7 @@ fn finish(w: Work<'_>, read: Read) -> FrameRecord {
                 bbox: o.bbox_2d.clone(),
             })
             .collect(),
+        order: complete_order(&w.graph.order, frame),
         qas,
         edges: w.graph.edges,
         behavior: read.behavior,

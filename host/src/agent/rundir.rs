@@ -11,7 +11,6 @@ use super::prompt::ContextMode;
 use super::record::FrameRecord;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -54,8 +53,9 @@ pub struct RunDir {
     frames: File,
 }
 
-/// The frames recorded so far: the last record of each frame id.
-pub type Recorded = HashMap<String, FrameRecord>;
+/// The frames recorded so far: the last record of each frame id, in the order the frames
+/// first appear in the file.
+pub type Recorded = indexmap::IndexMap<String, FrameRecord>;
 
 impl RunDir {
     /// Opens (creating or resuming) the run in `path` for `config`; returns it and the

@@ -9,7 +9,6 @@ use crate::agent::rundir::{self, RunConfig, CONFIG, FRAMES};
 use crate::agent::summary::{self, RunSummary};
 use crate::dataset::motion::MotionFrame;
 use anyhow::{bail, Context, Result};
-use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 /// The challenge figures of a run, or why there are none.
@@ -66,11 +65,9 @@ impl RunData {
         if !frames.exists() {
             bail!("{}: missing (the run recorded no frame)", frames.display());
         }
-        let mut recorded = rundir::read_records(&frames)?;
-        let records: Vec<FrameRecord> = first_appearance(&frames)?
-            .iter()
-            .filter_map(|id| recorded.remove(id))
-            .collect();
+        // In the order of each frame's first line: the run appends frames in data order
+        // and compacts the file to that order; a frame asked again keeps its place.
+        let records: Vec<FrameRecord> = rundir::read_records(&frames)?.into_values().collect();
         let mut notes = Vec::new();
         let (summary, challenge) = match scores::read(&dir.join(SCORES))? {
             Some(s) => {
@@ -118,29 +115,6 @@ impl RunData {
             notes,
         })
     }
-}
-
-/// Frame ids in the order of their first line in `path` (the run appends frames in data
-/// order and compacts the file to that order; a frame asked again keeps its place).
-fn first_appearance(path: &Path) -> Result<Vec<String>> {
-    #[derive(serde::Deserialize)]
-    struct Key {
-        scene: String,
-        frame: String,
-    }
-    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    let mut seen = HashSet::new();
-    let mut order = Vec::new();
-    // Lines `read_records` refused were already reported; a torn last line is skipped.
-    for line in bytes.split(|b| *b == b'\n') {
-        if let Ok(k) = serde_json::from_slice::<Key>(line) {
-            let id = format!("{}_{}", k.scene, k.frame);
-            if seen.insert(id.clone()) {
-                order.push(id);
-            }
-        }
-    }
-    Ok(order)
 }
 
 /// The motion records of the data file for the collision metrics, by record; all `None`

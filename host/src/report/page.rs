@@ -163,6 +163,7 @@ mod tests {
             objects: Vec::new(),
             qas: vec![qa(0, Stage::Perception), qa(1, Stage::Behavior)],
             edges: Vec::new(),
+            order: vec![0, 1],
             behavior: None,
             motion: None,
             issues: Vec::new(),

@@ -72,7 +72,7 @@ pub fn write_section(out: &mut String, r: &FrameRecord, anchor: &str, k: usize, 
         out.push_str("</ul>");
     }
     out.push_str("</div></div>");
-    let order = answering_order(&r.qas, &r.edges);
+    let order = answering_order(r);
     out.push_str(
         r#"<h3>QA graph</h3><p class="legend"><span class="sw n-ok"></span>exact <span class="sw n-wrong"></span>mismatch <span class="sw n-err"></span>error item &middot; edges: <span class="ln e-link"></span>link <span class="ln e-object"></span>same object <span class="ln e-stage"></span>stage (B on every P1-P3 QA); parents sit left of their children, or above them within a stage</p><div class="scroll">"#,
     );
