@@ -3,9 +3,6 @@
 //! DriveLM repository). QAs that name the same c-tag are about the same object, which is
 //! what the graph's object-level edges join.
 
-use regex::Regex;
-use std::sync::OnceLock;
-
 /// A c-tag found in a text.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CTag<'a> {
@@ -25,12 +22,52 @@ pub struct MalformedCTag {
     pub snippet: String,
 }
 
-fn tag_regex() -> &'static Regex {
-    static RE: OnceLock<Regex> = OnceLock::new();
-    RE.get_or_init(|| {
-        Regex::new(r"^<c[0-9]+,[A-Z][A-Z0-9_]*,-?[0-9]+(?:\.[0-9]+)?,-?[0-9]+(?:\.[0-9]+)?>")
-            .expect("valid regex")
-    })
+/// The length of the c-tag at the start of `b`, if one is there. The grammar is
+/// `<c` digits `,` camera `,` number `,` number `>`, with a camera `[A-Z][A-Z0-9_]*` and a
+/// number `-?[0-9]+(\.[0-9]+)?`. Scanned by hand rather than by a regex: the graph and the
+/// prior read every question's tags, and an anchored regex search per tag cost more than
+/// the rest of the graph.
+fn tag_len(b: &[u8]) -> Option<usize> {
+    fn digits(b: &[u8], at: usize) -> usize {
+        b[at.min(b.len())..]
+            .iter()
+            .take_while(|c| c.is_ascii_digit())
+            .count()
+    }
+    fn number(b: &[u8], mut at: usize) -> Option<usize> {
+        if b.get(at) == Some(&b'-') {
+            at += 1;
+        }
+        let n = digits(b, at);
+        if n == 0 {
+            return None;
+        }
+        at += n;
+        if b.get(at) == Some(&b'.') {
+            let f = digits(b, at + 1);
+            if f > 0 {
+                at += 1 + f;
+            }
+        }
+        Some(at)
+    }
+    let expect = |at: usize, c: u8| (b.get(at) == Some(&c)).then_some(at + 1);
+    let mut at = expect(expect(0, b'<')?, b'c')?;
+    let n = digits(b, at);
+    if n == 0 {
+        return None;
+    }
+    at = expect(at + n, b',')?;
+    if !b.get(at).is_some_and(u8::is_ascii_uppercase) {
+        return None;
+    }
+    at += 1 + b[at + 1..]
+        .iter()
+        .take_while(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || **c == b'_')
+        .count();
+    at = expect(at, b',')?;
+    at = expect(number(b, at)?, b',')?;
+    expect(number(b, at)?, b'>')
 }
 
 /// Longest snippet a malformed-tag error quotes.
@@ -47,13 +84,13 @@ pub fn find(text: &str) -> Result<Vec<CTag<'_>>, MalformedCTag> {
             from = at + 2;
             continue;
         }
-        match tag_regex().find(&text[at..]) {
-            Some(m) => {
+        match tag_len(&bytes[at..]) {
+            Some(len) => {
                 out.push(CTag {
-                    text: &text[at..at + m.end()],
+                    text: &text[at..at + len],
                     offset: at,
                 });
-                from = at + m.end();
+                from = at + len;
             }
             None => {
                 let rest = &text[at..];
@@ -99,6 +136,35 @@ mod tests {
         assert_eq!(distinct(t).unwrap().len(), 2);
         assert!(find("a <cat> and <c>").unwrap().is_empty());
         assert_eq!(find("<c12,CAM_FRONT,-3,7>").unwrap().len(), 1);
+    }
+
+    proptest::proptest! {
+        /// The hand scanner accepts exactly the language of the grammar's regex, with the
+        /// same length: on well-formed tags, and on tags cut short or with one byte changed.
+        #[test]
+        fn scanner_matches_the_grammar(
+            tag in r"<c[0-9]{1,2},[A-Z][A-Z0-9_]{0,6},-?[0-9]{1,3}(\.[0-9]{1,2})?,-?[0-9]{1,3}(\.[0-9]{1,2})?>",
+            cut in 0usize..40,
+            at in 0usize..40,
+            with in proptest::sample::select(b"<c,.-_>0aZ x".to_vec()),
+            change in 0u8..3,
+        ) {
+            let mut text = tag.into_bytes();
+            match change {
+                0 => text.truncate(cut),
+                1 => {
+                    let k = at % text.len();
+                    text[k] = with;
+                }
+                _ => text.extend_from_slice(b">x"),
+            }
+            let text = String::from_utf8(text).unwrap();
+            let re = regex::Regex::new(
+                r"^<c[0-9]+,[A-Z][A-Z0-9_]*,-?[0-9]+(?:\.[0-9]+)?,-?[0-9]+(?:\.[0-9]+)?>",
+            )
+            .unwrap();
+            proptest::prop_assert_eq!(tag_len(text.as_bytes()), re.find(&text).map(|m| m.end()));
+        }
     }
 
     #[test]

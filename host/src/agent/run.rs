@@ -174,7 +174,7 @@ impl<'a> Runner<'a> {
         timing.motion = motion_started.elapsed().as_secs_f64();
         let finishing = Instant::now();
         let records = work
-            .into_iter()
+            .into_par_iter()
             .zip(read)
             .map(|(w, r)| finish(w, r))
             .collect();
@@ -262,41 +262,18 @@ impl<'a> Runner<'a> {
 
     /// Asks every QA of `wave` across the chunk in one backend call; returns the call's time.
     fn ask_wave(&self, work: &mut [Work<'_>], wave: usize) -> f64 {
-        let mode = self.options.context;
+        // Prompts are built per frame in parallel: with a fast backend their bytes (the
+        // behaviour QA's context holds every P1-P3 QA) are a large part of the runner's time.
+        let per_frame: Vec<Vec<(usize, String)>> = work
+            .par_iter_mut()
+            .map(|w| self.wave_prompts(w, wave))
+            .collect();
         let mut asked: Vec<(usize, usize)> = Vec::new();
         let mut prompts: Vec<String> = Vec::new();
-        for (wi, w) in work.iter_mut().enumerate() {
-            if w.blocked.is_some() {
-                continue;
-            }
-            for &qa in &w.graph.order {
-                if w.waves[qa] != wave {
-                    continue;
-                }
-                let q = &w.frame.qas[qa];
-                let mut pairs = Vec::with_capacity(w.context[qa].len());
-                let mut missing = None;
-                for &p in &w.context[qa] {
-                    let parent = &w.frame.qas[p];
-                    let answer = if mode == ContextMode::Gt {
-                        Some(parent.truth.as_str())
-                    } else {
-                        w.answer(p)
-                    };
-                    match answer {
-                        Some(a) => pairs.push(ContextPair {
-                            question: &parent.question,
-                            answer: a,
-                        }),
-                        None => missing = Some(p),
-                    }
-                }
-                if let Some(p) = missing {
-                    w.not_asked[qa] = Some(format!("context parent {} has no answer", w.ids[p]));
-                    continue;
-                }
-                prompts.push(prompt::build(&pairs, &q.question));
+        for (wi, list) in per_frame.into_iter().enumerate() {
+            for (qa, p) in list {
                 asked.push((wi, qa));
+                prompts.push(p);
             }
         }
         if asked.is_empty() {
@@ -327,6 +304,44 @@ impl<'a> Runner<'a> {
             work[wi].results[qa] = Some(r);
         }
         seconds
+    }
+
+    /// The prompts of a frame's QAs in `wave`, in answering order; a QA whose context
+    /// parent has no answer is marked not asked instead.
+    fn wave_prompts(&self, w: &mut Work<'_>, wave: usize) -> Vec<(usize, String)> {
+        let mode = self.options.context;
+        let mut out = Vec::new();
+        if w.blocked.is_some() {
+            return out;
+        }
+        for &qa in &w.graph.order {
+            if w.waves[qa] != wave {
+                continue;
+            }
+            let mut pairs = Vec::with_capacity(w.context[qa].len());
+            let mut missing = None;
+            for &p in &w.context[qa] {
+                let parent = &w.frame.qas[p];
+                let answer = if mode == ContextMode::Gt {
+                    Some(parent.truth.as_str())
+                } else {
+                    w.answer(p)
+                };
+                match answer {
+                    Some(a) => pairs.push(ContextPair {
+                        question: &parent.question,
+                        answer: a,
+                    }),
+                    None => missing = Some(p),
+                }
+            }
+            if let Some(p) = missing {
+                w.not_asked[qa] = Some(format!("context parent {} has no answer", w.ids[p]));
+                continue;
+            }
+            out.push((qa, prompt::build(&pairs, &w.frame.qas[qa].question)));
+        }
+        out
     }
 
     /// The behaviour read from the B answer, and the motion planned from it.
