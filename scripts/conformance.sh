@@ -3,7 +3,8 @@
 # ../shared/drivelm (or the folder named by DRIVELM_SHARED), and against the reference
 # implementation of the challenge metrics: the COCO caption evaluator from PyPI
 # (pycocoevalcap 1.2, which runs Stanford's PTBTokenizer in Java) plus our Python harness
-# of the official scoring algorithm (tests/reference/drivelm_reference.py).
+# of the official scoring algorithm (tests/reference/drivelm_reference.py); and the agent's
+# OpenAI-compatible server against the official `openai` Python client from PyPI.
 # Every check fails loudly when its data or tool is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -71,6 +72,37 @@ mkdir -p "$gen_dir"
 "$bin" generate --split ped --scenes 3 --seed 3 --out "$gen_dir" --quiet
 python3 scripts/drivelm_conformance.py "$gen_dir/train.json" "$DRIVELM_SHARED/train_sample.json" || status=1
 python3 scripts/drivelm_conformance.py "$gen_dir/ped.json" "$DRIVELM_SHARED/train_sample.json" || status=1
+
+step "drivelm serve answers the official openai Python client (an image question, plain and streamed)"
+if ! "$py" -c "import openai" 2>/dev/null; then
+  "$venv/bin/pip" install --quiet --disable-pip-version-check "openai==3.69.1"
+fi
+"$py" -c "import openai; print('openai', openai.__version__)"
+"$bin" fit-prior --data "$gen_dir" --split train --out "$work/prior.json"
+# A real prompt of the agent: a question with its graph parents' QAs as context.
+"$bin" export-pairs --data "$gen_dir" --split train --context graph --out "$work/pairs.jsonl" >/dev/null
+prompt=$("$py" -c 'import json,sys
+for line in open(sys.argv[1]):
+    p = json.loads(line)["prompt"]
+    if p.startswith("Context: ") and "<c" in p:
+        print(p, end=""); break' "$work/pairs.jsonl")
+[ -n "$prompt" ] || { echo "conformance: no context prompt in the exported pairs" >&2; exit 1; }
+expected=$("$bin" ask --backend prior --prior "$work/prior.json" "$prompt")
+"$bin" serve --backend prior --prior "$work/prior.json" --addr 127.0.0.1:0 2>"$work/serve.log" &
+serve_pid=$!
+trap 'kill "$serve_pid" 2>/dev/null || true' EXIT
+url=""
+for _ in $(seq 1 100); do
+  url=$(grep -o 'http://[0-9.:]*/v1' "$work/serve.log" || true)
+  [ -n "$url" ] && break
+  kill -0 "$serve_pid" 2>/dev/null || { cat "$work/serve.log" >&2; echo "conformance: drivelm serve exited" >&2; exit 1; }
+  sleep 0.1
+done
+[ -n "$url" ] || { cat "$work/serve.log" >&2; echo "conformance: drivelm serve did not start" >&2; exit 1; }
+"$py" tests/reference/openai_client_check.py "$url" "$expected" --prompt "$prompt" || status=1
+kill -INT "$serve_pid"
+wait "$serve_pid" || { echo "conformance: drivelm serve did not shut down cleanly" >&2; status=1; }
+trap - EXIT
 
 if [ "$status" -ne 0 ]; then
   echo "conformance: some checks differ from the reference (see above)" >&2

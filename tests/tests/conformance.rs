@@ -297,3 +297,72 @@ fn generated_split_has_the_structure_of_the_official_sample() {
         s_frame["QA"]["behavior"][0]["Q"]
     );
 }
+
+/// The agent's graph on the official v1.1 sample: its links are null, so the edges are the
+/// object-level ones (a later-stage question naming a c-tag an earlier-stage question
+/// names) and the behaviour QA's edges to every P1-P3 QA. The object edges are recomputed
+/// here from the raw questions, independently of the graph builder, and must be exactly
+/// the graph's; the answering order must put every parent first.
+#[test]
+fn graph_finds_the_object_edges_of_the_official_sample() {
+    use drivelm::agent::graph::{EdgeKind, QaGraph};
+    use drivelm::agent::select::{self, Selection};
+    use drivelm::dataset::Stage;
+    use std::collections::BTreeSet;
+    let path = shared().join("train_sample.json");
+    let data = drivelm::dataset::read_dataset(&path).unwrap_or_else(|e| panic!("{e}"));
+    let frames = select::frames(&data, &Selection::All).unwrap();
+    let tag = regex::Regex::new(r"<c[0-9]+,[A-Za-z0-9_]+,-?[0-9.]+,-?[0-9.]+>").unwrap();
+    let (mut object_edges, mut stage_edges) = (0, 0);
+    for frame in &frames {
+        let graph = QaGraph::build(frame);
+        assert!(graph.is_acyclic(), "{}: cycle", frame.id());
+        assert!(graph.issues.is_empty(), "{}: {:?}", frame.id(), graph.issues);
+        let tags: Vec<BTreeSet<&str>> = frame
+            .qas
+            .iter()
+            .map(|q| tag.find_iter(&q.question).map(|m| m.as_str()).collect())
+            .collect();
+        let mut expected = BTreeSet::new();
+        for (c, child) in frame.qas.iter().enumerate() {
+            for (p, parent) in frame.qas.iter().enumerate() {
+                if parent.stage < child.stage && !tags[p].is_disjoint(&tags[c]) {
+                    expected.insert((p, c));
+                }
+            }
+        }
+        let found: BTreeSet<(usize, usize)> = graph
+            .edges
+            .iter()
+            .filter(|e| e.kind == EdgeKind::Object)
+            .map(|e| (e.parent, e.child))
+            .collect();
+        assert_eq!(found, expected, "{}: object edges", frame.id());
+        assert!(graph.edges.iter().all(|e| e.kind != EdgeKind::Link));
+        for (c, q) in frame.qas.iter().enumerate() {
+            if q.stage == Stage::Behavior {
+                let earlier = frame.qas.iter().filter(|p| p.stage < Stage::Behavior);
+                assert_eq!(graph.parents[c].len(), earlier.count(), "{}", frame.id());
+            }
+        }
+        let position: Vec<usize> = {
+            let mut pos = vec![0; frame.qas.len()];
+            for (i, &q) in graph.order.iter().enumerate() {
+                pos[q] = i;
+            }
+            pos
+        };
+        assert!(graph.edges.iter().all(|e| position[e.parent] < position[e.child]));
+        object_edges += found.len();
+        stage_edges += graph
+            .edges
+            .iter()
+            .filter(|e| e.kind == EdgeKind::Stage)
+            .count();
+    }
+    println!(
+        "{} key frames: {object_edges} object edges, {stage_edges} behaviour edges",
+        frames.len()
+    );
+    assert!(object_edges > 0 && stage_edges > 0);
+}
