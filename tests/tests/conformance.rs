@@ -317,7 +317,12 @@ fn graph_finds_the_object_edges_of_the_official_sample() {
     for frame in &frames {
         let graph = QaGraph::build(frame);
         assert!(graph.is_acyclic(), "{}: cycle", frame.id());
-        assert!(graph.issues.is_empty(), "{}: {:?}", frame.id(), graph.issues);
+        assert!(
+            graph.issues.is_empty(),
+            "{}: {:?}",
+            frame.id(),
+            graph.issues
+        );
         let tags: Vec<BTreeSet<&str>> = frame
             .qas
             .iter()
@@ -352,7 +357,10 @@ fn graph_finds_the_object_edges_of_the_official_sample() {
             }
             pos
         };
-        assert!(graph.edges.iter().all(|e| position[e.parent] < position[e.child]));
+        assert!(graph
+            .edges
+            .iter()
+            .all(|e| position[e.parent] < position[e.child]));
         object_edges += found.len();
         stage_edges += graph
             .edges

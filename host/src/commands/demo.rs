@@ -71,6 +71,14 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         a.models.display()
     );
     let started = std::time::Instant::now();
+    // The demo shows the whole chain running: runs left by an earlier demo (perhaps of an
+    // older version) would be resumed, that is skipped, so they are started afresh.
+    let runs = a.out.join("runs");
+    if runs.exists() {
+        std::fs::remove_dir_all(&runs).with_context(|| {
+            format!("{}: cannot remove the earlier demo's runs", runs.display())
+        })?;
+    }
     let data = a.out.join("data");
     for (split, scenes) in [
         (Split::Train, a.train_scenes),
