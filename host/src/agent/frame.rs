@@ -4,6 +4,7 @@
 use crate::dataset::motion::MotionFrame;
 use crate::dataset::{KeyFrame, ObjectInfo, Qa, Stage};
 use serde_json::Value;
+use std::sync::Arc;
 
 /// A `(chain, layer)` node id of DriveLM-CARLA's graph (`cluster`, `layer`).
 pub type NodeId = (u8, u8);
@@ -13,15 +14,18 @@ pub type NodeId = (u8, u8);
 pub struct AgentQa {
     /// Index in the frame's selected QAs in challenge order (the `index` of its id).
     pub index: usize,
+    /// The challenge id, `scene_frame_index`. Shared (as are the texts below) so that the
+    /// records of a run hold the data's strings without copying them.
+    pub id: Arc<str>,
     /// Stage.
     pub stage: Stage,
     /// The question as asked (multiple-choice options included where the selection made it
     /// multiple choice).
-    pub question: String,
+    pub question: Arc<str>,
     /// The ground-truth answer in the same form (a letter for multiple choice).
-    pub truth: String,
+    pub truth: Arc<str>,
     /// Challenge tags, when the selection gives them.
-    pub tags: Option<Vec<u8>>,
+    pub tags: Option<Arc<[u8]>>,
     /// The node id, when the data has one.
     pub node: Option<NodeId>,
     /// Nodes this QA depends on (`con_down`), when the data has them.
@@ -54,13 +58,18 @@ pub struct AgentFrame {
 impl AgentFrame {
     /// The id of QA `index`: `scene_frame_index`, as the challenge numbers them.
     pub fn qa_id(&self, index: usize) -> String {
-        format!("{}_{}_{index}", self.scene, self.frame)
+        qa_id(&self.scene, &self.frame, index)
     }
 
     /// The frame's id, `scene_frame`.
     pub fn id(&self) -> String {
         format!("{}_{}", self.scene, self.frame)
     }
+}
+
+/// `scene_frame_index`.
+fn qa_id(scene: &str, frame: &str, index: usize) -> String {
+    format!("{scene}_{frame}_{index}")
 }
 
 fn node_id(v: &Value) -> Option<NodeId> {
@@ -87,8 +96,8 @@ fn small(v: &Value) -> Option<u8> {
 }
 
 impl AgentQa {
-    /// The agent's view of a data set QA at `index` of `stage`.
-    pub fn of(index: usize, stage: Stage, qa: &Qa) -> AgentQa {
+    /// The agent's view of a data set QA at `index` of `stage`, with challenge id `id`.
+    pub fn of(id: String, index: usize, stage: Stage, qa: &Qa) -> AgentQa {
         let node = match (small(&qa.cluster), small(&qa.layer)) {
             (Some(c), Some(l)) => Some((c, l)),
             _ => None,
@@ -102,10 +111,11 @@ impl AgentQa {
         });
         AgentQa {
             index,
+            id: id.into(),
             stage,
-            question: qa.q.clone(),
-            truth: qa.a.clone(),
-            tags: qa.tag.clone(),
+            question: qa.q.as_str().into(),
+            truth: qa.a.as_str().into(),
+            tags: qa.tag.as_deref().map(Arc::from),
             node,
             con_down: links(&qa.con_down),
             con_up: links(&qa.con_up),
@@ -120,7 +130,7 @@ impl AgentFrame {
     pub fn new(scene: &str, frame: &str, qas: &crate::dataset::QaSet, source: &KeyFrame) -> Self {
         let qas = qas
             .in_order()
-            .map(|(i, stage, qa)| AgentQa::of(i, stage, qa))
+            .map(|(i, stage, qa)| AgentQa::of(qa_id(scene, frame, i), i, stage, qa))
             .collect();
         let images = source
             .image_paths

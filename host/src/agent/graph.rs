@@ -19,6 +19,7 @@
 use super::ctag;
 use super::frame::{AgentFrame, AgentQa};
 use super::prompt::ContextMode;
+use super::qa_bits::{count, members, QaBits};
 use crate::dataset::Stage;
 use serde::Serialize;
 use std::cmp::Reverse;
@@ -123,127 +124,145 @@ fn link_targets(
     }
 }
 
-/// Each QA's question c-tags as small ids (distinct per frame), and the malformed ones.
-fn question_tags(frame: &AgentFrame, issues: &mut Vec<GraphIssue>) -> Vec<Vec<u32>> {
-    let mut names: Vec<&str> = Vec::new();
-    frame
-        .qas
-        .iter()
-        .enumerate()
-        .map(|(i, q)| match ctag::distinct(&q.question) {
-            Ok(t) => t
-                .into_iter()
-                .map(|t| match names.iter().position(|n| *n == t) {
-                    Some(k) => k as u32,
-                    None => {
-                        names.push(t);
-                        (names.len() - 1) as u32
-                    }
-                })
-                .collect(),
-            Err(e) => {
-                issues.push(GraphIssue {
-                    qa: i,
-                    message: format!(
-                        "{}.QA.{}: question: {e}; the QA is asked without object edges",
-                        frame.id(),
-                        q.stage.key()
-                    ),
-                });
-                Vec::new()
+/// Row `k` holds the QAs of a stage before `Stage::ALL[k]`: the parents an edge into a QA
+/// of that stage may have.
+fn earlier_stages(qas: &[AgentQa]) -> QaBits {
+    let mut below = QaBits::new(Stage::ALL.len(), qas.len());
+    for (i, q) in qas.iter().enumerate() {
+        for k in (q.stage as usize + 1)..Stage::ALL.len() {
+            below.insert(k, i);
+        }
+    }
+    below
+}
+
+/// The explicit links: row `c` holds the QAs `c` links to (links back to a later stage
+/// are dropped and reported).
+fn link_edges(frame: &AgentFrame, issues: &mut Vec<GraphIssue>) -> QaBits {
+    let qas = &frame.qas;
+    let mut link = QaBits::new(qas.len(), qas.len());
+    let nodes = NodeIndex::new(qas);
+    let mut targets = Vec::new();
+    for (c, child) in qas.iter().enumerate() {
+        for &id in &child.con_down {
+            link_targets(qas, &nodes, c, id, &mut targets);
+            for &p in &targets {
+                if qas[p].stage > child.stage {
+                    issues.push(GraphIssue {
+                        qa: c,
+                        message: format!(
+                            "{}: link {:?} points to a later stage ({} -> {}); dropped",
+                            child.id,
+                            id,
+                            qas[p].stage.key(),
+                            child.stage.key()
+                        ),
+                    });
+                    continue;
+                }
+                link.insert(c, p);
             }
-        })
-        .collect()
+        }
+    }
+    link
+}
+
+/// The object edges: row `c` holds the QAs of earlier stages whose questions name a c-tag
+/// that `c`'s question names. A malformed tag is reported and its QA gets no object edges.
+fn object_edges(frame: &AgentFrame, below: &QaBits, issues: &mut Vec<GraphIssue>) -> QaBits {
+    let qas = &frame.qas;
+    // Each QA's tags as small ids (distinct per frame): `tags[spans[q]..spans[q + 1]]`.
+    let mut names: Vec<&str> = Vec::new();
+    let mut tags: Vec<usize> = Vec::new();
+    let mut spans = Vec::with_capacity(qas.len() + 1);
+    spans.push(0);
+    for (i, q) in qas.iter().enumerate() {
+        match ctag::find(&q.question) {
+            Ok(found) => {
+                for t in found {
+                    let k = names.iter().position(|n| *n == t.text).unwrap_or_else(|| {
+                        names.push(t.text);
+                        names.len() - 1
+                    });
+                    tags.push(k);
+                }
+            }
+            Err(e) => issues.push(GraphIssue {
+                qa: i,
+                message: format!(
+                    "{}.QA.{}: question: {e}; the QA is asked without object edges",
+                    frame.id(),
+                    q.stage.key()
+                ),
+            }),
+        }
+        spans.push(tags.len());
+    }
+    let mut naming = QaBits::new(names.len(), qas.len());
+    for q in 0..qas.len() {
+        for &t in &tags[spans[q]..spans[q + 1]] {
+            naming.insert(t, q);
+        }
+    }
+    let mut object = QaBits::new(qas.len(), qas.len());
+    for (c, q) in qas.iter().enumerate() {
+        let earlier = below.row(q.stage as usize);
+        for &t in &tags[spans[c]..spans[c + 1]] {
+            object.or_masked(c, naming.row(t), earlier);
+        }
+    }
+    object
 }
 
 impl QaGraph {
     /// Builds the graph of a frame's selected QAs.
     pub fn build(frame: &AgentFrame) -> QaGraph {
         let qas = &frame.qas;
+        let n = qas.len();
         let mut issues = Vec::new();
+        let below = earlier_stages(qas);
+        let link = link_edges(frame, &mut issues);
+        let object = object_edges(frame, &below, &mut issues);
+        // The behaviour QA aggregates every earlier stage.
+        let stage_row = below.row(Stage::Behavior as usize);
+        let is_behavior = |c: usize| qas[c].stage == Stage::Behavior;
+        let mut any = QaBits::new(n, n);
+        for c in 0..n {
+            any.or(c, link.row(c));
+            any.or(c, object.row(c));
+            if is_behavior(c) {
+                any.or(c, stage_row);
+            }
+        }
+        // Rows ascend by child, members by parent, kinds in their order: the edges come
+        // out sorted and each once.
         let mut edges = Vec::new();
-        let nodes = NodeIndex::new(qas);
-        let mut targets = Vec::new();
-        for (c, child) in qas.iter().enumerate() {
-            for &id in &child.con_down {
-                link_targets(qas, &nodes, c, id, &mut targets);
-                for &p in &targets {
-                    if qas[p].stage > child.stage {
-                        issues.push(GraphIssue {
-                            qa: c,
-                            message: format!(
-                                "{}: link {:?} points to a later stage ({} -> {}); dropped",
-                                frame.qa_id(child.index),
-                                id,
-                                qas[p].stage.key(),
-                                child.stage.key()
-                            ),
-                        });
-                        continue;
-                    }
-                    edges.push(Edge {
-                        parent: p,
-                        child: c,
-                        kind: EdgeKind::Link,
-                    });
-                }
+        for c in 0..n {
+            for p in members(any.row(c)) {
+                let kinds = [
+                    (link.contains(c, p), EdgeKind::Link),
+                    (object.contains(c, p), EdgeKind::Object),
+                    (
+                        is_behavior(c) && below.contains(Stage::Behavior as usize, p),
+                        EdgeKind::Stage,
+                    ),
+                ];
+                edges.extend(kinds.iter().filter(|(on, _)| *on).map(|&(_, kind)| Edge {
+                    parent: p,
+                    child: c,
+                    kind,
+                }));
             }
         }
-        // Object edges: the QAs naming each c-tag, joined across stages.
-        let tags = question_tags(frame, &mut issues);
-        let tag_count = tags
-            .iter()
-            .flatten()
-            .map(|t| *t as usize + 1)
-            .max()
-            .unwrap_or(0);
-        let mut naming: Vec<Vec<usize>> = vec![Vec::new(); tag_count];
-        for (q, t) in tags.iter().enumerate() {
-            for &t in t {
-                naming[t as usize].push(q);
-            }
-        }
-        for list in &naming {
-            for &c in list {
-                for &p in list {
-                    if qas[p].stage < qas[c].stage {
-                        edges.push(Edge {
-                            parent: p,
-                            child: c,
-                            kind: EdgeKind::Object,
-                        });
-                    }
-                }
-            }
-        }
-        for (c, q) in qas.iter().enumerate() {
-            if q.stage == Stage::Behavior {
-                edges.extend(
-                    (0..qas.len())
-                        .filter(|&p| qas[p].stage < Stage::Behavior)
-                        .map(|p| Edge {
-                            parent: p,
-                            child: c,
-                            kind: EdgeKind::Stage,
-                        }),
-                );
-            }
-        }
-        edges.sort_unstable_by_key(|e| (e.child, e.parent, e.kind));
-        edges.dedup();
-        let order = topological_order(qas, &edges, &mut issues, frame);
-        let position = inverse(&order, qas.len());
-        let mut parents: Vec<Vec<usize>> = vec![Vec::new(); qas.len()];
-        // Edges are sorted by child then parent: a parent repeats only for several kinds.
-        for e in &edges {
-            let list = &mut parents[e.child];
-            if list.last() != Some(&e.parent) {
-                list.push(e.parent);
-            }
-        }
-        for list in &mut parents {
-            list.sort_unstable_by_key(|&p| position[p]);
-        }
+        let order = topological_order(frame, &any, &mut issues);
+        let position = inverse(&order, n);
+        let parents = (0..n)
+            .map(|c| {
+                let mut list: Vec<usize> = members(any.row(c)).collect();
+                list.sort_unstable_by_key(|&p| position[p]);
+                list
+            })
+            .collect();
         QaGraph {
             edges,
             parents,
@@ -309,22 +328,20 @@ fn inverse(order: &[usize], n: usize) -> Vec<usize> {
     pos
 }
 
+/// Kahn's algorithm over the parent rows, taking the ready QA with the smallest (stage,
+/// index) first; a cycle leaves its QAs out and is reported.
 fn topological_order(
-    qas: &[AgentQa],
-    edges: &[Edge],
-    issues: &mut Vec<GraphIssue>,
     frame: &AgentFrame,
+    parents: &QaBits,
+    issues: &mut Vec<GraphIssue>,
 ) -> Vec<usize> {
+    let qas = &frame.qas;
     let n = qas.len();
-    let mut indegree = vec![0usize; n];
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-    let mut last: Option<(usize, usize)> = None;
-    for e in edges {
-        // Sorted by (child, parent): equal pairs are adjacent.
-        if last != Some((e.child, e.parent)) {
-            indegree[e.child] += 1;
-            children[e.parent].push(e.child);
-            last = Some((e.child, e.parent));
+    let mut indegree: Vec<usize> = (0..n).map(|c| count(parents.row(c))).collect();
+    let mut children = QaBits::new(n, n);
+    for c in 0..n {
+        for p in members(parents.row(c)) {
+            children.insert(p, c);
         }
     }
     let key = |q: usize| Reverse((qas[q].stage, qas[q].index, q));
@@ -332,7 +349,7 @@ fn topological_order(
     let mut order = Vec::with_capacity(n);
     while let Some(Reverse((_, _, q))) = ready.pop() {
         order.push(q);
-        for &c in &children[q] {
+        for c in members(children.row(q)) {
             indegree[c] -= 1;
             if indegree[c] == 0 {
                 ready.push(key(c));
@@ -340,9 +357,9 @@ fn topological_order(
         }
     }
     if order.len() < n {
-        let stuck: Vec<String> = (0..n)
+        let stuck: Vec<&str> = (0..n)
             .filter(|q| indegree[*q] > 0)
-            .map(|q| frame.qa_id(qas[q].index))
+            .map(|q| &*qas[q].id)
             .collect();
         issues.push(GraphIssue {
             qa: (0..n).find(|q| indegree[*q] > 0).unwrap_or(0),
@@ -354,4 +371,117 @@ fn topological_order(
         });
     }
     order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A frame of `specs` (stage, tags named in the question, linked node ids), each QA
+    /// node `(stage, position)`.
+    fn frame(specs: &[(usize, Vec<u8>, Vec<usize>)]) -> AgentFrame {
+        let qas = specs
+            .iter()
+            .enumerate()
+            .map(|(i, (stage, tags, links))| {
+                let question: String = tags
+                    .iter()
+                    .map(|t| format!("<c{t},CAM_FRONT,1.0,2.0> "))
+                    .collect();
+                AgentQa {
+                    index: i,
+                    id: format!("s_f_{i}").into(),
+                    stage: Stage::ALL[*stage],
+                    question: question.into(),
+                    truth: "".into(),
+                    tags: None,
+                    node: Some((*stage as u8, i as u8)),
+                    con_down: links
+                        .iter()
+                        .map(|&l| (specs[l % specs.len()].0 as u8, (l % specs.len()) as u8))
+                        .collect(),
+                    con_up: Vec::new(),
+                    object_tags: None,
+                }
+            })
+            .collect();
+        AgentFrame {
+            scene: "s".into(),
+            frame: "f".into(),
+            qas,
+            images: Vec::new(),
+            objects: Vec::new(),
+            motion: None,
+            input_errors: Vec::new(),
+        }
+    }
+
+    /// The edges by their definition, pair by pair.
+    fn naive_edges(f: &AgentFrame) -> Vec<Edge> {
+        let qas = &f.qas;
+        fn tags(q: &AgentQa) -> Vec<&str> {
+            ctag::find(&q.question)
+                .unwrap()
+                .iter()
+                .map(|t| t.text)
+                .collect()
+        }
+        let mut out = Vec::new();
+        for (c, child) in qas.iter().enumerate() {
+            for (p, parent) in qas.iter().enumerate() {
+                let linked = p != c
+                    && parent.stage <= child.stage
+                    && child.con_down.iter().any(|&id| parent.node == Some(id));
+                let shared = parent.stage < child.stage
+                    && tags(child).iter().any(|t| tags(parent).contains(t));
+                let stage = child.stage == Stage::Behavior && parent.stage < Stage::Behavior;
+                for (on, kind) in [
+                    (linked, EdgeKind::Link),
+                    (shared, EdgeKind::Object),
+                    (stage, EdgeKind::Stage),
+                ] {
+                    if on {
+                        out.push(Edge {
+                            parent: p,
+                            child: c,
+                            kind,
+                        });
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    proptest! {
+        #[test]
+        fn edges_match_their_definition_and_the_order_puts_parents_first(
+            specs in proptest::collection::vec(
+                (0usize..4, proptest::collection::vec(0u8..6, 0..3), proptest::collection::vec(0usize..100, 0..3)),
+                1..90,
+            )
+        ) {
+            let f = frame(&specs);
+            let g = QaGraph::build(&f);
+            prop_assert_eq!(&g.edges, &naive_edges(&f));
+            if g.is_acyclic() {
+                let mut seen = vec![false; f.qas.len()];
+                for &q in &g.order {
+                    prop_assert!(g.parents[q].iter().all(|&p| seen[p]));
+                    seen[q] = true;
+                }
+                prop_assert!(g.order.windows(2).all(|w| f.qas[w[0]].stage <= f.qas[w[1]].stage));
+            } else {
+                prop_assert!(g.issues.iter().any(|i| i.message.contains("cycle")));
+            }
+            for (c, list) in g.parents.iter().enumerate() {
+                let mut want: Vec<usize> = g.edges.iter().filter(|e| e.child == c).map(|e| e.parent).collect();
+                want.dedup();
+                let mut got = list.clone();
+                got.sort_unstable();
+                prop_assert_eq!(got, want);
+            }
+        }
+    }
 }

@@ -89,25 +89,41 @@ fn push_flat(out: &mut String, text: &str) {
     out.push_str(rest);
 }
 
+/// The context line of one parent, `Q: <question> A: <answer>` with its line breaks
+/// flattened (without the `Context: ` prefix or a line break).
+pub fn context_line(pair: &ContextPair<'_>) -> String {
+    let mut out = String::with_capacity(pair.question.len() + pair.answer.len() + 8);
+    out.push_str("Q: ");
+    push_flat(&mut out, pair.question);
+    out.push_str(" A: ");
+    push_flat(&mut out, pair.answer);
+    out
+}
+
 /// The prompt of `question` after `context` (in the order given).
 pub fn build(context: &[ContextPair<'_>], question: &str) -> String {
-    if context.is_empty() {
+    let lines: Vec<String> = context.iter().map(context_line).collect();
+    let refs: Vec<&str> = lines.iter().map(String::as_str).collect();
+    build_from_lines(&refs, question)
+}
+
+/// The prompt of `question` after context lines made by [`context_line`]: a runner that
+/// shows one parent to many children flattens its line once.
+pub fn build_from_lines(lines: &[&str], question: &str) -> String {
+    if lines.is_empty() {
         return question.to_string();
     }
-    let len = context
-        .iter()
-        .map(|p| p.question.len() + p.answer.len() + 8)
-        .sum::<usize>()
+    let len = lines.iter().map(|l| l.len() + 1).sum::<usize>()
         + question.len()
         + CONTEXT_PREFIX.len()
         + QUESTION_PREFIX.len();
     let mut out = String::with_capacity(len);
-    for (i, p) in context.iter().enumerate() {
-        out.push_str(if i == 0 { CONTEXT_PREFIX } else { "\n" });
-        out.push_str("Q: ");
-        push_flat(&mut out, p.question);
-        out.push_str(" A: ");
-        push_flat(&mut out, p.answer);
+    out.push_str(CONTEXT_PREFIX);
+    for (i, line) in lines.iter().enumerate() {
+        if i > 0 {
+            out.push('\n');
+        }
+        out.push_str(line);
     }
     out.push('\n');
     out.push_str(QUESTION_PREFIX);

@@ -9,6 +9,7 @@ use super::motion::MotionRecord;
 use crate::dataset::Stage;
 use drivelm_core::behavior::Behavior;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Why a QA has no answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -34,20 +35,20 @@ pub struct QaError {
 /// One QA of a frame record.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct QaRecord {
-    /// `scene_frame_index`.
-    pub id: String,
+    /// `scene_frame_index`. The texts are shared with the frame the run read.
+    pub id: Arc<str>,
     /// Stage.
     pub stage: Stage,
     /// `(chain, layer)` node id, when the data has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub node: Option<(u8, u8)>,
     /// The question as asked (without context).
-    pub question: String,
+    pub question: Arc<str>,
     /// The ground truth.
-    pub truth: String,
+    pub truth: Arc<str>,
     /// Challenge tags, when the selection has them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tags: Option<Vec<u8>>,
+    pub tags: Option<Arc<[u8]>>,
     /// Context parents (positions in the frame's QAs), in the order the prompt holds them.
     pub context: Vec<usize>,
     /// The answer, when there is one.

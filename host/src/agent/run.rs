@@ -19,6 +19,7 @@ use super::record::{
 };
 use crate::dataset::Stage;
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -101,9 +102,9 @@ impl ChunkTiming {
 /// A frame being answered.
 struct Work<'f> {
     frame: &'f AgentFrame,
-    /// The QAs' ids, `scene_frame_index`.
-    ids: Vec<String>,
-    graph: QaGraph,
+    /// The graph's answering order and edges (its parents live on in `context`).
+    order: Vec<usize>,
+    edges: Vec<super::graph::Edge>,
     context: Vec<Vec<usize>>,
     waves: Vec<usize>,
     images: Vec<Image>,
@@ -112,15 +113,22 @@ struct Work<'f> {
     /// Why the frame's QAs are not asked at all, and whether a resume should retry.
     blocked: Option<(String, bool)>,
     results: Vec<Option<Result<Reply, BackendError>>>,
+    /// Each answered parent's context line, flattened once for all its children.
+    lines: Vec<Option<String>>,
     not_asked: Vec<Option<String>>,
 }
 
 impl Work<'_> {
     fn answer(&self, qa: usize) -> Option<&str> {
-        match self.results.get(qa) {
-            Some(Some(Ok(r))) => Some(r.text.as_str()),
-            _ => None,
-        }
+        answer_of(&self.results, qa)
+    }
+}
+
+/// The answer QA `qa` got, if any.
+fn answer_of(results: &[Option<Result<Reply, BackendError>>], qa: usize) -> Option<&str> {
+    match results.get(qa) {
+        Some(Some(Ok(r))) => Some(r.text.as_str()),
+        _ => None,
     }
 }
 
@@ -184,13 +192,19 @@ impl<'a> Runner<'a> {
     }
 
     fn prepare<'f>(&self, frame: &'f AgentFrame) -> Work<'f> {
-        let graph = QaGraph::build(frame);
-        let context = graph.context(frame, self.options.context);
-        let waves = graph.waves(&context, self.options.context);
+        let mut graph = QaGraph::build(frame);
+        let mode = self.options.context;
+        let acyclic = graph.is_acyclic();
+        let context = match mode {
+            // The graph's own parents, moved rather than copied.
+            ContextMode::Graph | ContextMode::Gt => std::mem::take(&mut graph.parents),
+            _ => graph.context(frame, mode),
+        };
+        let waves = graph.waves(&context, mode);
         let mut issues: Vec<String> = frame.input_errors.clone();
-        issues.extend(graph.issues.iter().map(|i| i.message.clone()));
-        let mut blocked = (!graph.is_acyclic())
-            .then(|| (format!("{}: the QA links form a cycle", frame.id()), false));
+        issues.extend(graph.issues.into_iter().map(|i| i.message));
+        let mut blocked =
+            (!acyclic).then(|| (format!("{}: the QA links form a cycle", frame.id()), false));
         let (images, image_records, image_problem) = self.load_images(frame);
         if let Some(problem) = image_problem {
             if self.backend.needs_images() && blocked.is_none() {
@@ -201,11 +215,10 @@ impl<'a> Runner<'a> {
             }
         }
         let n = frame.qas.len();
-        let ids = frame.qas.iter().map(|q| frame.qa_id(q.index)).collect();
         Work {
             frame,
-            ids,
-            graph,
+            order: graph.order,
+            edges: graph.edges,
             context,
             waves,
             images,
@@ -213,6 +226,7 @@ impl<'a> Runner<'a> {
             issues,
             blocked,
             results: vec![None; n],
+            lines: vec![None; n],
             not_asked: vec![None; n],
         }
     }
@@ -264,12 +278,12 @@ impl<'a> Runner<'a> {
     fn ask_wave(&self, work: &mut [Work<'_>], wave: usize) -> f64 {
         // Prompts are built per frame in parallel: with a fast backend their bytes (the
         // behaviour QA's context holds every P1-P3 QA) are a large part of the runner's time.
-        let per_frame: Vec<Vec<(usize, String)>> = work
+        let per_frame: Vec<Vec<(usize, Cow<'_, str>)>> = work
             .par_iter_mut()
             .map(|w| self.wave_prompts(w, wave))
             .collect();
         let mut asked: Vec<(usize, usize)> = Vec::new();
-        let mut prompts: Vec<String> = Vec::new();
+        let mut prompts: Vec<Cow<'_, str>> = Vec::new();
         for (wi, list) in per_frame.into_iter().enumerate() {
             for (qa, p) in list {
                 asked.push((wi, qa));
@@ -283,7 +297,7 @@ impl<'a> Runner<'a> {
             .iter()
             .zip(&prompts)
             .map(|(&(wi, qa), p)| Query {
-                id: &work[wi].ids[qa],
+                id: &work[wi].frame.qas[qa].id,
                 system: self.options.system.as_deref(),
                 prompt: p,
                 images: &work[wi].images,
@@ -308,38 +322,64 @@ impl<'a> Runner<'a> {
 
     /// The prompts of a frame's QAs in `wave`, in answering order; a QA whose context
     /// parent has no answer is marked not asked instead.
-    fn wave_prompts(&self, w: &mut Work<'_>, wave: usize) -> Vec<(usize, String)> {
+    fn wave_prompts<'f>(&self, w: &mut Work<'f>, wave: usize) -> Vec<(usize, Cow<'f, str>)> {
         let mode = self.options.context;
         let mut out = Vec::new();
         if w.blocked.is_some() {
             return out;
         }
-        for &qa in &w.graph.order {
-            if w.waves[qa] != wave {
+        let Work {
+            frame,
+            order,
+            waves,
+            context,
+            results,
+            lines,
+            not_asked,
+            ..
+        } = w;
+        let frame: &AgentFrame = frame;
+        for &qa in order.iter() {
+            if waves[qa] != wave {
                 continue;
             }
-            let mut pairs = Vec::with_capacity(w.context[qa].len());
             let mut missing = None;
-            for &p in &w.context[qa] {
-                let parent = &w.frame.qas[p];
+            for &p in &context[qa] {
+                if lines[p].is_some() {
+                    continue;
+                }
+                let parent = &frame.qas[p];
                 let answer = if mode == ContextMode::Gt {
-                    Some(parent.truth.as_str())
+                    Some(&*parent.truth)
                 } else {
-                    w.answer(p)
+                    answer_of(results, p)
                 };
                 match answer {
-                    Some(a) => pairs.push(ContextPair {
-                        question: &parent.question,
-                        answer: a,
-                    }),
+                    Some(a) => {
+                        lines[p] = Some(prompt::context_line(&ContextPair {
+                            question: &parent.question,
+                            answer: a,
+                        }))
+                    }
                     None => missing = Some(p),
                 }
             }
             if let Some(p) = missing {
-                w.not_asked[qa] = Some(format!("context parent {} has no answer", w.ids[p]));
+                not_asked[qa] = Some(format!("context parent {} has no answer", frame.qas[p].id));
                 continue;
             }
-            out.push((qa, prompt::build(&pairs, &w.frame.qas[qa].question)));
+            let question = &frame.qas[qa].question;
+            // A question without context is sent as it is: borrowed, not copied.
+            let prompt = if context[qa].is_empty() {
+                Cow::Borrowed(&**question)
+            } else {
+                let parents: Vec<&str> = context[qa]
+                    .iter()
+                    .map(|&p| lines[p].as_deref().unwrap_or_default())
+                    .collect();
+                Cow::Owned(prompt::build_from_lines(&parents, question))
+            };
+            out.push((qa, prompt));
         }
         out
     }
@@ -430,16 +470,22 @@ fn finish(w: Work<'_>, read: Read) -> FrameRecord {
         complete &= !transient;
     }
     let mut qas = Vec::with_capacity(frame.qas.len());
-    for (i, ((q, result), id)) in frame.qas.iter().zip(w.results).zip(w.ids).enumerate() {
+    let mut context = w.context;
+    for (i, (q, result)) in frame.qas.iter().zip(w.results).enumerate() {
         let stage = Stage::ALL.iter().position(|s| *s == q.stage).unwrap_or(0);
+        // Positions become the parents' challenge indices, in the same buffer.
+        let mut parents = std::mem::take(&mut context[i]);
+        for p in &mut parents {
+            *p = frame.qas[*p].index;
+        }
         let mut rec = QaRecord {
-            id,
+            id: q.id.clone(),
             stage: q.stage,
             node: q.node,
             question: q.question.clone(),
             truth: q.truth.clone(),
             tags: q.tags.clone(),
-            context: w.context[i].iter().map(|&p| frame.qas[p].index).collect(),
+            context: parents,
             answer: None,
             error: None,
             seconds: 0.0,
@@ -497,9 +543,9 @@ fn finish(w: Work<'_>, read: Read) -> FrameRecord {
                 bbox: o.bbox_2d.clone(),
             })
             .collect(),
-        order: complete_order(&w.graph.order, frame),
+        order: complete_order(&w.order, frame),
         qas,
-        edges: w.graph.edges,
+        edges: w.edges,
         behavior: read.behavior,
         motion: read.motion,
         issues,

@@ -174,8 +174,8 @@ pub fn eval_file(frames: &[AgentFrame]) -> DriveLmData {
             });
         let mut qa = QaSet::default();
         for q in &f.qas {
-            let mut x = crate::dataset::Qa::new(q.question.clone(), q.truth.clone());
-            x.tag = q.tags.clone();
+            let mut x = crate::dataset::Qa::new(q.question.to_string(), q.truth.to_string());
+            x.tag = q.tags.as_deref().map(<[u8]>::to_vec);
             qa.stage_mut(q.stage).push(x);
         }
         let image_paths = Some(

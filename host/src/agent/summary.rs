@@ -120,7 +120,7 @@ pub fn summarize(
             match (&q.answer, &q.error) {
                 (Some(a), _) => {
                     s.answered += 1;
-                    exact[k] += usize::from(*a == q.truth);
+                    exact[k] += usize::from(**a == *q.truth);
                 }
                 (None, Some(e)) if e.kind == ErrorKind::Backend => s.failed += 1,
                 _ => s.not_asked += 1,

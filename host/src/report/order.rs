@@ -40,11 +40,11 @@ pub(crate) mod tests {
 
     pub(crate) fn qa(i: usize, stage: Stage) -> QaRecord {
         QaRecord {
-            id: format!("s_f_{i}"),
+            id: format!("s_f_{i}").into(),
             stage,
             node: None,
-            question: format!("question {i}"),
-            truth: "yes".to_string(),
+            question: format!("question {i}").into(),
+            truth: "yes".into(),
             tags: None,
             context: Vec::new(),
             answer: Some("yes".to_string()),

@@ -20,7 +20,7 @@ impl<'a> Outcome<'a> {
     /// The outcome of `q`.
     pub fn of(q: &'a QaRecord) -> Outcome<'a> {
         match (&q.answer, &q.error) {
-            (Some(a), _) if *a == q.truth => Outcome::Exact,
+            (Some(a), _) if **a == *q.truth => Outcome::Exact,
             (Some(_), _) => Outcome::Mismatch,
             (None, Some(e)) => Outcome::Error(e),
             (None, None) => Outcome::Missing,

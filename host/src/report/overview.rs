@@ -368,7 +368,7 @@ fn frame_index(out: &mut String, records: &[FrameRecord], anchors: &[String], sh
         let exact = r
             .qas
             .iter()
-            .filter(|q| q.answer.as_deref() == Some(q.truth.as_str()))
+            .filter(|q| q.answer.as_deref() == Some(&*q.truth))
             .count();
         let _ = write!(
             out,
