@@ -20,6 +20,7 @@ pub mod agent;
 pub mod analyze;
 pub mod atomic;
 pub mod commands;
+pub mod datacheck;
 pub mod dataset;
 pub mod eval;
 pub mod gvqa_gen;

@@ -1,4 +1,4 @@
-//! The `drivelm analyze` command end to end.
+//! The `drivelm analyze` and `drivelm check-data` commands end to end.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -102,4 +102,56 @@ fn bad_input_names_file_and_field() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/t.json"));
+}
+
+/// A one-frame file whose (4,0) and (4,2) answers about `<c1,...>` are `position` and
+/// `moving`.
+fn check_data_file(dir: &std::path::Path, position: &str, moving: &str) -> PathBuf {
+    let tag = "<c1,CAM_FRONT,100.0,120.0>";
+    let qa = |layer: u8, a: &str| serde_json::json!({"Q": "q?", "A": a, "cluster": 4, "layer": layer, "object_tags": [tag]});
+    let data = serde_json::json!({"s": {"key_frames": {"f": {"QA": {
+        "perception": [qa(0, position)],
+        "prediction": [qa(2, moving)],
+    }}}}});
+    let path = dir.join("frames.json");
+    std::fs::write(&path, data.to_string()).unwrap();
+    path
+}
+
+#[test]
+fn check_data_fails_on_a_contradiction_and_passes_consistent_answers() {
+    let dir = tempfile::tempdir().unwrap();
+    let driving = "The van is on the same road driving in the same direction.";
+    let bad = check_data_file(dir.path(), driving, "The van is not moving.");
+    let out = drivelm().arg("check-data").arg(&bad).output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(!out.status.success());
+    assert!(
+        stdout.contains("position-vs-moving") && stdout.contains("s_f: <c1,CAM_FRONT,100.0,120.0>"),
+        "{stdout}"
+    );
+    assert!(stderr.contains("frames.json: 1 contradictions"), "{stderr}");
+    let good = check_data_file(dir.path(), driving, "The van is driving.");
+    let out = drivelm()
+        .args(["check-data", "--json"])
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["rules"][0]["checked"], 1);
+    std::fs::write(&good, "{\"s\": {\"key_frames\": 3}}").unwrap();
+    let out = drivelm().arg("check-data").arg(&good).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("frames.json") && stderr.contains("key_frames"),
+        "{stderr}"
+    );
 }

@@ -39,6 +39,9 @@ enum Command {
     /// The context ablation (none / chain / graph / gt) on val and ped: behaviour accuracy
     /// and motion metrics beside Command Mean and the ground-truth behaviour.
     Ablate(Box<commands::ablate::AblateArgs>),
+    /// Answers of one key frame that contradict each other (rule by rule, with examples);
+    /// exits non-zero on any.
+    CheckData(commands::check_data::CheckDataArgs),
     /// Fit the `prior` backend (the most frequent answer of each question template).
     FitPrior(commands::fit_prior::FitPriorArgs),
     /// Write teacher-forcing pairs (prompt with ground-truth context, answer, images) as
@@ -62,6 +65,7 @@ fn main() -> ExitCode {
         Command::Agent(args) => commands::agent::run(args),
         Command::Ablate(args) => commands::ablate::run(args),
         Command::FitPrior(args) => commands::fit_prior::run(args),
+        Command::CheckData(args) => commands::check_data::run(args),
         Command::Report(args) => commands::report::run(args),
         Command::Analyze(args) => commands::analyze::run(args),
         Command::Eval(args) => commands::eval::run(args),

@@ -5,6 +5,7 @@ pub mod agent;
 pub mod analyze;
 pub mod ask;
 pub mod backend;
+pub mod check_data;
 pub mod convert;
 pub mod demo;
 pub mod eval;
