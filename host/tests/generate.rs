@@ -1,5 +1,6 @@
 //! The DriveLM-Data generator end to end: determinism, the reader, behaviour labels, the QA
-//! graph, c-tags, images, the motion extension, the `ped` split and the expert's driving.
+//! graph, c-tags, images, the motion extension, the `ped` split, the expert's driving, and
+//! answers that never contradict each other.
 
 use drivelm::dataset::motion::motion_of;
 use drivelm::dataset::{read_dataset, DriveLmData, Stage};
@@ -308,11 +309,28 @@ fn images_exist_and_are_256_pixel_pngs() {
     assert_eq!(f.stats.images, f.stats.key_frames);
 }
 
+/// `drivelm check-data`'s rules find no two answers of a frame that disagree.
+fn assert_consistent(data: &DriveLmData, what: &str) {
+    let report = drivelm::datacheck::check(data, 3);
+    assert!(report.checked() > 0, "{what}: nothing checked");
+    assert_eq!(report.contradictions(), 0, "{what}:\n{}", report.render());
+}
+
+#[test]
+fn answers_of_train_and_val_frames_never_contradict_each_other() {
+    assert_consistent(&train().data, "train");
+    let dir = tempfile::tempdir().unwrap();
+    generate(Split::Val, 2, 11, dir.path(), |_| {}).unwrap();
+    let val = read_dataset(&dir.path().join("val.json")).unwrap();
+    assert_consistent(&val, "val");
+}
+
 #[test]
 fn ped_split_frames_all_have_a_crossing_pedestrian_and_the_expert_stops() {
     let dir = tempfile::tempdir().unwrap();
     let stats = generate(Split::Ped, 3, 3, dir.path(), |_| {}).unwrap();
     let data = read_dataset(&dir.path().join("ped.json")).unwrap();
+    assert_consistent(&data, "ped");
     assert!(stats.key_frames >= 10, "{}", stats.key_frames);
     assert_eq!(stats.collisions, 0);
     for scene in data.values() {

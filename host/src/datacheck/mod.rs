@@ -135,7 +135,7 @@ mod tests {
         use Stage::*;
         vec![
             ((2, 0), Perception, "Yes, the ego vehicle is affected by a traffic light.".into(), vec![LIGHT]),
-            ((4, 0), Perception, "The red car is on the same road driving in the same direction. It is in the same lane as the ego vehicle.".into(), vec![CAR]),
+            ((4, 0), Perception, "The red car is on the same road driving on the lane of the ego vehicle.".into(), vec![CAR]),
             ((4, 4), Perception, "Turn left.".into(), vec![CAR]),
             ((2, 1), Prediction, "The traffic light is red.".into(), vec![LIGHT]),
             ((0, 1), Prediction, format!("Firstly notice that {LIGHT}. The object is a red traffic light, so the ego vehicle should stop. Secondly notice that {CAR}. The object is a red car that is turning left, so the ego vehicle should stop."), vec![LIGHT, CAR]),

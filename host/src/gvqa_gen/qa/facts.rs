@@ -6,7 +6,147 @@ use super::super::view::FrameView;
 use crate::sim::actor::{ActorClass, ActorState};
 use crate::sim::ego::{EGO_LENGTH, EGO_WIDTH};
 use crate::sim::geometry::{wrap_angle, WorldBox};
-use crate::sim::network::LaneKind;
+use crate::sim::network::{LaneKind, LightState};
+use drivelm_core::behavior::SpeedBin;
+
+/// Below this speed (m/s) a vehicle is standing: DriveLM-CARLA's generator calls an
+/// object "standing" under 0.5 m/s. Every answer about moving or standing uses it.
+pub const STANDING_SPEED: f64 = 0.5;
+/// A change of the ego's speed over its 3 s future (m/s) that counts as speeding up or
+/// slowing down rather than keeping the speed.
+const SPEED_CHANGE: f64 = 1.0;
+/// Steering (CARLA's [-1, 1], negative to the left) beyond which a vehicle turns, and
+/// beyond which it turns slightly: DriveLM-CARLA's (4,1) thresholds
+/// (`carla_vqa_generator.py` lines 2089-2097, branch DriveLM-CARLA).
+const TURN_STEER: f64 = 0.1;
+const SLIGHT_STEER: f64 = 0.03;
+
+/// What the ego does over its future, read from the same 3 s window as its behaviour:
+/// the braking, safe-action and light answers all derive from it, so they cannot
+/// disagree with each other or with the behaviour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Intent {
+    /// The behaviour is "not moving".
+    Standing,
+    /// It comes to a stop.
+    Stopping,
+    /// It slows down.
+    Slowing,
+    /// It speeds up.
+    Accelerating,
+    /// It keeps its speed.
+    Keeping,
+}
+
+impl Intent {
+    /// The ego's intent in frame `v`.
+    pub fn of(v: &FrameView) -> Intent {
+        let now = v.frame.ego.speed;
+        let end = v.future_speeds[5];
+        if v.behavior.speed == SpeedBin::Slow2 {
+            Intent::Standing
+        } else if end < STANDING_SPEED {
+            Intent::Stopping
+        } else if end < now - SPEED_CHANGE {
+            Intent::Slowing
+        } else if end > now + SPEED_CHANGE {
+            Intent::Accelerating
+        } else {
+            Intent::Keeping
+        }
+    }
+
+    /// Whether the ego brakes, stops or stays stopped.
+    pub fn brakes(self) -> bool {
+        matches!(self, Intent::Standing | Intent::Stopping | Intent::Slowing)
+    }
+
+    /// Whether the ego ends up standing.
+    pub fn stops(self) -> bool {
+        matches!(self, Intent::Standing | Intent::Stopping)
+    }
+}
+
+/// Which way an object goes, by its steering now (the (4,1) and (4,4) answers share it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Heading {
+    /// Straight on.
+    Straight,
+    /// Slightly to the left.
+    SlightLeft,
+    /// To the left.
+    Left,
+    /// Slightly to the right.
+    SlightRight,
+    /// To the right.
+    Right,
+}
+
+impl Heading {
+    fn of_steer(steer: f64) -> Heading {
+        if steer < -TURN_STEER {
+            Heading::Left
+        } else if steer < -SLIGHT_STEER {
+            Heading::SlightLeft
+        } else if steer > TURN_STEER {
+            Heading::Right
+        } else if steer > SLIGHT_STEER {
+            Heading::SlightRight
+        } else {
+            Heading::Straight
+        }
+    }
+
+    /// "turning left", "going straight", ...
+    pub fn words(self) -> &'static str {
+        match self {
+            Heading::Straight => "going straight",
+            Heading::SlightLeft => "turning slightly left",
+            Heading::Left => "turning left",
+            Heading::SlightRight => "turning slightly right",
+            Heading::Right => "turning right",
+        }
+    }
+}
+
+/// What the ego should do because of one object; the notice list (0,1) and the action
+/// question (4,7) both say it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObjectAction {
+    /// Stop (or stay stopped).
+    Stop,
+    /// Slow down and stop (a yellow light).
+    SlowDownAndStop,
+    /// Slow down.
+    SlowDown,
+    /// Keep going while watching it (it is in the path but does not brake the ego yet).
+    KeepWatching,
+    /// Keep going at the same speed.
+    Keep,
+}
+
+impl ObjectAction {
+    /// The verb phrase after "should".
+    pub fn verb(self) -> &'static str {
+        match self {
+            ObjectAction::Stop => "stop",
+            ObjectAction::SlowDownAndStop => "slow down and stop",
+            ObjectAction::SlowDown => "slow down",
+            ObjectAction::KeepWatching => "keep going while watching it",
+            ObjectAction::Keep => "keep going at the same speed",
+        }
+    }
+}
+
+/// The traffic light that affects the ego: the one it approaches, when it is among the
+/// important objects (so that the light questions name it).
+pub fn affecting_light(v: &FrameView, objects: &[Object]) -> Option<LightState> {
+    let (state, _, _) = v.light?;
+    objects
+        .iter()
+        .any(|o| matches!(o.kind, ObjectKind::Light(_)))
+        .then_some(state)
+}
 
 /// Where a vehicle is relative to the ego's lane.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,9 +168,15 @@ pub enum Relation {
 pub struct ObjectFacts {
     /// Speed now, m/s.
     pub speed: f64,
-    /// The nuScenes moving-status answer ("Going ahead.", "Turn left.", ...).
+    /// Below [`STANDING_SPEED`] now.
+    pub standing: bool,
+    /// Where it goes over its 3 s future.
+    pub heading: Heading,
+    /// The nuScenes moving-status answer ("Going ahead.", "Turn left.", ...), from
+    /// `standing` and `heading`.
     pub moving_status: &'static str,
-    /// Its current or future box (3 s) overlaps the ego's future swept path.
+    /// Its current or future box (3 s) overlaps the ego's future swept path, or it is a
+    /// leading vehicle in the ego's lane (DriveLM-CARLA counts those as in the path).
     pub in_path: bool,
     /// It moves across the ego's heading (more than 45 degrees off).
     pub crossing: bool,
@@ -40,6 +186,8 @@ pub struct ObjectFacts {
     pub is_leading: bool,
     /// Lane relation.
     pub relation: Relation,
+    /// What the ego should do because of it.
+    pub action: ObjectAction,
 }
 
 fn ego_path_boxes(v: &FrameView) -> Vec<WorldBox> {
@@ -90,50 +238,83 @@ impl ObjectFacts {
                         _ => false,
                     })
                 });
-                let first = future.first().copied().unwrap_or(*a);
-                let last = future.last().copied().unwrap_or(*a);
-                let turn = wrap_angle(last.pose.yaw - first.pose.yaw);
-                let moved = last.pose.pos.dist(first.pose.pos);
-                let moving_status = if moved < 1.0 {
-                    "Stopped."
-                } else if turn > 0.5 && a.class != ActorClass::Pedestrian {
-                    "Turn left."
-                } else if turn < -0.5 && a.class != ActorClass::Pedestrian {
-                    "Turn right."
-                } else {
-                    "Going ahead."
+                let heading = Heading::of_steer(a.controls.steer);
+                let standing = a.speed < STANDING_SPEED;
+                let turns = a.class != ActorClass::Pedestrian;
+                let moving_status = match heading {
+                    _ if standing => "Stopped.",
+                    Heading::Left if turns => "Turn left.",
+                    Heading::Right if turns => "Turn right.",
+                    _ => "Going ahead.",
                 };
                 let crossing = wrap_angle(a.pose.yaw - v.frame.ego.rear.yaw).abs()
                     > std::f64::consts::FRAC_PI_4
                     && a.speed > 0.3;
+                let relation = relation(v, a);
+                let is_leading = d.leading.contains(&a.id);
+                let in_path = in_path || (is_leading && relation == Relation::SameDirection(0));
+                let is_cause = cause_id == Some(a.id);
+                let intent = Intent::of(v);
+                let action = match intent {
+                    _ if !is_cause => {
+                        if in_path {
+                            ObjectAction::KeepWatching
+                        } else {
+                            ObjectAction::Keep
+                        }
+                    }
+                    Intent::Standing | Intent::Stopping => ObjectAction::Stop,
+                    Intent::Slowing => ObjectAction::SlowDown,
+                    Intent::Accelerating | Intent::Keeping => ObjectAction::KeepWatching,
+                };
                 ObjectFacts {
                     speed: a.speed,
+                    standing,
+                    heading,
                     moving_status,
                     in_path,
                     crossing,
-                    is_cause: cause_id == Some(a.id),
-                    is_leading: d.leading.contains(&a.id),
-                    relation: relation(v, a),
+                    is_cause,
+                    is_leading,
+                    relation,
+                    action,
                 }
             }
-            ObjectKind::Light(_) => ObjectFacts {
-                speed: 0.0,
-                moving_status: "Stopped.",
-                in_path: true,
-                crossing: false,
-                is_cause: d.light_hazard,
-                is_leading: false,
-                relation: Relation::None,
-            },
-            ObjectKind::StopSign(_) => ObjectFacts {
-                speed: 0.0,
-                moving_status: "Stopped.",
-                in_path: true,
-                crossing: false,
-                is_cause: d.stop_sign_hazard,
-                is_leading: false,
-                relation: Relation::None,
-            },
+            ObjectKind::Light(state) => {
+                let brakes = Intent::of(v).brakes();
+                let action = match state {
+                    LightState::Red if brakes => ObjectAction::Stop,
+                    LightState::Yellow if brakes => ObjectAction::SlowDownAndStop,
+                    _ => ObjectAction::Keep,
+                };
+                ObjectFacts::fixed(d.light_hazard, action)
+            }
+            ObjectKind::StopSign(cleared) => {
+                let action = if !cleared && Intent::of(v).brakes() {
+                    ObjectAction::Stop
+                } else {
+                    ObjectAction::Keep
+                };
+                ObjectFacts::fixed(d.stop_sign_hazard, action)
+            }
+        }
+    }
+}
+
+impl ObjectFacts {
+    /// The facts of a light or a sign: standing, in the path.
+    fn fixed(is_cause: bool, action: ObjectAction) -> ObjectFacts {
+        ObjectFacts {
+            speed: 0.0,
+            standing: true,
+            heading: Heading::Straight,
+            moving_status: "Stopped.",
+            in_path: true,
+            crossing: false,
+            is_cause,
+            is_leading: false,
+            relation: Relation::None,
+            action,
         }
     }
 }

@@ -164,7 +164,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
         .map(|o| o.tag.clone())
         .collect();
-    let affected = if v.light.is_some() {
+    let affected = if super::facts::affecting_light(v, objects).is_some() {
         "Yes, the ego vehicle is affected by a traffic light."
     } else {
         "No, the ego vehicle is not affected by a traffic light."
@@ -226,14 +226,16 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                     position_words(o.pos)
                 )
             } else {
+                // One notion of standing for every answer (see `STANDING_SPEED`).
+                let verb = if f.standing { "standing" } else { "driving" };
                 match f.relation {
-                    Relation::SameDirection(0) => format!("The {d} is on the same road driving in the same direction. It is in the same lane as the ego vehicle."),
+                    Relation::SameDirection(0) => format!("The {d} is on the same road {verb} on the lane of the ego vehicle."),
                     Relation::SameDirection(k) => format!(
-                        "The {d} is on the same road driving in the same direction. It is {} to the {} of the ego vehicle.",
+                        "The {d} is on the same road {verb} in the same direction. It is {} to the {} of the ego vehicle.",
                         count(k.unsigned_abs() as usize, "lane", "lanes").replace("1 lane", "one lane").replace("2 lanes", "two lanes"),
                         if k > 0 { "right" } else { "left" }
                     ),
-                    Relation::Opposite => format!("The {d} is on the same road driving in the opposite direction."),
+                    Relation::Opposite => format!("The {d} is on the same road {verb} in the opposite direction."),
                     Relation::InJunction => format!("The {d} is inside the junction."),
                     _ => format!("The {d} is on another road {} of the ego vehicle.", position_words(o.pos)),
                 }

@@ -1,5 +1,6 @@
 //! Planning (P3): what the ego should do and why.
 
+use super::facts::{affecting_light, Intent, ObjectAction, STANDING_SPEED};
 use super::{command_clause, node, ObjectFacts, Relation};
 use crate::dataset::Stage;
 use crate::gvqa_gen::graph::Node;
@@ -14,7 +15,7 @@ const P: Stage = Stage::Planning;
 pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out: &mut Vec<Node>) {
     let d = &v.frame.decision;
     let speed = v.frame.ego.speed;
-    let stops = v.future_speeds[5] < 0.5;
+    let intent = Intent::of(v);
     let lead = objects
         .iter()
         .zip(facts)
@@ -43,24 +44,27 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             tags,
         ));
     }
-    if let Some((state, _, _)) = v.light {
+    if let Some(state) = affecting_light(v, objects) {
         let tags = objects
             .iter()
             .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
             .map(|o| o.tag.clone())
             .collect();
-        let a = match (state, d.light_hazard) {
+        // What the ego does at the light is what it does in its future (`intent`): a red
+        // light it does not brake for yet is still too far away to act on.
+        let a = match (state, intent) {
             (LightState::Green, _) => match lead {
                 Some(_) => "The ego vehicle can continue driving but should pay attention to the vehicle in front.",
                 None => "The ego vehicle can continue driving because the light is green.",
             },
-            (LightState::Yellow, false) => "The ego vehicle should continue through the junction because it is too close to the stop line to stop safely.",
-            (LightState::Yellow, true) => "The ego vehicle should slow down and prepare to stop at the traffic light.",
-            (LightState::Red, _) => match (lead.is_some(), speed > 5.0) {
-                (true, _) => "The ego vehicle should stop and stay behind other vehicles that are standing at the red light.",
-                (false, true) => "The ego vehicle should slow down and stop at the traffic light.",
-                (false, false) => "The ego vehicle should remain stopped at the traffic light.",
-            },
+            (LightState::Yellow, i) if !i.brakes() => "The ego vehicle should continue through the junction because it is too close to the stop line to stop safely.",
+            (LightState::Yellow, _) => "The ego vehicle should slow down and prepare to stop at the traffic light.",
+            // DriveLM-CARLA's answer for a light it does not act on yet
+            // (`carla_vqa_generator.py` line 1338, branch DriveLM-CARLA).
+            (LightState::Red, i) if !i.brakes() => "The traffic light is too far away to affect the ego vehicle.",
+            (LightState::Red, _) if lead.is_some() => "The ego vehicle should stop and stay behind other vehicles that are standing at the red light.",
+            (LightState::Red, Intent::Standing) => "The ego vehicle should remain stopped at the traffic light.",
+            (LightState::Red, _) => "The ego vehicle should slow down and stop at the traffic light.",
         };
         out.push(node(
             P,
@@ -83,9 +87,11 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         let tag = vec![o.tag.clone()];
         let dsc = o.description.trim_end_matches('.').to_lowercase();
         if let ObjectKind::Actor(a) = &o.kind {
+            // "Right to the front" only for the ego's own lane; anything else in the path
+            // crosses it.
             let crossing = if !f.in_path {
                 format!("No, the {dsc} is not crossing paths with the ego vehicle.")
-            } else if f.crossing {
+            } else if f.crossing || f.relation != Relation::SameDirection(0) {
                 format!("Yes, the {dsc} is crossing the path of the ego vehicle.")
             } else {
                 format!("Yes, the {dsc} is right to the front of the ego vehicle, so the ego vehicle should pay attention to not crash into it.")
@@ -129,14 +135,17 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             ));
             let _ = a;
         }
-        let action = match &o.kind {
-            ObjectKind::Light(LightState::Red) => "The action is to stop. The reason is to follow the traffic rules, which has a high probability.".to_string(),
-            ObjectKind::Light(LightState::Yellow) if d.light_hazard => "The action is to slow down and stop. The reason is to follow the traffic rules, which has a high probability.".to_string(),
-            ObjectKind::StopSign(false) => "The action is to stop. The reason is to follow the traffic rules, which has a high probability.".to_string(),
-            _ if f.is_cause && stops => format!("The action is to stop. The reason is to avoid a collision with the {}, which has a high probability.", o.noun()),
-            _ if f.is_cause => format!("The action is to slow down. The reason is to keep a safe distance from the {}, which has a high probability.", o.noun()),
-            _ if f.in_path => format!("The action is to keep going while watching the {}. The reason is that it does not force the ego vehicle to brake yet, which has a high probability.", o.noun()),
-            _ => "The action is to keep going at the same speed. The reason is there is no safety issue, which has a high probability.".to_string(),
+        let rules = "The reason is to follow the traffic rules, which has a high probability.";
+        let noun = o.noun();
+        let traffic_sign = matches!(o.kind, ObjectKind::Light(_) | ObjectKind::StopSign(_));
+        let action = match f.action {
+            ObjectAction::Stop | ObjectAction::SlowDownAndStop if traffic_sign => {
+                format!("The action is to {}. {rules}", f.action.verb())
+            }
+            ObjectAction::Stop | ObjectAction::SlowDownAndStop => format!("The action is to stop. The reason is to avoid a collision with the {noun}, which has a high probability."),
+            ObjectAction::SlowDown => format!("The action is to slow down. The reason is to keep a safe distance from the {noun}, which has a high probability."),
+            ObjectAction::KeepWatching => format!("The action is to keep going while watching the {noun}. The reason is that it does not force the ego vehicle to brake yet, which has a high probability."),
+            ObjectAction::Keep => "The action is to keep going at the same speed. The reason is there is no safety issue, which has a high probability.".to_string(),
         };
         out.push(node(P, 4, 7, format!("What actions could the ego vehicle take based on {}? Why take this action and what's the probability?", o.tag), action, tag));
     }
@@ -150,26 +159,46 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             .iter()
             .find(|o| o.actor().is_some_and(|a| a.id == id && id != 0))
     });
-    let braking = v.frame.decision.controls.brake > 0.0
-        || (d.target_speed < speed - 0.05 && d.reduced_by.is_some_and(|r| r.2 < 40.0));
-    let brake = if !braking {
+    let stops = intent.stops();
+    // "stop", or "remain stopped" for an ego that already stands.
+    let stop = if intent == Intent::Standing {
+        "remain stopped"
+    } else {
+        "stop"
+    };
+    // The expert's active constraint names the cause. Where it names the road ahead (or
+    // nothing) while the ego brakes before a light that is not green or an uncleared
+    // stop sign, that is what holds the ego.
+    let mut cause = d.reduced_by.map(|r| r.0);
+    if matches!(cause, Some(Cause::RoadAhead) | None) {
+        if matches!(
+            affecting_light(v, objects),
+            Some(LightState::Red | LightState::Yellow)
+        ) {
+            cause = Some(Cause::TrafficLight);
+        } else if v.stop_sign.is_some_and(|(_, cleared, _)| !cleared) {
+            cause = Some(Cause::StopSign);
+        }
+    }
+    let brake = if !intent.brakes() {
         "There is no reason for the ego vehicle to brake.".to_string()
     } else {
-        match d.reduced_by.map(|r| r.0) {
+        match cause {
             Some(Cause::TrafficLight) => {
-                "The ego vehicle should stop because of the traffic light that is not green."
-                    .to_string()
+                format!(
+                    "The ego vehicle should {stop} because of the traffic light that is not green."
+                )
             }
             Some(Cause::StopSign) => {
-                "The ego vehicle should stop because of the stop sign.".to_string()
+                format!("The ego vehicle should {stop} because of the stop sign.")
             }
             Some(Cause::Pedestrian) => {
                 let near = d.reduced_by.is_some_and(|r| r.2 < 10.0);
-                format!("The ego vehicle should {} because of the pedestrian that is crossing the road.", if near || stops { "stop" } else { "slow down" })
+                format!("The ego vehicle should {} because of the pedestrian that is crossing the road.", if near || stops { stop } else { "slow down" })
             }
             Some(Cause::LeadingVehicle) => match cause_obj {
-                Some(o) if o.actor().is_some_and(|a| a.speed < 0.5) => {
-                    format!("The ego vehicle should stop because of {}.", o.phrase)
+                Some(o) if stops || o.actor().is_some_and(|a| a.speed < STANDING_SPEED) => {
+                    format!("The ego vehicle should {stop} because of {}.", o.phrase)
                 }
                 Some(o) => format!(
                     "The ego vehicle should adjust its speed to the speed of {}.",
@@ -182,7 +211,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             Some(Cause::CrossingVehicle) | Some(Cause::RightOfWay) => match cause_obj {
                 Some(o) => format!(
                     "The ego vehicle should {} because of {}, which could cross its path.",
-                    if stops { "stop" } else { "brake" },
+                    if stops { stop } else { "brake" },
                     o.phrase
                 ),
                 None => {
@@ -192,6 +221,9 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             },
             Some(Cause::StaticObject) => {
                 "The ego vehicle should slow down because of an obstacle on its path.".to_string()
+            }
+            Some(Cause::RoadAhead) | None if intent == Intent::Standing => {
+                "The ego vehicle should remain stopped.".to_string()
             }
             Some(Cause::RoadAhead) | None => {
                 if v.next_turn.is_some_and(|(_, dist)| dist < 40.0)
@@ -225,20 +257,15 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         SteerBin::Right2 | SteerBin::Right1 => Some("turn right"),
         SteerBin::Straight => None,
     };
-    let speed_now = speed;
-    let speed_end = v.future_speeds[5];
-    let mut safe: Vec<String> = Vec::new();
-    if stops && speed_now < 0.5 {
-        safe.push("remain stopped".into());
-    } else if stops {
-        safe.push("slow down and stop".into());
-    } else if speed_end > speed_now + 1.0 {
-        safe.push("accelerate".into());
-    } else if speed_end < speed_now - 1.0 {
-        safe.push("decelerate gradually".into());
-    } else {
-        safe.push("keep going at the same speed".into());
+    // The safe speed action is what the ego does (`intent`), like the braking answer.
+    let mut safe: Vec<String> = vec![match intent {
+        Intent::Standing => "remain stopped",
+        Intent::Stopping => "slow down and stop",
+        Intent::Slowing => "decelerate gradually",
+        Intent::Accelerating => "accelerate",
+        Intent::Keeping => "keep going at the same speed",
     }
+    .into()];
     if let Some(t) = turning {
         safe.push(format!("{t} along the route"));
     } else if b.speed != SpeedBin::Slow2 {

@@ -42,8 +42,8 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
         .map(|o| o.tag.clone())
         .collect();
-    let a = match v.light {
-        Some((s, _, _)) => format!("The traffic light is {}.", s.name()),
+    let a = match super::facts::affecting_light(v, objects) {
+        Some(s) => format!("The traffic light is {}.", s.name()),
         None => "There is no traffic light affecting the ego vehicle.".to_string(),
     };
     out.push(node(
@@ -120,17 +120,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                         _ => format!("a {} that is going ahead", o.noun()),
                     },
                 };
-                let action = if f.is_cause {
-                    if v.future_speeds[5] < 0.5 {
-                        "stop"
-                    } else {
-                        "slow down"
-                    }
-                } else if f.in_path {
-                    "keep a safe distance"
-                } else {
-                    "keep going at the same speed"
-                };
+                let action = f.action.verb();
                 format!(
                     "{} notice that {}. The object is {state}, so the ego vehicle should {action}.",
                     ORDINALS[i.min(5)],
@@ -166,24 +156,13 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         };
         let d = o.description.trim_end_matches('.').to_lowercase();
         let going = if a.class == ActorClass::Pedestrian {
-            if f.speed > 0.2 {
+            if !f.standing {
                 "The pedestrian is walking across the road.".to_string()
             } else {
                 "The pedestrian is standing still.".to_string()
             }
         } else {
-            let s = a.controls.steer;
-            let w = if s < -0.1 {
-                "turning left"
-            } else if s < -0.03 {
-                "turning slightly left"
-            } else if s > 0.1 {
-                "turning right"
-            } else if s > 0.03 {
-                "turning slightly right"
-            } else {
-                "going straight"
-            };
+            let w = f.heading.words();
             format!("The {d} is {w}.")
         };
         out.push(node(
@@ -194,7 +173,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             going,
             tag.clone(),
         ));
-        let status = if f.speed < 0.2 {
+        let status = if f.standing {
             "not moving"
         } else if f.speed < 5.0 {
             if a.class.is_vehicle() && !a.class.is_two_wheeler() {
