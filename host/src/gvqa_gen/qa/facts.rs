@@ -15,6 +15,9 @@ pub const STANDING_SPEED: f64 = 0.5;
 /// A change of the ego's speed over its 3 s future (m/s) that counts as speeding up or
 /// slowing down rather than keeping the speed.
 const SPEED_CHANGE: f64 = 1.0;
+/// How far ahead (m) a leading vehicle in the ego's lane counts as in its path:
+/// DriveLM-CARLA's `hazard_detected_20` (`carla_vqa_generator.py` lines 1831-1857).
+const LEADING_DISTANCE: f64 = 20.0;
 /// Steering (CARLA's [-1, 1], negative to the left) beyond which a vehicle turns, and
 /// beyond which it turns slightly: DriveLM-CARLA's (4,1) thresholds
 /// (`carla_vqa_generator.py` lines 2089-2097, branch DriveLM-CARLA).
@@ -252,7 +255,14 @@ impl ObjectFacts {
                     && a.speed > 0.3;
                 let relation = relation(v, a);
                 let is_leading = d.leading.contains(&a.id);
-                let in_path = in_path || (is_leading && relation == Relation::SameDirection(0));
+                // DriveLM-CARLA's leading-vehicle rule: the vehicle that affects the ego
+                // within 20 m ahead in its lane is in its path.
+                let ahead = o.pos[1];
+                let in_front = is_leading
+                    && relation == Relation::SameDirection(0)
+                    && ahead > 0.0
+                    && ahead < LEADING_DISTANCE;
+                let in_path = in_path || in_front;
                 let is_cause = cause_id == Some(a.id);
                 let intent = Intent::of(v);
                 let action = match intent {
