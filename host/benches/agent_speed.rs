@@ -8,32 +8,19 @@
 //! `cargo bench -p drivelm --bench agent_speed` (env `ROUNDS`, default 7; `THREADS` to size
 //! the rayon pool, default all cores).
 
+mod agent_data;
+
+use agent_data::data_dir;
 use drivelm::agent::backend::prior::{fit, Prior};
 use drivelm::agent::frame::AgentFrame;
 use drivelm::agent::motion::MotionStage;
 use drivelm::agent::prompt::ContextMode;
 use drivelm::agent::run::{ChunkTiming, ImageResolver, RunOptions, Runner};
 use drivelm::agent::select::{self, Selection};
-use drivelm::gvqa_gen::generate::generate;
-use drivelm::gvqa_gen::splits::Split;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-/// Scenes of each split: about 800 val key frames, 45,000 QAs.
-const TRAIN_SCENES: u64 = 4;
-const VAL_SCENES: u64 = 4;
-const SEED: u64 = 99;
 /// Frames per chunk, as `drivelm agent` answers them.
 const CHUNK: usize = drivelm::commands::agent::DEFAULT_CHUNK;
-
-fn data_dir(root: &Path) -> PathBuf {
-    let dir = root.join("target/bench-agent");
-    for (split, scenes) in [(Split::Train, TRAIN_SCENES), (Split::Val, VAL_SCENES)] {
-        if !dir.join(format!("{}.json", split.name())).exists() {
-            generate(split, scenes, SEED, &dir, |_| {}).expect("generate");
-        }
-    }
-    dir
-}
 
 fn round(runner: &Runner<'_>, frames: &[AgentFrame]) -> ChunkTiming {
     let refs: Vec<&AgentFrame> = frames.iter().collect();

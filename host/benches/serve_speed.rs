@@ -20,6 +20,9 @@
 //! The data (train and val splits) is generated once into `target/bench-agent`, the cache
 //! of the `agent_speed` bench.
 
+mod agent_data;
+
+use agent_data::{data_dir, SEED};
 use drivelm::agent::backend::openai::{OpenAiBackend, OpenAiConfig};
 use drivelm::agent::backend::prior::{fit, Prior};
 use drivelm::agent::backend::{Backend, BackendError, Image, Query, Reply};
@@ -27,8 +30,6 @@ use drivelm::agent::frame::AgentFrame;
 use drivelm::agent::prompt::{ContextMode, CONTEXT_PREFIX};
 use drivelm::agent::run::{ImageResolver, RunOptions, Runner};
 use drivelm::agent::select::{self, Selection};
-use drivelm::gvqa_gen::generate::generate;
-use drivelm::gvqa_gen::splits::Split;
 use drivelm::serve::{self, ServeConfig};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -38,12 +39,6 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Barrier, Mutex};
 use std::time::{Duration, Instant};
 
-/// Scenes of the train split, as the `agent_speed` bench (whose cached data this reuses).
-const TRAIN_SCENES: u64 = 4;
-/// Scenes of the val split, as the `agent_speed` bench.
-const VAL_SCENES: u64 = 4;
-/// Seed of the generated data, as the `agent_speed` bench.
-const SEED: u64 = 99;
 /// Frames per chunk, as `drivelm agent` answers them.
 const CHUNK: usize = drivelm::commands::agent::DEFAULT_CHUNK;
 /// The acceptance item's rate, requests per second: "`drivelm serve` answers at least 2,000
@@ -81,17 +76,6 @@ fn env_or(name: &str, default: usize) -> usize {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(default)
-}
-
-/// The generated train and val splits (made on the first run).
-fn data_dir(root: &Path) -> PathBuf {
-    let dir = root.join("target/bench-agent");
-    for (split, scenes) in [(Split::Train, TRAIN_SCENES), (Split::Val, VAL_SCENES)] {
-        if !dir.join(format!("{}.json", split.name())).exists() {
-            generate(split, scenes, SEED, &dir, |_| {}).expect("generate");
-        }
-    }
-    dir
 }
 
 /// One query as the agent asked it.
