@@ -289,6 +289,90 @@ fn qa_graph_links_resolve_and_c_tags_name_key_objects() {
     }
 }
 
+/// DriveLM-CARLA's QA graph: each node with its question (a prefix where the question
+/// names an object or a command), whether it is asked in every frame, and its `con_up` /
+/// `con_down`, from the table of `carla_vqa_generator.py` (branch DriveLM-CARLA, commit
+/// 856cf0ad; the lines of each are in `docs/drivelm-carla-templates.md`).
+#[allow(clippy::type_complexity)]
+const OFFICIAL_NODES: &[((i64, i64), &str, bool, &[(i64, i64)], &[(i64, i64)])] = &[
+    ((1, 0), "Is the ego vehicle affected by a stop sign?", true, &[(1, 1)], &[(3, 0)]),
+    ((1, 1), "What should the ego vehicle do based on the stop sign?", true, &[(6, 0)], &[(1, 0)]),
+    ((2, 0), "Is the ego vehicle affected by a traffic light?", true, &[(2, 1)], &[(3, 0)]),
+    ((2, 1), "What is the state of the traffic light?", true, &[(2, 2)], &[(2, 0)]),
+    ((2, 2), "What should the ego vehicle do based on the traffic light?", true, &[(6, 0)], &[(2, 1)]),
+    ((3, 0), "Is the ego vehicle at a junction?", true, &[(1, 0), (2, 0), (3, 1), (3, 2), (3, 3), (4, 0)], &[]),
+    ((3, 1), "The ego vehicle wants to ", true, &[(4, 3)], &[(3, 0), (3, 2), (3, 3)]),
+    ((3, 2), "How many lanes are there in the ", true, &[(3, 1), (3, 3), (3, 4), (3, 5), (3, 6), (3, 7), (4, 0)], &[(3, 0)]),
+    ((3, 3), "On which lane is the ego vehicle (left most lane of the lanes going in the same direction is indicated with 0)?", true, &[(3, 1), (3, 4), (3, 5), (3, 6), (4, 0)], &[(3, 0)]),
+    ((3, 4), "What lane marking is on the ", true, &[(3, 5), (3, 6)], &[(3, 2), (3, 3)]),
+    ((3, 5), "In which direction is the ego car allowed to change lanes?", true, &[(6, 0)], &[(3, 2), (3, 3), (3, 4)]),
+    ((3, 6), "From which side are other vehicles allowed to change lanes into the ego lane?", true, &[(6, 0)], &[(3, 2), (3, 3), (3, 4), (3, 5)]),
+    ((3, 7), "What is the current speed limit?", true, &[(6, 0)], &[(3, 2)]),
+    ((3, 8), "Does the ego vehicle need to change lanes or deviate from the lane center due to an upcoming obstruction?", true, &[(6, 0)], &[(3, 9)]),
+    ((3, 9), "Is there an obstacle on the current road?", true, &[(3, 8)], &[]),
+    ((4, 0), "Where on the road is the ", false, &[(4, 1), (4, 2), (4, 3)], &[(3, 0), (3, 2), (3, 3)]),
+    ((4, 1), "Where is the ", false, &[(4, 3)], &[(4, 0)]),
+    ((4, 2), "What is the moving status of the ", false, &[(4, 3)], &[(4, 0)]),
+    ((4, 3), "The ego vehicle ", false, &[(6, 0)], &[(4, 0), (4, 1), (4, 2), (3, 1)]),
+    ((5, 0), "How many pedestrians are there?", true, &[(6, 0)], &[]),
+    ((6, 0), "Does the ego vehicle need to brake? Why?", true, &[], &[(1, 1), (2, 2), (3, 5), (3, 6), (3, 7), (3, 8), (4, 3), (5, 0)]),
+];
+
+fn node_ids(v: &serde_json::Value) -> Vec<(i64, i64)> {
+    v.as_array().map_or_else(Vec::new, |a| {
+        a.iter()
+            .map(|p| (p[0].as_i64().unwrap(), p[1].as_i64().unwrap()))
+            .collect()
+    })
+}
+
+#[test]
+fn every_official_drivelm_carla_node_and_link_is_present() {
+    let f = train();
+    let mut per_vehicle_seen = 0;
+    for scene in f.data.values() {
+        for kf in scene.key_frames.values() {
+            let qas: Vec<_> = kf.qa.in_order().map(|(_, _, qa)| qa).collect();
+            for &(id, question, always, up, down) in OFFICIAL_NODES {
+                let asked: Vec<_> = qas
+                    .iter()
+                    .filter(|qa| {
+                        (qa.cluster.as_i64(), qa.layer.as_i64()) == (Some(id.0), Some(id.1))
+                    })
+                    .filter(|qa| qa.q.starts_with(question))
+                    .collect();
+                // (3,2) and (3,4) are asked twice: same / opposite direction, left / right.
+                let want = if matches!(id, (3, 2) | (3, 4)) { 2 } else { 1 };
+                if always {
+                    assert_eq!(asked.len(), want, "{id:?} in a frame");
+                } else {
+                    per_vehicle_seen += asked.len();
+                }
+                for qa in asked {
+                    let (ups, downs) = (node_ids(&qa.con_up), node_ids(&qa.con_down));
+                    // The official links of a node are there whenever the other end is
+                    // in the frame (a per-vehicle node only for that vehicle).
+                    let present = |n: &(i64, i64)| {
+                        qas.iter().any(|q| {
+                            (q.cluster.as_i64(), q.layer.as_i64()) == (Some(n.0), Some(n.1))
+                        })
+                    };
+                    for n in up.iter().filter(|n| present(n)) {
+                        assert!(ups.contains(n), "{id:?} con_up lacks {n:?}: {ups:?}");
+                    }
+                    for n in down.iter().filter(|n| present(n)) {
+                        assert!(downs.contains(n), "{id:?} con_down lacks {n:?}: {downs:?}");
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        per_vehicle_seen > 100,
+        "{per_vehicle_seen} per-vehicle nodes"
+    );
+}
+
 #[test]
 fn images_exist_and_are_256_pixel_pngs() {
     let f = train();

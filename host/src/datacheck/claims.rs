@@ -182,7 +182,7 @@ impl<'a> FrameClaims<'a> {
     }
 }
 
-fn has_any(text: &str, words: &[&str]) -> bool {
+pub(super) fn has_any(text: &str, words: &[&str]) -> bool {
     words.iter().any(|w| text.contains(w))
 }
 
@@ -315,5 +315,14 @@ mod tests {
             vec![Action::Go]
         );
         assert!(no_brake("There is no reason for the ego vehicle to brake."));
+        // DriveLM-CARLA's junction positions claim no motion.
+        assert_eq!(
+            motion("The red car is inside the upcoming junction and is pointing leftwards."),
+            None
+        );
+        assert_eq!(
+            action("The ego vehicle should remain stopped and stay behind other vehicles that are standing at the red light."),
+            Some(Action::Stop)
+        );
     }
 }

@@ -144,7 +144,7 @@ mod tests {
             ((2, 2), Planning, "The ego vehicle should slow down and stop at the traffic light.".into(), vec![LIGHT]),
             ((4, 3), Planning, "Yes, the red car is right to the front of the ego vehicle, so the ego vehicle should pay attention to not crash into it.".into(), vec![CAR]),
             ((4, 7), Planning, "The action is to stop. The reason is to avoid a collision with the car, which has a high probability.".into(), vec![CAR]),
-            ((6, 0), Planning, "The ego vehicle should stop because of the traffic light that is not green.".into(), vec![]),
+            ((6, 0), Planning, "The ego vehicle should stop because of the traffic light that is red.".into(), vec![]),
             ((6, 1), Planning, "Slow down and stop, keep the lane.".into(), vec![]),
             ((7, 0), Behavior, "The ego vehicle is going straight. The ego vehicle is driving slowly.".into(), vec![]),
         ]
@@ -202,7 +202,7 @@ mod tests {
             ("front-vs-elsewhere", file(&with(&[((4, 0), "The red car is on the same road driving in the opposite direction.")], false), true)),
             ("no-brake-vs-safe-slow", file(&with(&[((6, 0), no_brake)], false), true)),
             ("brake-vs-safe-accelerate", file(&with(&[((6, 1), "Accelerate, keep the lane.")], false), true)),
-            ("red-light-brake-cause", file(&with(&[((6, 0), "The ego vehicle should brake because it is too fast for the road ahead.")], false), true)),
+            ("red-light-brake-cause", file(&with(&[((6, 0), "The ego vehicle should brake because it is too fast.")], false), true)),
             ("no-brake-while-standing", file(&with(&[((6, 0), no_brake), ((7, 0), standing)], false), true)),
             ("standing-vs-safe-go", file(&with(&[((7, 0), standing), ((6, 1), "Keep going at the same speed.")], false), true)),
             ("light-without-light", file(&with(&[], true), false)),

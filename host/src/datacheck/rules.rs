@@ -2,8 +2,8 @@
 //! rule counts the frames or objects it could check and the contradictions it found.
 
 use super::claims::{
-    action, actions, ego_standing, heading, motion, no_brake, yes, Action, FrameClaims, Heading,
-    ObjectClaims,
+    action, actions, ego_standing, has_any, heading, motion, no_brake, yes, Action, FrameClaims,
+    Heading, ObjectClaims,
 };
 
 /// One rule.
@@ -77,14 +77,14 @@ pub const RULES: &[Rule] = &[
     },
     Rule {
         name: "front-vs-elsewhere",
-        description: "(4,3) puts the object right to the front while (4,0) puts it on another road or in the opposite direction",
+        description: "(4,3) puts the object right to the front while (4,0) puts it on another road, in a junction or in the opposite direction",
         check: |c, out| {
             per_object(
                 c,
                 out,
                 |o| o.crossing.filter(|a| a.contains("right to the front")),
                 |o| o.position,
-                |_, pos| pos.contains("opposite direction") || pos.contains("different road") || pos.contains("another road"),
+                |_, pos| has_any(pos, &["opposite direction", "different road", "another road", "side of the junction", "after the junction", "inside the upcoming junction"]),
             )
         },
     },

@@ -12,7 +12,8 @@ use serde_json::{json, Value};
 pub type NodeId = (u8, u8);
 
 /// Edges `down -> up` between node ids, from DriveLM-CARLA's link table plus the nodes
-/// this generator adds (0,1), (0,2), (3,10), (3,11), (4,4)-(4,8), (6,1), (6,2), (7,0).
+/// this generator adds (0,1), (0,2), (4,4)-(4,8), (6,1), (6,2), (7,0). Like DriveLM-CARLA,
+/// two QAs hold (3,2) (same and opposite direction) and two (3,4) (left and right).
 pub const EDGES: &[(NodeId, NodeId)] = &[
     ((3, 0), (1, 0)),
     ((3, 0), (2, 0)),
@@ -26,14 +27,16 @@ pub const EDGES: &[(NodeId, NodeId)] = &[
     ((3, 2), (3, 5)),
     ((3, 2), (3, 7)),
     ((3, 2), (4, 0)),
-    ((3, 10), (3, 1)),
     ((3, 3), (3, 1)),
     ((3, 3), (3, 4)),
-    ((3, 3), (3, 11)),
+    ((3, 2), (3, 6)),
+    ((3, 3), (3, 6)),
+    ((3, 4), (3, 6)),
+    ((3, 5), (3, 6)),
+    ((3, 6), (6, 0)),
     ((3, 3), (3, 5)),
     ((3, 3), (4, 0)),
     ((3, 4), (3, 5)),
-    ((3, 11), (3, 5)),
     ((3, 5), (6, 0)),
     ((3, 7), (6, 0)),
     ((3, 9), (3, 8)),

@@ -136,13 +136,13 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
     };
     if let Some((state, dist, pos)) = v.light {
         let p = ef.point(pos);
-        if dist < 45.0 && inside(p) {
+        if dist < super::qa::carla::LIGHT_RANGE && inside(p) {
             picked.insert(0, (0.0, ObjectKind::Light(state), p, square(pos, 1.0)));
         }
     }
     if let Some((dist, cleared, pos)) = v.stop_sign {
         let p = ef.point(pos);
-        if dist < 40.0 && inside(p) {
+        if dist < super::qa::carla::STOP_SIGN_RANGE && inside(p) {
             picked.insert(0, (0.0, ObjectKind::StopSign(cleared), p, square(pos, 1.0)));
         }
     }

@@ -12,6 +12,9 @@ use crate::sim::route::Command;
 use drivelm_core::behavior::{Behavior, BehaviorThresholds};
 use drivelm_core::{Trajectory, Vec2};
 
+/// How far ahead (m) a lane change of the route counts as the current command.
+const LANE_CHANGE_LOOKAHEAD: f64 = 30.0;
+
 /// Radius of the agents exported to the motion extension, metres.
 pub const AGENT_RADIUS: f64 = 50.0;
 
@@ -37,6 +40,8 @@ pub struct LaneContext {
     pub index: usize,
     /// The lane index the route changes into nearby (a lane change in progress or ahead).
     pub changing_to: Option<usize>,
+    /// How far ahead (m) the route leaves the ego's lane, with `changing_to`.
+    pub changing_in: Option<f64>,
     /// Parking strip on the ego's right.
     pub parking_right: bool,
     /// Road id.
@@ -77,6 +82,8 @@ pub struct FrameView<'a> {
     pub stop_sign: Option<(f64, bool, P2)>,
     /// Static obstacles on the ego's road ahead within 40 m.
     pub obstacles: Vec<ActorState>,
+    /// Inside a junction: the road its route enters after it.
+    pub entering_road: Option<usize>,
 }
 
 /// An ego-frame `[x, y]` pair as f32 for the core.
@@ -121,16 +128,22 @@ impl<'a> FrameView<'a> {
             } => {
                 let r = &net.roads[road];
                 // A lane change nearby: the lane the route is in 30 m ahead.
-                let ahead = route.point_at(s_c + 30.0);
+                let ahead = route.point_at(s_c + LANE_CHANGE_LOOKAHEAD);
                 let changing_to = match net.road_of(ahead.lane) {
                     Some((r2, f2, i2)) if r2 == road && f2 == forward && i2 != index => Some(i2),
                     _ => None,
                 };
+                let changing_in = changing_to.and_then(|_| {
+                    (0..=LANE_CHANGE_LOOKAHEAD as usize)
+                        .map(|k| k as f64)
+                        .find(|&k| route.point_at(s_c + k).lane != rp.lane)
+                });
                 Some(LaneContext {
                     same: r.lanes_per_dir,
                     opposite: r.lanes_per_dir,
                     index,
                     changing_to,
+                    changing_in,
                     parking_right: r.parking[usize::from(!forward)],
                     road,
                     forward,
@@ -177,6 +190,12 @@ impl<'a> FrameView<'a> {
                 .collect(),
             None => Vec::new(),
         };
+        let entering_road = match (junction, next) {
+            (JunctionPlace::Inside, Some(rj)) => net
+                .road_of(route.point_at(rj.exit_s + 1.0).lane)
+                .map(|(road, _, _)| road),
+            _ => None,
+        };
         FrameView {
             ep,
             index,
@@ -193,6 +212,7 @@ impl<'a> FrameView<'a> {
             light,
             stop_sign,
             obstacles,
+            entering_road,
         }
     }
 

@@ -9,6 +9,10 @@ use crate::sim::geometry::{wrap_angle, WorldBox};
 use crate::sim::network::{LaneKind, LightState};
 use drivelm_core::behavior::SpeedBin;
 
+/// What (3,8) and (3,9) call our closures, after DriveLM-CARLA's ConstructionObstacle
+/// (`carla_vqa_generator.py` lines 1508-1519).
+pub const CONSTRUCTION_NAME: &str = "construction warning";
+
 /// Below this speed (m/s) a vehicle is standing: DriveLM-CARLA's generator calls an
 /// object "standing" under 0.5 m/s. Every answer about moving or standing uses it.
 pub const STANDING_SPEED: f64 = 0.5;
@@ -151,13 +155,22 @@ pub fn affecting_light(v: &FrameView, objects: &[Object]) -> Option<LightState> 
         .then_some(state)
 }
 
+/// The stop sign that affects the ego, as (distance, cleared): one closer than
+/// DriveLM-CARLA's 40 m (`carla_vqa_generator.py` line 533).
+pub fn affecting_stop_sign(v: &FrameView) -> Option<(f64, bool)> {
+    v.stop_sign
+        .filter(|s| s.0 < super::carla::STOP_SIGN_RANGE)
+        .map(|(d, cleared, _)| (d, cleared))
+}
+
 /// Where a vehicle is relative to the ego's lane.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Relation {
     /// Same road and direction, `delta` lanes to the right (negative: left).
     SameDirection(i64),
-    /// Same road, opposite direction.
-    Opposite,
+    /// Same road, opposite direction, `delta` lanes to the right (always negative: the
+    /// opposite lanes lie left of the ego's).
+    Opposite(i64),
     /// Inside a junction.
     InJunction,
     /// Another road.
@@ -189,6 +202,11 @@ pub struct ObjectFacts {
     pub is_leading: bool,
     /// Lane relation.
     pub relation: Relation,
+    /// The road it drives on (`None` in a junction or off the roads).
+    pub road: Option<usize>,
+    /// Its heading relative to the ego's in CARLA's convention: degrees, clockwise
+    /// positive, 0 = the ego's heading.
+    pub carla_yaw: f64,
     /// What the ego should do because of it.
     pub action: ObjectAction,
 }
@@ -254,6 +272,15 @@ impl ObjectFacts {
                     > std::f64::consts::FRAC_PI_4
                     && a.speed > 0.3;
                 let relation = relation(v, a);
+                let road = v
+                    .frame
+                    .lanes
+                    .iter()
+                    .find(|l| l.0 == a.id)
+                    .and_then(|&(_, lane, _)| v.ep.world.net.road_of(lane))
+                    .map(|(road, _, _)| road);
+                // Our world turns counter-clockwise for a positive yaw; CARLA clockwise.
+                let carla_yaw = -wrap_angle(a.pose.yaw - v.frame.ego.rear.yaw).to_degrees();
                 let is_leading = d.leading.contains(&a.id);
                 // DriveLM-CARLA's leading-vehicle rule: the vehicle that affects the ego
                 // within 20 m ahead in its lane is in its path.
@@ -287,6 +314,8 @@ impl ObjectFacts {
                     is_cause,
                     is_leading,
                     relation,
+                    road,
+                    carla_yaw,
                     action,
                 }
             }
@@ -324,6 +353,8 @@ impl ObjectFacts {
             is_cause,
             is_leading: false,
             relation: Relation::None,
+            road: None,
+            carla_yaw: 0.0,
             action,
         }
     }
@@ -350,7 +381,8 @@ fn relation(v: &FrameView, a: &ActorState) -> Relation {
             if forward == me.forward {
                 Relation::SameDirection(index as i64 - me.index as i64)
             } else {
-                Relation::Opposite
+                // Lane 0 of either direction is the one beside the centre line.
+                Relation::Opposite(-(me.index as i64 + 1 + index as i64))
             }
         }
         _ => Relation::OtherRoad,

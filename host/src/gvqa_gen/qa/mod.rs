@@ -5,6 +5,7 @@
 //! the ego vehicle take", "safe actions", the behaviour question).
 
 mod behavior;
+pub mod carla;
 mod facts;
 mod perception;
 mod planning;
@@ -46,26 +47,33 @@ fn node(
     }
 }
 
-/// "1 lane" / "2 lanes".
-fn count(n: usize, one: &str, many: &str) -> String {
-    if n == 1 {
-        format!("{n} {one}")
-    } else {
-        format!("{n} {many}")
+/// The route command in the official generator's terms.
+fn route_command(v: &FrameView) -> carla::RouteCommand {
+    use crate::sim::route::Command;
+    use carla::{RouteCommand, Side};
+    match v.command {
+        Command::Left => RouteCommand::Left,
+        Command::Right => RouteCommand::Right,
+        Command::Straight => RouteCommand::Straight,
+        Command::Follow => match v.lane.and_then(|l| l.changing_to.map(|t| (t, l))) {
+            Some((t, l)) => {
+                let side = if t < l.index { Side::Left } else { Side::Right };
+                RouteCommand::LaneChange(side, l.changing_in.unwrap_or(0.0))
+            }
+            None => RouteCommand::Follow,
+        },
     }
 }
 
-/// The route command as a clause: "turns left at the next intersection".
-fn command_clause(v: &FrameView) -> &'static str {
-    use crate::sim::route::Command;
-    match v.command {
-        Command::Left => "turns left at the next intersection",
-        Command::Right => "turns right at the next intersection",
-        Command::Straight => "goes straight at the next intersection",
-        Command::Follow => match v.lane.and_then(|l| l.changing_to.map(|t| t < l.index)) {
-            Some(true) => "does a lane change to the left",
-            Some(false) => "does a lane change to the right",
-            None => "follows the road",
+/// The ego's lane-change permissions: our markings are broken between the lanes of one
+/// direction and solid at the centre line and the road edge.
+fn lane_setting(v: &FrameView) -> Option<carla::LaneSetting> {
+    v.lane.map(|l| carla::LaneSetting {
+        change: carla::LaneChange {
+            left: l.index > 0,
+            right: l.index + 1 < l.same,
         },
-    }
+        same: l.same,
+        parking_right: l.parking_right,
+    })
 }

@@ -1,6 +1,7 @@
 //! Perception (P1): what is there.
 
-use super::{count, node, ObjectFacts, Relation};
+use super::carla::{self, Direction, Location, Side};
+use super::{node, ObjectFacts, Relation};
 use crate::dataset::Stage;
 use crate::gvqa_gen::graph::Node;
 use crate::gvqa_gen::objects::{position_words, Object, ObjectKind};
@@ -62,43 +63,24 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         junction,
         vec![],
     ));
-    let in_junction = "It is not possible to tell since the ego vehicle is in a junction.";
-    let (same, opp, lane) = match v.lane {
-        Some(l) => (
-            format!(
-                "There {} {} in the same direction.",
-                if l.same == 1 { "is" } else { "are" },
-                count(l.same, "lane", "lanes")
-            ),
-            format!(
-                "There {} {} in the opposite direction.",
-                if l.opposite == 1 { "is" } else { "are" },
-                count(l.opposite, "lane", "lanes")
-            ),
-            format!("The ego vehicle is on lane {}.", l.index),
-        ),
-        None => (
-            in_junction.to_string(),
-            in_junction.to_string(),
-            in_junction.to_string(),
-        ),
+    for dir in [Direction::Same, Direction::Opposite] {
+        let lanes = v.lane.map(|l| match dir {
+            Direction::Same => l.same,
+            Direction::Opposite => l.opposite,
+        });
+        out.push(node(
+            P,
+            3,
+            2,
+            carla::lane_count_question(dir),
+            carla::lane_count(dir, lanes),
+            vec![],
+        ));
+    }
+    let lane = match v.lane {
+        Some(l) => format!("The ego vehicle is on lane {}.", l.index),
+        None => carla::IN_JUNCTION.to_string(),
     };
-    out.push(node(
-        P,
-        3,
-        2,
-        "How many lanes are there in the same direction as the ego car?",
-        same,
-        vec![],
-    ));
-    out.push(node(
-        P,
-        3,
-        10,
-        "How many lanes are there in the opposite direction to the ego car?",
-        opp,
-        vec![],
-    ));
     out.push(node(
         P,
         3,
@@ -107,26 +89,25 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         lane,
         vec![],
     ));
-    for (layer, side) in [(4u8, "left"), (11u8, "right")] {
-        let a = match v.lane {
-            Some(l) => {
-                let kind = match (side, l.index, l.same) {
-                    ("left", 0, _) => "yellow double solid",
-                    ("right", i, n) if i + 1 == n => "white solid",
-                    _ => "white broken",
-                };
-                format!("The lane marking on the {side} side of the ego car is a {kind} lane.")
-            }
-            None => {
-                "There are no lane markings since the ego vehicle is in a junction.".to_string()
-            }
+    for side in [Side::Left, Side::Right] {
+        // Our markings: the centre line is yellow double solid, the road edge white
+        // solid, and white broken lines part the lanes of one direction; a junction has
+        // none.
+        let marking = v.lane.map(|l| match side {
+            Side::Left if l.index == 0 => ("yellow", "double solid"),
+            Side::Right if l.index + 1 == l.same => ("white", "solid"),
+            _ => ("white", "broken"),
+        });
+        let word = match side {
+            Side::Left => "left",
+            Side::Right => "right",
         };
         out.push(node(
             P,
             3,
-            layer,
-            format!("What lane marking is on the {side} side of the ego car?"),
-            a,
+            4,
+            format!("What lane marking is on the {word} side of the ego car?"),
+            carla::lane_marking(side, marking),
             vec![],
         ));
     }
@@ -141,11 +122,9 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         ),
         vec![],
     ));
-    let obstacle = if v.obstacles.is_empty() {
-        "No, there is no obstacle on the current road.".to_string()
-    } else {
-        "Yes, there is a construction site closing a lane on the current road.".to_string()
-    };
+    let obstacle = carla::obstacle_on_road(
+        (!v.obstacles.is_empty()).then_some(super::facts::CONSTRUCTION_NAME),
+    );
     let obstacle_tags = objects
         .iter()
         .filter(|o| matches!(o.kind, ObjectKind::Construction(_)))
@@ -164,11 +143,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
         .map(|o| o.tag.clone())
         .collect();
-    let affected = if super::facts::affecting_light(v, objects).is_some() {
-        "Yes, the ego vehicle is affected by a traffic light."
-    } else {
-        "No, the ego vehicle is not affected by a traffic light."
-    };
+    let affected = carla::light_affects(super::facts::affecting_light(v, objects).is_some());
     out.push(node(
         P,
         2,
@@ -182,11 +157,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         .filter(|o| matches!(o.kind, ObjectKind::Actor(a) if a.class == ActorClass::Pedestrian))
         .map(|o| o.tag.clone())
         .collect();
-    let a = match peds.len() {
-        0 => "There are no pedestrians.".to_string(),
-        1 => "There is one pedestrian.".to_string(),
-        n => format!("There are {n} pedestrians."),
-    };
+    let a = carla::pedestrians(peds.len());
     out.push(node(P, 5, 0, "How many pedestrians are there?", a, peds));
     // Per object.
     for (o, f) in objects.iter().zip(facts) {
@@ -227,18 +198,20 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                 )
             } else {
                 // One notion of standing for every answer (see `STANDING_SPEED`).
-                let verb = if f.standing { "standing" } else { "driving" };
-                match f.relation {
-                    Relation::SameDirection(0) => format!("The {d} is on the same road {verb} on the lane of the ego vehicle."),
-                    Relation::SameDirection(k) => format!(
-                        "The {d} is on the same road {verb} in the same direction. It is {} to the {} of the ego vehicle.",
-                        count(k.unsigned_abs() as usize, "lane", "lanes").replace("1 lane", "one lane").replace("2 lanes", "two lanes"),
-                        if k > 0 { "right" } else { "left" }
-                    ),
-                    Relation::Opposite => format!("The {d} is on the same road {verb} in the opposite direction."),
-                    Relation::InJunction => format!("The {d} is inside the junction."),
-                    _ => format!("The {d} is on another road {} of the ego vehicle.", position_words(o.pos)),
-                }
+                let at = match f.relation {
+                    Relation::SameDirection(lanes) => Location::SameRoad {
+                        lanes,
+                        dir: Direction::Same,
+                    },
+                    Relation::Opposite(lanes) => Location::SameRoad {
+                        lanes,
+                        dir: Direction::Opposite,
+                    },
+                    Relation::InJunction => Location::InJunction,
+                    _ if f.road.is_some() && f.road == v.entering_road => Location::NextRoad,
+                    _ => Location::OtherRoad { right: o.pos[0] },
+                };
+                carla::vehicle_location(&d, at, f.carla_yaw, f.standing)
             };
             out.push(node(
                 P,

@@ -1,16 +1,26 @@
 //! Planning (P3): what the ego should do and why.
 
-use super::facts::{affecting_light, Intent, ObjectAction, STANDING_SPEED};
-use super::{command_clause, node, ObjectFacts, Relation};
+use super::carla::{self, BrakeReason, Crossing, LaneChange, Signal, SIGNAL_BUCKETS};
+use super::facts::{
+    affecting_light, affecting_stop_sign, Intent, ObjectAction, CONSTRUCTION_NAME, STANDING_SPEED,
+};
+use super::{lane_setting, node, route_command, ObjectFacts, Relation};
 use crate::dataset::Stage;
 use crate::gvqa_gen::graph::Node;
 use crate::gvqa_gen::objects::{Object, ObjectKind};
-use crate::gvqa_gen::view::FrameView;
+use crate::gvqa_gen::view::{FrameView, JunctionPlace};
 use crate::sim::actor::ActorClass;
 use crate::sim::expert::Cause;
 use crate::sim::network::LightState;
 
 const P: Stage = Stage::Planning;
+
+/// Closer than this (m) to its junction the braking answer places a vehicle on another
+/// road by the side of the junction (`carla_vqa_generator.py` line 1030).
+const BRAKE_AT_JUNCTION: f64 = 10.0;
+/// Closer than this (m) a crossing pedestrian makes the ego stop rather than slow down
+/// (`carla_vqa_generator.py` lines 850-856).
+const PEDESTRIAN_STOP_DISTANCE: f64 = 10.0;
 
 pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out: &mut Vec<Node>) {
     let d = &v.frame.decision;
@@ -20,69 +30,91 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         .iter()
         .zip(facts)
         .find(|(_, f)| f.is_leading && matches!(f.relation, Relation::SameDirection(0)));
-    if let Some((_, cleared, _)) = v.stop_sign {
-        let tags = objects
-            .iter()
-            .filter(|o| matches!(o.kind, ObjectKind::StopSign(_)))
-            .map(|o| o.tag.clone())
-            .collect();
-        let a = if cleared {
-            "The ego vehicle can accelerate and continue driving if the intersection is clear because it has already stopped at the stop sign."
-        } else if lead.is_some() {
-            "The ego vehicle should stay behind the vehicle in front and then stop at the stop sign."
-        } else if speed > 5.0 {
-            "The ego vehicle should slow down and stop at the stop sign."
-        } else {
-            "The ego vehicle should stop at the stop sign and wait until it may go."
-        };
-        out.push(node(
-            P,
-            1,
-            1,
-            "What should the ego vehicle do based on the stop sign?",
-            a,
-            tags,
-        ));
-    }
-    if let Some(state) = affecting_light(v, objects) {
-        let tags = objects
-            .iter()
-            .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
-            .map(|o| o.tag.clone())
-            .collect();
-        // What the ego does at the light is what it does in its future (`intent`): a red
-        // light it does not brake for yet is still too far away to act on.
-        let a = match (state, intent) {
-            (LightState::Green, _) => match lead {
-                Some(_) => "The ego vehicle can continue driving but should pay attention to the vehicle in front.",
-                None => "The ego vehicle can continue driving because the light is green.",
-            },
-            (LightState::Yellow, i) if !i.brakes() => "The ego vehicle should continue through the junction because it is too close to the stop line to stop safely.",
-            (LightState::Yellow, _) => "The ego vehicle should slow down and prepare to stop at the traffic light.",
-            // DriveLM-CARLA's answer for a light it does not act on yet
-            // (`carla_vqa_generator.py` line 1338, branch DriveLM-CARLA).
-            (LightState::Red, i) if !i.brakes() => "The traffic light is too far away to affect the ego vehicle.",
-            (LightState::Red, _) if lead.is_some() => "The ego vehicle should stop and stay behind other vehicles that are standing at the red light.",
-            (LightState::Red, Intent::Standing) => "The ego vehicle should remain stopped at the traffic light.",
-            (LightState::Red, _) => "The ego vehicle should slow down and stop at the traffic light.",
-        };
-        out.push(node(
-            P,
-            2,
-            2,
-            "What should the ego vehicle do based on the traffic light?",
-            a,
-            tags,
-        ));
-    }
-    let a = match v.lane.and_then(|l| l.changing_to.map(|t| (t, l.index))) {
-        Some((t, i)) => format!(
-            "The ego vehicle is changing to the {} lane to follow its route; no obstruction blocks its own lane.",
-            if t < i { "left" } else { "right" }
-        ),
-        None => "No, the ego vehicle can stay on its current lane.".to_string(),
+    let signal = |distance: f64| Signal {
+        distance,
+        leading: lead.map(|(o, _)| o.pos[1]),
+        ego_stands: intent == Intent::Standing,
+        ego_speed: speed,
     };
-    out.push(node(P, 3, 8, "Does the ego vehicle need to change lanes or deviate from the lane center due to an upcoming obstruction?", a, vec![]));
+    let tags_of = |sign: bool| -> Vec<String> {
+        objects
+            .iter()
+            .filter(|o| match o.kind {
+                ObjectKind::StopSign(_) => sign,
+                ObjectKind::Light(_) => !sign,
+                _ => false,
+            })
+            .map(|o| o.tag.clone())
+            .collect()
+    };
+    let sign = affecting_stop_sign(v).map(|(dist, cleared)| (cleared, signal(dist)));
+    out.push(node(
+        P,
+        1,
+        1,
+        "What should the ego vehicle do based on the stop sign?",
+        carla::stop_sign_action(sign),
+        if sign.is_some() {
+            tags_of(true)
+        } else {
+            vec![]
+        },
+    ));
+    let light = affecting_light(v, objects);
+    // What the ego does at the light is what it does in its future (`intent`): a red or
+    // yellow light it does not brake for yet is too far away to act on, or (yellow) too
+    // close to stop for.
+    let a = match (light, v.light) {
+        (Some(LightState::Red), _) if !intent.brakes() => carla::LIGHT_TOO_FAR.to_string(),
+        (Some(LightState::Yellow), Some((_, dist, _))) if !intent.brakes() => {
+            if dist < SIGNAL_BUCKETS[SIGNAL_BUCKETS.len() - 1] {
+                carla::LIGHT_PASS.to_string()
+            } else {
+                carla::LIGHT_TOO_FAR.to_string()
+            }
+        }
+        (Some(state), Some((_, dist, _))) => {
+            let acts = state != LightState::Green && intent.brakes();
+            carla::light_action(Some((state, signal(dist))), acts)
+        }
+        _ => carla::light_action(None, false),
+    };
+    out.push(node(
+        P,
+        2,
+        2,
+        "What should the ego vehicle do based on the traffic light?",
+        a,
+        if light.is_some() {
+            tags_of(false)
+        } else {
+            vec![]
+        },
+    ));
+    // Our routes never enter a closed lane (they change lanes before or after it), so
+    // the obstruction stands beside the ego's lane and it stays on its own.
+    let obstruction = v.lane.filter(|_| !v.obstacles.is_empty()).map(|l| {
+        let in_ego_lane = v.obstacles.iter().any(|o| {
+            v.ep.world.net.statics.iter().any(|s| {
+                s.id == o.id && v.ep.world.net.road_of(s.lane) == Some((l.road, l.forward, l.index))
+            })
+        });
+        carla::Obstruction {
+            name: CONSTRUCTION_NAME,
+            in_ego_lane,
+            circumventing: l.changing_to.map(|_| false),
+            change: lane_setting(v).map_or(
+                LaneChange {
+                    left: false,
+                    right: false,
+                },
+                |s| s.change,
+            ),
+        }
+    });
+    out.push(node(P, 3, 8, "Does the ego vehicle need to change lanes or deviate from the lane center due to an upcoming obstruction?", carla::obstruction_lane_change(obstruction), vec![]));
+    let in_junction = v.junction == JunctionPlace::Inside;
+    let clause = carla::command_clause(route_command(v), in_junction);
     for (o, f) in objects.iter().zip(facts) {
         let tag = vec![o.tag.clone()];
         let dsc = o.description.trim_end_matches('.').to_lowercase();
@@ -90,22 +122,21 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             // "Right to the front" only for the ego's own lane; anything else in the path
             // crosses it.
             let crossing = if !f.in_path {
-                format!("No, the {dsc} is not crossing paths with the ego vehicle.")
+                Crossing::No
             } else if f.crossing || f.relation != Relation::SameDirection(0) {
-                format!("Yes, the {dsc} is crossing the path of the ego vehicle.")
+                Crossing::Crosses
             } else {
-                format!("Yes, the {dsc} is right to the front of the ego vehicle, so the ego vehicle should pay attention to not crash into it.")
+                Crossing::InFront
             };
             out.push(node(
                 P,
                 4,
                 3,
                 format!(
-                    "The ego vehicle {}. Is {} potentially crossing the path of the ego vehicle?",
-                    command_clause(v),
+                    "The ego vehicle {clause}. Is {} potentially crossing the path of the ego vehicle?",
                     o.phrase
                 ),
-                crossing,
+                carla::vehicle_crossing(&dsc, crossing),
                 tag.clone(),
             ));
             let p = o.pos;
@@ -160,60 +191,76 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             .find(|o| o.actor().is_some_and(|a| a.id == id && id != 0))
     });
     let stops = intent.stops();
-    // "stop", or "remain stopped" for an ego that already stands.
-    let stop = if intent == Intent::Standing {
-        "remain stopped"
-    } else {
-        "stop"
-    };
     // The expert's active constraint names the cause. Where it names the road ahead (or
     // nothing) while the ego brakes before a light that is not green or an uncleared
     // stop sign, that is what holds the ego.
     let mut cause = d.reduced_by.map(|r| r.0);
     if matches!(cause, Some(Cause::RoadAhead) | None) {
-        if matches!(
-            affecting_light(v, objects),
-            Some(LightState::Red | LightState::Yellow)
-        ) {
+        if matches!(light, Some(LightState::Red | LightState::Yellow)) {
             cause = Some(Cause::TrafficLight);
         } else if v.stop_sign.is_some_and(|(_, cleared, _)| !cleared) {
             cause = Some(Cause::StopSign);
         }
     }
+    let at_junction = match v.junction {
+        JunctionPlace::Inside => true,
+        JunctionPlace::Before(dist) => dist < BRAKE_AT_JUNCTION,
+        JunctionPlace::Away => false,
+    };
+    // A leading vehicle is placed by its rough position; another one on another road by
+    // its side of the junction the ego is at (lines 1007-1054).
+    let vehicle = |o: &Object, verb: Option<&str>, leading: bool| {
+        let f = objects
+            .iter()
+            .position(|x| std::ptr::eq(x, o))
+            .map(|i| &facts[i]);
+        let other_road = f.is_some_and(|f| {
+            !matches!(
+                f.relation,
+                Relation::SameDirection(_) | Relation::Opposite(_)
+            )
+        });
+        let desc = o.description.trim_end_matches('.').to_lowercase();
+        let by_junction = at_junction && other_road && !leading;
+        let place = carla::brake_vehicle_place(o.pos[0], by_junction);
+        carla::brake(BrakeReason::Vehicle {
+            desc: &desc,
+            place,
+            verb,
+        })
+    };
     let brake = if !intent.brakes() {
-        "There is no reason for the ego vehicle to brake.".to_string()
+        carla::brake(BrakeReason::None)
     } else {
         match cause {
-            Some(Cause::TrafficLight) => {
-                format!(
-                    "The ego vehicle should {stop} because of the traffic light that is not green."
-                )
-            }
-            Some(Cause::StopSign) => {
-                format!("The ego vehicle should {stop} because of the stop sign.")
-            }
+            Some(Cause::TrafficLight) => carla::brake(BrakeReason::Light(
+                light.or(v.light.map(|l| l.0)).unwrap_or(LightState::Red),
+            )),
+            Some(Cause::StopSign) => carla::brake(BrakeReason::StopSign),
             Some(Cause::Pedestrian) => {
-                let near = d.reduced_by.is_some_and(|r| r.2 < 10.0);
-                format!("The ego vehicle should {} because of the pedestrian that is crossing the road.", if near || stops { stop } else { "slow down" })
+                // Officially "stop" within 10 m (lines 850-863); also when the ego stops.
+                let near = d.reduced_by.is_some_and(|r| r.2 < PEDESTRIAN_STOP_DISTANCE);
+                let several = objects
+                    .iter()
+                    .filter(|o| o.actor().is_some_and(|a| a.class == ActorClass::Pedestrian))
+                    .count()
+                    > 1;
+                carla::brake(BrakeReason::Pedestrian {
+                    stop: near || stops,
+                    several,
+                })
             }
             Some(Cause::LeadingVehicle) => match cause_obj {
                 Some(o) if stops || o.actor().is_some_and(|a| a.speed < STANDING_SPEED) => {
-                    format!("The ego vehicle should {stop} because of {}.", o.phrase)
+                    vehicle(o, Some("stop"), true)
                 }
-                Some(o) => format!(
-                    "The ego vehicle should adjust its speed to the speed of {}.",
-                    o.phrase
-                ),
+                Some(o) => vehicle(o, None, true),
                 None => {
                     "The ego vehicle should adjust its speed to the vehicle in front.".to_string()
                 }
             },
             Some(Cause::CrossingVehicle) | Some(Cause::RightOfWay) => match cause_obj {
-                Some(o) => format!(
-                    "The ego vehicle should {} because of {}, which could cross its path.",
-                    if stops { stop } else { "brake" },
-                    o.phrase
-                ),
+                Some(o) => vehicle(o, Some(if stops { "stop" } else { "brake" }), false),
                 None => {
                     "The ego vehicle should yield because of a vehicle that could cross its path."
                         .to_string()
@@ -222,25 +269,20 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             Some(Cause::StaticObject) => {
                 "The ego vehicle should slow down because of an obstacle on its path.".to_string()
             }
+            // The official generator leaves a standing ego without a reason to brake,
+            // which contradicts its standing behaviour.
             Some(Cause::RoadAhead) | None if intent == Intent::Standing => {
                 "The ego vehicle should remain stopped.".to_string()
             }
-            Some(Cause::RoadAhead) | None => {
-                if v.next_turn.is_some_and(|(_, dist)| dist < 40.0)
-                    && !matches!(
-                        v.command,
-                        crate::sim::route::Command::Straight | crate::sim::route::Command::Follow
-                    )
-                {
-                    "The ego vehicle should slow down for the turn ahead.".to_string()
-                } else {
-                    "The ego vehicle should brake because it is too fast for the road ahead."
-                        .to_string()
-                }
-            }
+            Some(Cause::RoadAhead) | None => carla::brake(BrakeReason::TooFast),
         }
     };
-    let brake_tags = cause_obj.map(|o| vec![o.tag.clone()]).unwrap_or_default();
+    let brake_tags = match (cause_obj, cause) {
+        (Some(o), _) => vec![o.tag.clone()],
+        (None, Some(Cause::TrafficLight)) if intent.brakes() => tags_of(false),
+        (None, Some(Cause::StopSign)) if intent.brakes() => tags_of(true),
+        _ => vec![],
+    };
     out.push(node(
         P,
         6,

@@ -1,14 +1,19 @@
 //! Prediction (P2): what will happen.
 
-use super::{node, ObjectFacts};
+use super::carla::{self, RoadSetting};
+use super::facts::{affecting_light, affecting_stop_sign};
+use super::{lane_setting, node, route_command, ObjectFacts};
 use crate::dataset::Stage;
 use crate::gvqa_gen::graph::Node;
 use crate::gvqa_gen::objects::{Object, ObjectKind};
 use crate::gvqa_gen::view::FrameView;
 use crate::sim::actor::ActorClass;
-use crate::sim::route::Command;
 
 const P: Stage = Stage::Prediction;
+
+/// Below this speed (m/s) a moving vehicle goes "slowly" (`carla_vqa_generator.py`
+/// lines 2038-2046).
+const SLOW_SPEED: f64 = 5.0;
 
 const ORDINALS: [&str; 6] = [
     "Firstly", "Secondly", "Thirdly", "Fourthly", "Fifthly", "Sixthly",
@@ -20,15 +25,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         .filter(|o| matches!(o.kind, ObjectKind::StopSign(_)))
         .map(|o| o.tag.clone())
         .collect();
-    let a = match v.stop_sign {
-        Some((_, false, _)) => {
-            "Yes, the ego vehicle is affected by a stop sign, which has not been cleared yet."
-        }
-        Some((_, true, _)) => {
-            "Yes, the ego vehicle was affected by a stop sign, which has already been cleared."
-        }
-        None => "No, the ego vehicle is not affected by a stop sign.",
-    };
+    let a = carla::stop_sign_affects(affecting_stop_sign(v).map(|(_, cleared)| cleared));
     out.push(node(
         P,
         1,
@@ -42,10 +39,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
         .map(|o| o.tag.clone())
         .collect();
-    let a = match super::facts::affecting_light(v, objects) {
-        Some(s) => format!("The traffic light is {}.", s.name()),
-        None => "There is no traffic light affecting the ego vehicle.".to_string(),
-    };
+    let a = carla::light_state(affecting_light(v, objects));
     out.push(node(
         P,
         2,
@@ -54,52 +48,38 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         a,
         light_tags,
     ));
-    let (wants, watch) = match v.command {
-        Command::Left => (
-            "go left at the next intersection",
-            "The ego vehicle should pay particular attention to oncoming traffic and to traffic coming from the left and the right side of the intersection.",
-        ),
-        Command::Right => (
-            "go right at the next intersection",
-            "The ego vehicle should pay particular attention to traffic coming straight ahead from the left side of the intersection and to oncoming traffic turning left.",
-        ),
-        Command::Straight => (
-            "go straight at the next intersection",
-            "The ego vehicle should pay particular attention to traffic coming from the left and the right side of the intersection.",
-        ),
-        Command::Follow => match v.lane.and_then(|l| l.changing_to.map(|t| t < l.index)) {
-            Some(true) => ("do a lane change to the left", "The ego vehicle should pay particular attention to the lane on the left, including traffic coming from behind."),
-            Some(false) => ("do a lane change to the right", "The ego vehicle should pay particular attention to the lane on the right, including traffic coming from behind."),
-            None => ("follow the road", "The ego vehicle should pay particular attention to its own lane and to vehicles changing into it."),
-        },
-    };
+    let command = route_command(v);
+    let road = v.lane.map(|l| RoadSetting {
+        same: l.same,
+        opposite: l.opposite,
+        index: l.index,
+        parking: l.parking_right,
+    });
     out.push(node(
         P,
         3,
         1,
-        format!("The ego vehicle wants to {wants}. Which lanes are important to watch out for?"),
-        watch,
+        format!(
+            "The ego vehicle wants to {}. Which lanes are important to watch out for?",
+            carla::command_description(command)
+        ),
+        carla::lanes_to_watch(command, road),
         vec![],
     ));
-    let a = match v.lane {
-        None => "The ego vehicle can not change lanes since it is in a junction.".to_string(),
-        Some(l) => {
-            let left = l.index > 0;
-            let right = l.index + 1 < l.same;
-            match (left, right) {
-                (true, true) => "The ego vehicle can change lanes to the left and to the right.".to_string(),
-                (true, false) => "The ego vehicle can only change to the left lane.".to_string(),
-                (false, true) => "The ego vehicle can only change to the right lane.".to_string(),
-                (false, false) => "The ego vehicle can not change lanes since there is only one lane in its direction.".to_string(),
-            }
-        }
-    };
     out.push(node(
         P,
         3,
         5,
         "In which direction is the ego car allowed to change lanes?",
-        a,
+        carla::ego_lane_change(lane_setting(v)),
+        vec![],
+    ));
+    out.push(node(
+        P,
+        3,
+        6,
+        "From which side are other vehicles allowed to change lanes into the ego lane?",
+        carla::others_lane_change(lane_setting(v)),
         vec![],
     ));
     // The attention order over all important objects (names every c-tag).
@@ -162,8 +142,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                 "The pedestrian is standing still.".to_string()
             }
         } else {
-            let w = f.heading.words();
-            format!("The {d} is {w}.")
+            carla::vehicle_heading(&d, f.heading.words())
         };
         out.push(node(
             P,
@@ -173,25 +152,14 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             going,
             tag.clone(),
         ));
-        let status = if f.standing {
-            "not moving"
-        } else if f.speed < 5.0 {
-            if a.class.is_vehicle() && !a.class.is_two_wheeler() {
-                "driving slowly"
-            } else {
-                "moving slowly"
-            }
-        } else if a.class.is_two_wheeler() {
-            "moving"
-        } else {
-            "driving"
-        };
+        // Two-wheelers and pedestrians "move", cars "drive" (lines 2039-2046).
+        let moves = !a.class.is_vehicle() || a.class.is_two_wheeler();
         out.push(node(
             P,
             4,
             2,
             format!("What is the moving status of {}?", o.phrase),
-            format!("The {d} is {status}."),
+            carla::vehicle_moving(&d, f.standing, f.speed < SLOW_SPEED, moves),
             tag.clone(),
         ));
         let yes = if f.in_path { "Yes." } else { "No." };
