@@ -23,6 +23,9 @@ pub enum ObjectKind {
     StopSign(bool),
     /// A construction warning.
     Construction(ActorState),
+    /// The junction the ego is in or right before: DriveLM-CARLA's important object "a
+    /// junction" (`carla_vqa_generator.py` lines 3344-3366).
+    Junction,
 }
 
 /// An important object.
@@ -56,6 +59,7 @@ impl Object {
             ObjectKind::Actor(a) | ObjectKind::Construction(a) => a.class.noun(),
             ObjectKind::Light(_) => "traffic light",
             ObjectKind::StopSign(_) => "stop sign",
+            ObjectKind::Junction => "junction",
         }
     }
 }
@@ -146,6 +150,21 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
             picked.insert(0, (0.0, ObjectKind::StopSign(cleared), p, square(pos, 1.0)));
         }
     }
+    // The junction follows the signals that control it, before the actors.
+    if let Some(id) = v.junction_at {
+        let j = &v.ep.world.net.junctions[id];
+        let p = ef.point(j.center);
+        if inside(p) {
+            let after_signals = picked
+                .iter()
+                .take_while(|o| matches!(o.1, ObjectKind::Light(_) | ObjectKind::StopSign(_)))
+                .count();
+            picked.insert(
+                after_signals,
+                (0.0, ObjectKind::Junction, p, square(j.center, j.half)),
+            );
+        }
+    }
     for o in &v.obstacles {
         let p = ef.point(o.pose.pos);
         if inside(p) {
@@ -207,6 +226,7 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
                     "the traffic light".to_string(),
                 ),
                 ObjectKind::StopSign(_) => ("Stop sign.".to_string(), "the stop sign".to_string()),
+                ObjectKind::Junction => ("Junction.".to_string(), "the junction".to_string()),
                 ObjectKind::Construction(_) => (
                     "Construction warning.".to_string(),
                     "the construction warning".to_string(),

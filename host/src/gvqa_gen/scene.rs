@@ -5,7 +5,7 @@ use super::bev::{encode_png, render};
 use super::graph::link;
 use super::keyframes::{select, FUTURE_FRAMES, WARM_UP_FRAMES};
 use super::objects::important_objects;
-use super::qa::nodes;
+use super::qa::{nodes, STANDING_SPEED};
 use super::splits::Split;
 use super::view::FrameView;
 use crate::dataset::motion::MOTION_KEY;
@@ -114,13 +114,14 @@ pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutp
         for (stage, q) in link(&nodes(&v, &objects)) {
             qa.stage_mut(stage).push(q);
         }
+        // The status says what (4,2) says: one standing speed for every answer.
         let infos: IndexMap<String, ObjectInfo> = objects
             .iter()
             .map(|o| {
                 let (category, status) = match o.actor() {
                     Some(a) if a.class == ActorClass::Pedestrian => (
                         "Pedestrian",
-                        Some(if a.speed > 0.2 {
+                        Some(if a.speed >= STANDING_SPEED {
                             "Moving"
                         } else {
                             "Stationary"
@@ -128,7 +129,7 @@ pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutp
                     ),
                     Some(a) if a.class.is_vehicle() => (
                         "Vehicle",
-                        Some(if a.speed > 0.2 {
+                        Some(if a.speed >= STANDING_SPEED {
                             "Moving"
                         } else {
                             "Stationary"

@@ -84,6 +84,8 @@ pub struct FrameView<'a> {
     pub obstacles: Vec<ActorState>,
     /// Inside a junction: the road its route enters after it.
     pub entering_road: Option<usize>,
+    /// The junction the ego is in or right before (see `junction`).
+    pub junction_at: Option<usize>,
 }
 
 /// An ego-frame `[x, y]` pair as f32 for the core.
@@ -190,6 +192,11 @@ impl<'a> FrameView<'a> {
                 .collect(),
             None => Vec::new(),
         };
+        let junction_at = match (junction, next) {
+            (JunctionPlace::Inside, _) => rp.junction,
+            (JunctionPlace::Before(_), Some(rj)) => Some(rj.junction),
+            _ => None,
+        };
         let entering_road = match (junction, next) {
             (JunctionPlace::Inside, Some(rj)) => net
                 .road_of(route.point_at(rj.exit_s + 1.0).lane)
@@ -213,6 +220,7 @@ impl<'a> FrameView<'a> {
             stop_sign,
             obstacles,
             entering_road,
+            junction_at,
         }
     }
 

@@ -328,6 +328,8 @@ impl ObjectFacts {
                 };
                 ObjectFacts::fixed(d.light_hazard, action)
             }
+            // A junction asks nothing of the ego by itself (its signals and traffic do).
+            ObjectKind::Junction => ObjectFacts::fixed(false, ObjectAction::Keep),
             ObjectKind::StopSign(cleared) => {
                 let action = if !cleared && Intent::of(v).brakes() {
                     ObjectAction::Stop

@@ -11,20 +11,27 @@ mod perception;
 mod planning;
 mod prediction;
 
-pub use facts::{ObjectFacts, Relation};
+pub use facts::{ObjectFacts, Relation, STANDING_SPEED};
 
 use super::graph::Node;
-use super::objects::Object;
+use super::objects::{Object, ObjectKind};
 use super::view::FrameView;
 use crate::dataset::Stage;
 
 /// Builds every QA node of a frame.
 pub fn nodes(v: &FrameView, objects: &[Object]) -> Vec<Node> {
-    let facts: Vec<ObjectFacts> = objects.iter().map(|o| ObjectFacts::of(v, o)).collect();
+    // DriveLM-CARLA names the junction among the important objects but asks nothing
+    // per junction: the per-object questions are about the others.
+    let subjects: Vec<Object> = objects
+        .iter()
+        .filter(|o| !matches!(o.kind, ObjectKind::Junction))
+        .cloned()
+        .collect();
+    let facts: Vec<ObjectFacts> = subjects.iter().map(|o| ObjectFacts::of(v, o)).collect();
     let mut out = Vec::with_capacity(64);
-    perception::add(v, objects, &facts, &mut out);
-    prediction::add(v, objects, &facts, &mut out);
-    planning::add(v, objects, &facts, &mut out);
+    perception::add(v, objects, &subjects, &facts, &mut out);
+    prediction::add(v, &subjects, &facts, &mut out);
+    planning::add(v, &subjects, &facts, &mut out);
     behavior::add(v, &mut out);
     out
 }

@@ -16,12 +16,20 @@ fn with_article(desc: &str) -> String {
     format!("{} {d}", if vowel { "an" } else { "a" })
 }
 
-pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out: &mut Vec<Node>) {
-    let tags: Vec<String> = objects.iter().map(|o| o.tag.clone()).collect();
-    let a = if objects.is_empty() {
+/// Adds the perception nodes: (0,0) names `all` important objects, the per-object
+/// questions ask about `objects` (all but the junction).
+pub(super) fn add(
+    v: &FrameView,
+    all: &[Object],
+    objects: &[Object],
+    facts: &[ObjectFacts],
+    out: &mut Vec<Node>,
+) {
+    let tags: Vec<String> = all.iter().map(|o| o.tag.clone()).collect();
+    let a = if all.is_empty() {
         "There are no important objects in the scene.".to_string()
     } else {
-        let parts: Vec<String> = objects
+        let parts: Vec<String> = all
             .iter()
             .map(|o| {
                 format!(
@@ -37,7 +45,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         };
         format!(
             "There {} {}. {ids}",
-            if objects.len() == 1 { "is" } else { "are" },
+            if all.len() == 1 { "is" } else { "are" },
             parts.join(", ")
         )
     };
@@ -55,13 +63,18 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         JunctionPlace::Before(_) => "The ego vehicle is right before a junction.",
         JunctionPlace::Away => "No, the ego vehicle is not at a junction.",
     };
+    let junction_tags = all
+        .iter()
+        .filter(|o| matches!(o.kind, ObjectKind::Junction))
+        .map(|o| o.tag.clone())
+        .collect();
     out.push(node(
         P,
         3,
         0,
         "Is the ego vehicle at a junction?",
         junction,
-        vec![],
+        junction_tags,
     ));
     for dir in [Direction::Same, Direction::Opposite] {
         let lanes = v.lane.map(|l| match dir {

@@ -93,6 +93,7 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
                     ObjectKind::Light(s) => format!("a {} traffic light", s.name()),
                     ObjectKind::StopSign(_) => "a stop sign".to_string(),
                     ObjectKind::Construction(_) => "a construction warning".to_string(),
+                    ObjectKind::Junction => "a junction".to_string(),
                     ObjectKind::Actor(_) => match f.moving_status {
                         "Stopped." => format!("a {} that is not moving", o.noun()),
                         "Turn left." => format!("a {} that is turning left", o.noun()),
