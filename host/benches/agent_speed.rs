@@ -1,5 +1,5 @@
 //! The agent runner's own overhead beside its backend, in one run: generated train and val
-//! splits (cached in `target/bench-agent`), the prior fitted on train, then the runner over
+//! splits (generated afresh into `target/bench-agent`), the prior fitted on train, then the runner over
 //! every val key frame in each context mode, several rounds. Prints, per mode, the median
 //! round's wall time split into backend calls, the motion stage (Q4_0 container, guard on)
 //! and the runner's own work (graphs, prompts, reading behaviours, records), and the share

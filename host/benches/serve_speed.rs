@@ -17,8 +17,8 @@
 //! the server's), `IMAGE_EVERY` (one request in this many carries an image, default 4; 0
 //! for none), `MIN_RPS` (the target, default 2000; 0 to only report).
 //!
-//! The data (train and val splits) is generated once into `target/bench-agent`, the cache
-//! of the `agent_speed` bench.
+//! The data (train and val splits) is generated afresh into `target/bench-agent`, like the
+//! `agent_speed` bench's.
 
 mod agent_data;
 
