@@ -1,4 +1,5 @@
-//! Perception (P1): what is there.
+//! Perception (P1): what is there: the important objects (0,0), the road layout, the
+//! light (2,0), the pedestrians (5,0) and the questions about each object.
 
 use super::carla::{self, Direction, Location, Side};
 use super::{node, ObjectFacts, Relation};
@@ -6,7 +7,7 @@ use crate::dataset::Stage;
 use crate::gvqa_gen::graph::Node;
 use crate::gvqa_gen::objects::{position_words, Object, ObjectKind};
 use crate::gvqa_gen::view::{FrameView, JunctionPlace};
-use crate::sim::actor::ActorClass;
+use crate::sim::actor::{ActorClass, ActorState};
 
 const P: Stage = Stage::Perception;
 
@@ -14,6 +15,15 @@ fn with_article(desc: &str) -> String {
     let d = desc.trim_end_matches('.').to_lowercase();
     let vowel = d.starts_with(['a', 'e', 'i', 'o', 'u']);
     format!("{} {d}", if vowel { "an" } else { "a" })
+}
+
+/// The c-tags of the objects of one kind.
+fn tags_of(objects: &[Object], kind: impl Fn(&ObjectKind) -> bool) -> Vec<String> {
+    objects
+        .iter()
+        .filter(|o| kind(&o.kind))
+        .map(|o| o.tag.clone())
+        .collect()
 }
 
 /// Adds the perception nodes: (0,0) names `all` important objects, the per-object
@@ -25,6 +35,31 @@ pub(super) fn add(
     facts: &[ObjectFacts],
     out: &mut Vec<Node>,
 ) {
+    important_objects(all, out);
+    road_layout(v, all, objects, out);
+    let light_tags = tags_of(objects, |k| matches!(k, ObjectKind::Light(_)));
+    let affected = carla::light_affects(super::facts::affecting_light(v, objects).is_some());
+    out.push(node(
+        P,
+        2,
+        0,
+        "Is the ego vehicle affected by a traffic light?",
+        affected,
+        light_tags,
+    ));
+    let peds = tags_of(
+        objects,
+        |k| matches!(k, ObjectKind::Actor(a) if a.class == ActorClass::Pedestrian),
+    );
+    let a = carla::pedestrians(peds.len());
+    out.push(node(P, 5, 0, "How many pedestrians are there?", a, peds));
+    for (o, f) in objects.iter().zip(facts) {
+        per_object(v, o, f, out);
+    }
+}
+
+/// (0,0), DriveLM-nuScenes' form: every important object with its c-tag.
+fn important_objects(all: &[Object], out: &mut Vec<Node>) {
     let tags: Vec<String> = all.iter().map(|o| o.tag.clone()).collect();
     let a = if all.is_empty() {
         "There are no important objects in the scene.".to_string()
@@ -57,24 +92,22 @@ pub(super) fn add(
         a,
         tags,
     ));
-    // Road layout.
+}
+
+/// The road-layout chain: (3,0), (3,2) twice, (3,3), (3,4) twice, (3,7), (3,9).
+fn road_layout(v: &FrameView, all: &[Object], objects: &[Object], out: &mut Vec<Node>) {
     let junction = match v.junction {
         JunctionPlace::Inside => "The ego vehicle is in a junction.",
         JunctionPlace::Before(_) => "The ego vehicle is right before a junction.",
         JunctionPlace::Away => "No, the ego vehicle is not at a junction.",
     };
-    let junction_tags = all
-        .iter()
-        .filter(|o| matches!(o.kind, ObjectKind::Junction))
-        .map(|o| o.tag.clone())
-        .collect();
     out.push(node(
         P,
         3,
         0,
         "Is the ego vehicle at a junction?",
         junction,
-        junction_tags,
+        tags_of(all, |k| matches!(k, ObjectKind::Junction)),
     ));
     for dir in [Direction::Same, Direction::Opposite] {
         let lanes = v.lane.map(|l| match dir {
@@ -138,111 +171,93 @@ pub(super) fn add(
     let obstacle = carla::obstacle_on_road(
         (!v.obstacles.is_empty()).then_some(super::facts::CONSTRUCTION_NAME),
     );
-    let obstacle_tags = objects
-        .iter()
-        .filter(|o| matches!(o.kind, ObjectKind::Construction(_)))
-        .map(|o| o.tag.clone())
-        .collect();
     out.push(node(
         P,
         3,
         9,
         "Is there an obstacle on the current road?",
         obstacle,
-        obstacle_tags,
+        tags_of(objects, |k| matches!(k, ObjectKind::Construction(_))),
     ));
-    let light_tags: Vec<String> = objects
-        .iter()
-        .filter(|o| matches!(o.kind, ObjectKind::Light(_)))
-        .map(|o| o.tag.clone())
-        .collect();
-    let affected = carla::light_affects(super::facts::affecting_light(v, objects).is_some());
+}
+
+/// The perception questions about one object: (4,4), (4,5) and (4,0) for road users,
+/// (4,5) for the others.
+fn per_object(v: &FrameView, o: &Object, f: &ObjectFacts, out: &mut Vec<Node>) {
+    let tag = vec![o.tag.clone()];
+    let description = |out: &mut Vec<Node>| {
+        out.push(node(
+            P,
+            4,
+            5,
+            format!("What is the visual description of {}?", o.tag),
+            o.description.clone(),
+            tag.clone(),
+        ))
+    };
+    let ObjectKind::Actor(actor) = &o.kind else {
+        description(out);
+        return;
+    };
     out.push(node(
         P,
-        2,
-        0,
-        "Is the ego vehicle affected by a traffic light?",
-        affected,
-        light_tags,
+        4,
+        4,
+        format!("What is the moving status of object {}?", o.tag),
+        f.moving_status,
+        tag.clone(),
     ));
-    let peds: Vec<String> = objects
-        .iter()
-        .filter(|o| matches!(o.kind, ObjectKind::Actor(a) if a.class == ActorClass::Pedestrian))
-        .map(|o| o.tag.clone())
-        .collect();
-    let a = carla::pedestrians(peds.len());
-    out.push(node(P, 5, 0, "How many pedestrians are there?", a, peds));
-    // Per object.
-    for (o, f) in objects.iter().zip(facts) {
-        let tag = vec![o.tag.clone()];
-        if let ObjectKind::Actor(actor) = &o.kind {
-            out.push(node(
-                P,
-                4,
-                4,
-                format!("What is the moving status of object {}?", o.tag),
-                f.moving_status,
-                tag.clone(),
-            ));
-            out.push(node(
-                P,
-                4,
-                5,
-                format!("What is the visual description of {}?", o.tag),
-                o.description.clone(),
-                tag.clone(),
-            ));
-            let d = o.description.trim_end_matches('.').to_lowercase();
-            let a = if actor.class == ActorClass::Pedestrian {
-                let on_road = v.ep.world.net.roads.iter().any(|r| {
-                    let (s, lat) = r.center.project(actor.pose.pos, 0.0, r.center.length());
-                    s > 0.0
-                        && s < r.center.length()
-                        && lat.abs() < r.lanes_per_dir as f64 * crate::sim::network::LANE_WIDTH
-                });
-                format!(
-                    "The pedestrian is {} {} of the ego vehicle.",
-                    if on_road {
-                        "on the road"
-                    } else {
-                        "on the sidewalk"
-                    },
-                    position_words(o.pos)
-                )
-            } else {
-                // One notion of standing for every answer (see `STANDING_SPEED`).
-                let at = match f.relation {
-                    Relation::SameDirection(lanes) => Location::SameRoad {
-                        lanes,
-                        dir: Direction::Same,
-                    },
-                    Relation::Opposite(lanes) => Location::SameRoad {
-                        lanes,
-                        dir: Direction::Opposite,
-                    },
-                    Relation::InJunction => Location::InJunction,
-                    _ if f.road.is_some() && f.road == v.entering_road => Location::NextRoad,
-                    _ => Location::OtherRoad { right: o.pos[0] },
-                };
-                carla::vehicle_location(&d, at, f.carla_yaw, f.standing)
-            };
-            out.push(node(
-                P,
-                4,
-                0,
-                format!("Where on the road is {} located?", o.phrase),
-                a,
-                tag,
-            ));
-        } else {
-            out.push(node(
-                P,
-                4,
-                5,
-                format!("What is the visual description of {}?", o.tag),
-                o.description.clone(),
-                tag,
-            ));
-        }
+    description(out);
+    let a = if actor.class == ActorClass::Pedestrian {
+        pedestrian_location(v, actor, o.pos)
+    } else {
+        let d = o.description.trim_end_matches('.').to_lowercase();
+        // One notion of standing for every answer (see `STANDING_SPEED`).
+        carla::vehicle_location(&d, location(v, o, f), f.carla_yaw, f.standing)
+    };
+    out.push(node(
+        P,
+        4,
+        0,
+        format!("Where on the road is {} located?", o.phrase),
+        a,
+        tag,
+    ));
+}
+
+/// Where a vehicle is, in the cases of DriveLM-CARLA's (4,0).
+fn location(v: &FrameView, o: &Object, f: &ObjectFacts) -> Location {
+    match f.relation {
+        Relation::SameDirection(lanes) => Location::SameRoad {
+            lanes,
+            dir: Direction::Same,
+        },
+        Relation::Opposite(lanes) => Location::SameRoad {
+            lanes,
+            dir: Direction::Opposite,
+        },
+        Relation::InJunction => Location::InJunction,
+        _ if f.road.is_some() && f.road == v.entering_road => Location::NextRoad,
+        _ => Location::OtherRoad { right: o.pos[0] },
     }
+}
+
+/// (4,0) for a pedestrian (our words; DriveLM-CARLA asks it for vehicles only): on the
+/// road or the sidewalk, and where.
+fn pedestrian_location(v: &FrameView, actor: &ActorState, pos: [f64; 2]) -> String {
+    let on_road = v.ep.world.net.roads.iter().any(|r| {
+        let (s, lat) = r.center.project(actor.pose.pos, 0.0, r.center.length());
+        s > 0.0
+            && s < r.center.length()
+            && lat.abs() < r.lanes_per_dir as f64 * crate::sim::network::LANE_WIDTH
+    });
+    format!(
+        "The pedestrian is {} {} of the ego vehicle.",
+        if on_road {
+            "on the road"
+        } else {
+            "on the sidewalk"
+        },
+        position_words(pos)
+    )
 }

@@ -1,4 +1,5 @@
-//! Prediction (P2): what will happen.
+//! Prediction (P2): what will happen: the signals, the lanes, the order to notice the
+//! objects in, and where each object goes.
 
 use super::carla::{self, RoadSetting};
 use super::facts::{affecting_light, affecting_stop_sign};
@@ -15,11 +16,20 @@ const P: Stage = Stage::Prediction;
 /// lines 2038-2046).
 const SLOW_SPEED: f64 = 5.0;
 
+/// The ordinals of the notice list (0,1), after DriveLM-nuScenes' answers.
 const ORDINALS: [&str; 6] = [
     "Firstly", "Secondly", "Thirdly", "Fourthly", "Fifthly", "Sixthly",
 ];
 
 pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out: &mut Vec<Node>) {
+    signals(v, objects, out);
+    road(v, out);
+    notice_order(objects, facts, out);
+    per_object(objects, facts, out);
+}
+
+/// (1,0) and (2,1), always asked.
+fn signals(v: &FrameView, objects: &[Object], out: &mut Vec<Node>) {
     let sign_tags: Vec<String> = objects
         .iter()
         .filter(|o| matches!(o.kind, ObjectKind::StopSign(_)))
@@ -48,6 +58,10 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         a,
         light_tags,
     ));
+}
+
+/// (3,1), (3,5) and (3,6): the lanes to watch and the lane changes.
+fn road(v: &FrameView, out: &mut Vec<Node>) {
     let command = route_command(v);
     let road = v.lane.map(|l| RoadSetting {
         same: l.same,
@@ -82,6 +96,10 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
         carla::others_lane_change(lane_setting(v)),
         vec![],
     ));
+}
+
+/// (0,1): the attention order over all important objects (names every c-tag).
+fn notice_order(objects: &[Object], facts: &[ObjectFacts], out: &mut Vec<Node>) {
     // The attention order over all important objects (names every c-tag).
     if !objects.is_empty() {
         let parts: Vec<String> = objects
@@ -118,6 +136,10 @@ pub(super) fn add(v: &FrameView, objects: &[Object], facts: &[ObjectFacts], out:
             objects.iter().map(|o| o.tag.clone()).collect(),
         ));
     }
+}
+
+/// (4,1), (4,2) and (4,6) per object.
+fn per_object(objects: &[Object], facts: &[ObjectFacts], out: &mut Vec<Node>) {
     for (o, f) in objects.iter().zip(facts) {
         let tag = vec![o.tag.clone()];
         let ObjectKind::Actor(a) = &o.kind else {
