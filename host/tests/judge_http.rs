@@ -5,100 +5,11 @@
 use drivelm::eval::judge::{
     user_message, ChatClient, Judge, JudgeCache, JudgeConfig, Verdict, SYSTEM,
 };
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-/// What the test server saw of one request.
-#[derive(Debug, Clone)]
-struct Seen {
-    body: serde_json::Value,
-    authorization: Option<String>,
-    path: String,
-}
-
-/// The reply of the test server: status, body, delay before replying.
-type Reply = (u16, String, Duration);
-
-struct TestServer {
-    server: Arc<tiny_http::Server>,
-    url: String,
-    seen: Arc<Mutex<Vec<Seen>>>,
-    max_in_flight: Arc<AtomicUsize>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl TestServer {
-    /// Serves each request on its own thread with `reply(n)` (n = 0, 1, ... in arrival order).
-    fn start(reply: impl Fn(usize, &Seen) -> Reply + Send + Sync + 'static) -> Self {
-        let server = Arc::new(tiny_http::Server::http("127.0.0.1:0").unwrap());
-        let port = server.server_addr().to_ip().unwrap().port();
-        let seen = Arc::new(Mutex::new(Vec::new()));
-        let in_flight = Arc::new(AtomicUsize::new(0));
-        let max_in_flight = Arc::new(AtomicUsize::new(0));
-        let reply = Arc::new(reply);
-        let thread = {
-            let (server, seen, reply) = (server.clone(), seen.clone(), reply.clone());
-            let (in_flight, max_in_flight) = (in_flight.clone(), max_in_flight.clone());
-            std::thread::spawn(move || {
-                let mut workers = Vec::new();
-                for mut req in server.incoming_requests() {
-                    let (seen, reply) = (seen.clone(), reply.clone());
-                    let (in_flight, max_in_flight) = (in_flight.clone(), max_in_flight.clone());
-                    workers.push(std::thread::spawn(move || {
-                        let now = in_flight.fetch_add(1, Ordering::SeqCst) + 1;
-                        max_in_flight.fetch_max(now, Ordering::SeqCst);
-                        let mut body = String::new();
-                        req.as_reader().read_to_string(&mut body).unwrap();
-                        let s = Seen {
-                            body: serde_json::from_str(&body).unwrap_or(serde_json::Value::Null),
-                            authorization: req
-                                .headers()
-                                .iter()
-                                .find(|h| h.field.equiv("Authorization"))
-                                .map(|h| h.value.as_str().to_string()),
-                            path: req.url().to_string(),
-                        };
-                        let n = {
-                            let mut all = seen.lock().unwrap();
-                            all.push(s.clone());
-                            all.len() - 1
-                        };
-                        let (status, text, delay) = reply(n, &s);
-                        std::thread::sleep(delay);
-                        in_flight.fetch_sub(1, Ordering::SeqCst);
-                        let _ = req.respond(
-                            tiny_http::Response::from_string(text).with_status_code(status),
-                        );
-                    }));
-                }
-                for w in workers {
-                    let _ = w.join();
-                }
-            })
-        };
-        TestServer {
-            server,
-            url: format!("http://127.0.0.1:{port}/v1"),
-            seen,
-            max_in_flight,
-            thread: Some(thread),
-        }
-    }
-
-    fn requests(&self) -> Vec<Seen> {
-        self.seen.lock().unwrap().clone()
-    }
-}
-
-impl Drop for TestServer {
-    fn drop(&mut self) {
-        self.server.unblock();
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
+mod common;
+use common::test_server::TestServer;
 
 fn ok(content: &str) -> String {
     serde_json::json!({

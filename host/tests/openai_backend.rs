@@ -5,34 +5,12 @@
 use drivelm::agent::backend::openai::{OpenAiBackend, OpenAiConfig};
 use drivelm::agent::backend::{Backend, BackendError, Image, Query, Reply};
 use serde_json::{json, Value};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// What the test server saw of one request.
-#[derive(Debug, Clone)]
-struct Seen {
-    body: Value,
-    authorization: Option<String>,
-    path: String,
-}
-
-/// The test server's reply: status, body, delay before replying, extra headers.
-struct Canned {
-    status: u16,
-    body: String,
-    delay: Duration,
-    headers: Vec<(&'static str, &'static str)>,
-}
-
-fn canned(status: u16, body: impl Into<String>) -> Canned {
-    Canned {
-        status,
-        body: body.into(),
-        delay: Duration::ZERO,
-        headers: Vec::new(),
-    }
-}
+mod common;
+use common::test_server::{canned, Canned, TestServer};
 
 /// A reply whose content is `content`, with usage counts when given.
 fn ok(content: &str, usage: Option<(u64, u64)>) -> Canned {
@@ -53,89 +31,6 @@ fn prompt_of(body: &Value) -> String {
         Value::String(s) => s.clone(),
         Value::Array(parts) => parts.last().unwrap()["text"].as_str().unwrap().to_string(),
         other => panic!("content {other}"),
-    }
-}
-
-struct TestServer {
-    server: Arc<tiny_http::Server>,
-    url: String,
-    seen: Arc<Mutex<Vec<Seen>>>,
-    max_in_flight: Arc<AtomicUsize>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl TestServer {
-    /// Serves each request on its own thread with `reply(n, seen)` (n counts arrivals).
-    fn start(reply: impl Fn(usize, &Seen) -> Canned + Send + Sync + 'static) -> Self {
-        let server = Arc::new(tiny_http::Server::http("127.0.0.1:0").unwrap());
-        let port = server.server_addr().to_ip().unwrap().port();
-        let seen = Arc::new(Mutex::new(Vec::new()));
-        let in_flight = Arc::new(AtomicUsize::new(0));
-        let max_in_flight = Arc::new(AtomicUsize::new(0));
-        let reply = Arc::new(reply);
-        let thread = {
-            let (server, seen, max_in_flight) =
-                (server.clone(), seen.clone(), max_in_flight.clone());
-            std::thread::spawn(move || {
-                let mut workers = Vec::new();
-                for mut req in server.incoming_requests() {
-                    let (seen, reply) = (seen.clone(), reply.clone());
-                    let (in_flight, max_in_flight) = (in_flight.clone(), max_in_flight.clone());
-                    workers.push(std::thread::spawn(move || {
-                        let now = in_flight.fetch_add(1, Ordering::SeqCst) + 1;
-                        max_in_flight.fetch_max(now, Ordering::SeqCst);
-                        let mut body = String::new();
-                        req.as_reader().read_to_string(&mut body).unwrap();
-                        let s = Seen {
-                            body: serde_json::from_str(&body).unwrap_or(Value::Null),
-                            authorization: req
-                                .headers()
-                                .iter()
-                                .find(|h| h.field.equiv("Authorization"))
-                                .map(|h| h.value.as_str().to_string()),
-                            path: req.url().to_string(),
-                        };
-                        let n = {
-                            let mut all = seen.lock().unwrap();
-                            all.push(s.clone());
-                            all.len() - 1
-                        };
-                        let c = reply(n, &s);
-                        std::thread::sleep(c.delay);
-                        in_flight.fetch_sub(1, Ordering::SeqCst);
-                        let mut r =
-                            tiny_http::Response::from_string(c.body).with_status_code(c.status);
-                        for (k, v) in c.headers {
-                            r.add_header(tiny_http::Header::from_bytes(k, v).unwrap());
-                        }
-                        let _ = req.respond(r);
-                    }));
-                }
-                for w in workers {
-                    let _ = w.join();
-                }
-            })
-        };
-        TestServer {
-            server,
-            url: format!("http://127.0.0.1:{port}/v1"),
-            seen,
-            max_in_flight,
-            thread: Some(thread),
-        }
-    }
-
-    fn requests(&self) -> Vec<Seen> {
-        self.seen.lock().unwrap().clone()
-    }
-}
-
-impl Drop for TestServer {
-    fn drop(&mut self) {
-        self.server.unblock();
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }
 
