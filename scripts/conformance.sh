@@ -4,7 +4,9 @@
 # implementation of the challenge metrics: the COCO caption evaluator from PyPI
 # (pycocoevalcap 1.2, which runs Stanford's PTBTokenizer in Java) plus our Python harness
 # of the official scoring algorithm (tests/reference/drivelm_reference.py); and the agent's
-# OpenAI-compatible server against the official `openai` Python client from PyPI.
+# OpenAI-compatible server against the official `openai` Python client from PyPI; and the
+# UniAD planning-metric collision against our port of UniAD's code
+# (tests/reference/uniad_reference.py, with OpenCV 4.10 and scikit-image 0.26 from PyPI).
 # Every check fails loudly when its data or tool is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,7 +36,7 @@ java -version 2>&1 | head -n 1
 "$py" -c "import pycocoevalcap, numpy; print('numpy', numpy.__version__)"
 
 step "build"
-cargo build --release --quiet -p drivelm --bin drivelm --example ptb_tokenize
+cargo build --release --quiet -p drivelm --bin drivelm --example ptb_tokenize -p drivelm-quantize --bin drivelm-quantize
 bin=target/release/drivelm
 
 step "Rust conformance tests"
@@ -72,6 +74,33 @@ mkdir -p "$gen_dir"
 "$bin" generate --split ped --scenes 3 --seed 3 --out "$gen_dir" --quiet
 python3 scripts/drivelm_conformance.py "$gen_dir/train.json" "$DRIVELM_SHARED/train_sample.json" || status=1
 python3 scripts/drivelm_conformance.py "$gen_dir/ped.json" "$DRIVELM_SHARED/train_sample.json" || status=1
+
+step "UniAD's planning-metric collision vs a port of UniAD's code (OpenCV 4.10, scikit-image 0.26)"
+# The versions UniAD's figures were computed with: OpenCV 4.11 and later fill polygons
+# differently (core/src/collision/uniad/fill_poly.rs).
+if ! "$py" -c "import cv2, skimage; assert cv2.__version__ == '4.10.0' and skimage.__version__ == '0.26.0'" 2>/dev/null; then
+  "$venv/bin/pip" install --quiet --disable-pip-version-check "opencv-python-headless==4.10.0.84" "scikit-image==0.26.0"
+fi
+"$py" -c "import cv2, skimage; print('opencv', cv2.__version__, 'scikit-image', skimage.__version__)"
+uref=tests/reference/uniad_reference.py
+uq="$work/uniad"
+mkdir -p "$uq"
+# 5,000 random cases (rotated agents of every size, five ego boxes) and the boundary sweep:
+# every step's point and box flags and the excluded steps.
+"$py" "$uref" random "$uq" --cases 5000 --seed 17 >/dev/null
+"$py" "$uref" sweep "$uq" >/dev/null
+for f in "$uq"/random-*.json "$uq"/sweep-*.json; do
+  "$bin" analyze "$f" --json --uniad-frames "$f.inputs" > "$f.report"
+  "$py" "$uref" check-analyze "$f.inputs" "$f.report" || status=1
+done
+# eval-motion on a val split: every row's UniAD columns, read both ways.
+"$bin" generate --split val --scenes 2 --seed 5 --out "$gen_dir" --quiet
+"$bin" train-motion --data "$gen_dir" --out "$uq/motion.safetensors" --steps 60 --batch 64 --eval-every 1000 --qat-steps 0 --quiet >/dev/null
+target/release/drivelm-quantize "$uq/motion.safetensors" --dtype q4_0 -o "$uq/motion-q4_0.dlmc" >/dev/null
+for averaging in uniad stp3; do
+  "$bin" eval-motion --data "$gen_dir" --model "$uq/motion.safetensors" --averaging "$averaging" --uniad-frames "$uq/frames-$averaging.json" --json >/dev/null
+  "$py" "$uref" check-rows "$uq/frames-$averaging.json" || status=1
+done
 
 step "drivelm serve answers the official openai Python client (an image question, plain and streamed)"
 if ! "$py" -c "import openai" 2>/dev/null; then

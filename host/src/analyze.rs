@@ -1,13 +1,18 @@
 //! `drivelm analyze`: each plan's behaviour sentence, trajectory tokens and collisions, and
 //! planning metrics against ground truth where the file gives it.
 
+use crate::motion::sample::uniad_vehicle;
+use crate::motion::uniad_frames::{
+    corners, points, AgentCorners, EgoBoxSize, FrameInputs, RowInputs, SplitInputs,
+};
 use crate::trajectory_file::{TrajectoryCase, TrajectoryFile};
 use drivelm_core::behavior::{Behavior, BehaviorAccuracy, BehaviorAccuracyReport};
 use drivelm_core::collision::uniad::{
-    rasterize_forecasts, uniad_collisions, BevOccupancy, UniadEgoBox,
+    rasterize_occupancy, uniad_collisions, BevOccupancy, OccupancyForecast, UniadCollisions,
+    UniadEgoBox,
 };
 use drivelm_core::collision::{check_collisions, AgentForecast};
-use drivelm_core::metrics::{PlanningAccumulator, PlanningFrame, PlanningReport};
+use drivelm_core::metrics::{Averaging, PlanningAccumulator, PlanningFrame, PlanningReport};
 use drivelm_core::{HORIZON, STEP_SECONDS};
 use serde::Serialize;
 
@@ -32,6 +37,29 @@ pub struct Analysis {
     pub truth_behavior: Option<Behavior>,
     /// L2 error at each step against the truth, metres.
     pub l2: Option<[f64; HORIZON]>,
+    /// UniAD's grid flags at each step, when the truth is given.
+    pub uniad: Option<UniadFlags>,
+}
+
+/// UniAD's per-step grid collision flags of one plan.
+#[derive(Debug, Clone, Serialize)]
+pub struct UniadFlags {
+    /// `obj_col`: the waypoint's cell is occupied (false on excluded steps).
+    pub point: [bool; HORIZON],
+    /// `obj_box_col`: the ego box covers an occupied cell (false on excluded steps).
+    pub boxed: [bool; HORIZON],
+    /// The ground truth's own box collides, so the step is not scored.
+    pub excluded: [bool; HORIZON],
+}
+
+impl From<UniadCollisions<HORIZON>> for UniadFlags {
+    fn from(u: UniadCollisions<HORIZON>) -> Self {
+        UniadFlags {
+            point: u.point,
+            boxed: u.boxed,
+            excluded: u.excluded,
+        }
+    }
 }
 
 /// A collision, by step, time and agent id.
@@ -104,12 +132,16 @@ fn forecasts(
         .collect()
 }
 
-/// Analyses every case of `file`.
-pub fn analyze(file: &TrajectoryFile) -> Result<Report, AnalyzeError> {
+/// Analyses every case of `file`, the planning figures at 1 / 2 / 3 s read as `averaging`
+/// says.
+pub fn analyze(file: &TrajectoryFile, averaging: Averaging) -> Result<Report, AnalyzeError> {
     let thresholds = file.config.thresholds.unwrap_or_default();
     let tokenizer = file.config.tokenizer.unwrap_or_default();
     let footprint = file.config.footprint.unwrap_or_default();
-    let uniad_box = UniadEgoBox::from_footprint(&footprint);
+    let uniad_box = file
+        .config
+        .uniad_footprint
+        .map_or_else(UniadEgoBox::uniad, |f| UniadEgoBox::from_footprint(&f));
     let mut grids: Box<[BevOccupancy; HORIZON]> =
         Box::new(std::array::from_fn(|_| BevOccupancy::new()));
     let mut planning = PlanningAccumulator::new();
@@ -140,9 +172,19 @@ pub fn analyze(file: &TrajectoryFile) -> Result<Report, AnalyzeError> {
         });
         let mut l2 = None;
         let mut truth_behavior = None;
+        let mut uniad_flags = None;
         if let Some(truth) = &case.truth {
-            rasterize_forecasts(&agents, &mut grids);
+            // UniAD's occupancy holds vehicles only; an agent without a class is one.
+            let occupancy: Vec<OccupancyForecast<HORIZON>> = case
+                .agents
+                .iter()
+                .zip(&agents)
+                .filter(|(spec, _)| spec.class.as_deref().is_none_or(uniad_vehicle))
+                .map(|(_, f)| OccupancyForecast::from(f))
+                .collect();
+            rasterize_occupancy(&occupancy, &mut grids);
             let uniad = uniad_collisions(&case.plan, truth, &grids, &uniad_box);
+            uniad_flags = Some(UniadFlags::from(uniad));
             planning.record(&PlanningFrame {
                 plan: &case.plan,
                 truth,
@@ -166,18 +208,66 @@ pub fn analyze(file: &TrajectoryFile) -> Result<Report, AnalyzeError> {
             collision,
             truth_behavior,
             l2,
+            uniad: uniad_flags,
         });
     }
     let summary = Summary {
         trajectories: out.len(),
         colliding: out.iter().filter(|a| a.collision.is_some()).count(),
         clamped: out.iter().filter(|a| a.clamped > 0).count(),
-        planning: planning.report(),
+        planning: planning.report_with(averaging),
         behavior: behavior_acc.report(),
     };
     Ok(Report {
         trajectories: out,
         summary,
+    })
+}
+
+/// The inputs of UniAD's metric for every case with a truth (`analyze --uniad-frames`),
+/// with the plans and figures of `report` as one row.
+pub fn uniad_inputs(file: &TrajectoryFile, report: &Report) -> Result<SplitInputs, AnalyzeError> {
+    let mut frames = Vec::new();
+    let mut plans = Vec::new();
+    for (index, case) in file.trajectories.iter().enumerate() {
+        let Some(truth) = &case.truth else { continue };
+        let agents = forecasts(index, case)?;
+        frames.push(FrameInputs {
+            id: case.id.clone(),
+            truth: points(truth),
+            agents: case
+                .agents
+                .iter()
+                .zip(&agents)
+                .map(|(spec, f)| AgentCorners {
+                    class: spec.class.clone(),
+                    corners: f.boxes.iter().map(|b| Some(corners(b))).collect(),
+                })
+                .collect(),
+        });
+        plans.push(points(&case.plan));
+    }
+    let ego_box = file
+        .config
+        .uniad_footprint
+        .map_or(EgoBoxSize::UNIAD, |f| EgoBoxSize {
+            length: f64::from(f.length),
+            width: f64::from(f.width),
+            offset: f64::from(f.center_offset),
+        });
+    let planning = report.summary.planning.as_ref();
+    Ok(SplitInputs {
+        split: "analyze".into(),
+        ego_box,
+        frames,
+        rows: vec![RowInputs {
+            method: "analyze".into(),
+            context: "-".into(),
+            plans,
+            uniad_point: planning.and_then(|p| p.uniad_point),
+            uniad_box: planning.and_then(|p| p.uniad_box),
+            averaging: planning.map_or("uniad", |p| p.averaging.name()),
+        }],
     })
 }
 
@@ -241,11 +331,12 @@ pub fn render_text(r: &Report) -> String {
     if let Some(p) = &sm.planning {
         let _ = writeln!(
             s,
-            "planning over {} with truth: L2 1s {:.3} / 2s {:.3} / 3s {:.3} m, ADE {:.3} m, FDE {:.3} m, collision {:.3} (box), {:.3} (UniAD grid)",
+            "planning over {} with truth: L2 1s {:.3} / 2s {:.3} / 3s {:.3} m, avg L2 {:.3} m, ADE {:.3} m, FDE {:.3} m, collision {:.3} (box), {:.3} (UniAD grid)",
             p.frames,
             p.l2[0],
             p.l2[1],
             p.l2[2],
+            p.avg_l2,
             p.ade,
             p.fde,
             p.collision_mean,

@@ -3,14 +3,14 @@
 //!
 //! ```json
 //! {
-//!   "config": { "thresholds": {...}, "tokenizer": {...}, "footprint": {...} },
+//!   "config": { "thresholds": {...}, "tokenizer": {...}, "footprint": {...}, "uniad_footprint": {...} },
 //!   "trajectories": [
 //!     { "id": "cruise",
 //!       "plan": [[0.0, 3.4], [0.0, 6.8], [0.0, 10.2], [0.0, 13.6], [0.0, 17.0], [0.0, 20.4]],
 //!       "truth": [[...6 points...]],
 //!       "agents": [
 //!         { "id": "van", "length": 5.2, "width": 2.0, "now": [0.2, 30.0, 1.5708], "velocity": [0.0, 0.0] },
-//!         { "id": "bike", "length": 1.8, "width": 0.7, "forecast": [[x, y, yaw], ... 6 boxes] }
+//!         { "id": "bike", "class": "bicycle", "length": 1.8, "width": 0.7, "forecast": [[x, y, yaw], ... 6 boxes] }
 //!       ] }
 //!   ]
 //! }
@@ -46,9 +46,13 @@ pub struct AnalysisConfig {
     /// Trajectory tokenizer.
     #[serde(default)]
     pub tokenizer: Option<TrajectoryTokenizer>,
-    /// Ego footprint.
+    /// Ego footprint for the oriented-box check (default: nuScenes').
     #[serde(default)]
     pub footprint: Option<EgoFootprint>,
+    /// Ego box of UniAD's grid collision (default: UniAD's own, 4.084 m x 1.85 m, 0.5 m
+    /// ahead, whatever `footprint` says).
+    #[serde(default)]
+    pub uniad_footprint: Option<EgoFootprint>,
 }
 
 /// One plan with its context.
@@ -77,6 +81,10 @@ pub struct AgentSpec {
     pub length: f32,
     /// Width, metres.
     pub width: f32,
+    /// nuScenes-style class (`car`, `pedestrian`, `traffic_cone`, ...). UniAD's occupancy
+    /// holds vehicle classes only; an agent without a class counts as a vehicle.
+    #[serde(default)]
+    pub class: Option<String>,
     /// Box `[x, y, yaw]` at each of the 6 future steps.
     #[serde(default)]
     pub forecast: Option<[[f32; 3]; HORIZON]>,

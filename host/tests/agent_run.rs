@@ -150,7 +150,12 @@ fn the_oracle_scores_everything_and_drives_like_the_true_behaviour() {
     let bytes = std::fs::read(repo().join("models/motion-q4_0.dlmc")).unwrap();
     let (_, guarded, flags) =
         container_plans(&bytes, &samples, BehaviorContext::GroundTruth).unwrap();
-    let (planning, consistency, interventions) = score(&samples, &guarded, Some(&flags));
+    let (planning, consistency, interventions) = score(
+        &samples,
+        &guarded,
+        Some(&flags),
+        drivelm_core::metrics::Averaging::Uniad,
+    );
     let m = &scores["summary"]["motion"];
     assert_eq!(m["planning"], serde_json::to_value(planning).unwrap());
     assert_eq!(m["behavior_consistency"], consistency);

@@ -50,6 +50,58 @@ fn json_output_round_trips_tokens() {
     assert_eq!(v["summary"]["planning"]["frames"], 4);
 }
 
+/// Issue 17's case: a car 0.1 rad off the y axis just ahead of the ego box. UniAD's
+/// `cv2.fillPoly` draws the outline cells the box's corner reaches, so UniAD's
+/// `obj_box_col` is 1 at every step; a pedestrian there would not count (vehicles only).
+#[test]
+fn uniad_grid_sees_a_slightly_rotated_car_and_ignores_pedestrians() {
+    let case = |class: &str| {
+        let step = "[0.0, 10.0, 1.670796275138855]";
+        format!(
+            r#"{{"trajectories": [{{"id": "rot",
+             "plan": [[-1.5, 8.0], [-1.5, 8.0], [-1.5, 8.0], [-1.5, 8.0], [-1.5, 8.0], [-1.5, 8.0]],
+             "truth": [[40.0, 0.0], [40.0, 0.0], [40.0, 0.0], [40.0, 0.0], [40.0, 0.0], [40.0, 0.0]],
+             "agents": [{{"id": "car", {class} "length": 4.6, "width": 1.9,
+               "forecast": [{step}, {step}, {step}, {step}, {step}, {step}]}}]}}]}}"#
+        )
+    };
+    let run = |json: String| -> serde_json::Value {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("rot.json");
+        std::fs::write(&path, json).unwrap();
+        let out = drivelm()
+            .args(["analyze", "--json"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let car = run(case(""));
+    assert_eq!(
+        car["trajectories"][0]["uniad"]["boxed"],
+        serde_json::json!([true, true, true, true, true, true])
+    );
+    assert_eq!(
+        car["summary"]["planning"]["uniad_box"],
+        serde_json::json!([1.0, 1.0, 1.0])
+    );
+    let walker = run(case(r#""class": "pedestrian","#));
+    assert_eq!(
+        walker["trajectories"][0]["uniad"]["boxed"],
+        serde_json::json!([false, false, false, false, false, false])
+    );
+    // The oriented-box check counts every agent.
+    assert_eq!(
+        walker["summary"]["planning"]["collision"],
+        serde_json::json!([1.0, 1.0, 1.0])
+    );
+}
+
 fn analyze_text(json: &str) -> (bool, String) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.json");

@@ -12,7 +12,7 @@ use std::time::Duration;
 
 /// Digest of the foundation workload. A deliberate change to any core output changes it:
 /// update it together with that change, after checking that the QEMU run agrees.
-const FOUNDATION_DIGEST: u32 = 0xa424_63bb;
+const FOUNDATION_DIGEST: u32 = 0x7f24_9b96;
 /// Digest of the kernel workload (same rule).
 const KERNEL_DIGEST: u32 = 0xc7d3_7291;
 

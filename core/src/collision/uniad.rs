@@ -12,6 +12,14 @@
 //!   `skimage.draw.polygon` (32 cells) and translated by the waypoint; cells are clipped to
 //!   the grid edge rather than dropped;
 //! - a step where the ground-truth trajectory's own box collides is excluded from both.
+//!
+//! The occupancy is UniAD's label (`occflow_label.py`): each agent box drawn with
+//! `cv2.fillPoly` ([`BevOccupancy::fill_box`]), vehicle classes only by default
+//! (`only_vehicle=True`: car, truck, bus, trailer, construction vehicle, bicycle,
+//! motorcycle), and an agent only in the steps where it is annotated
+//! ([`OccupancyForecast`]); choosing the agents is the caller's part.
+
+mod fill_poly;
 
 use super::check::AgentForecast;
 use super::footprint::EgoFootprint;
@@ -85,62 +93,53 @@ impl BevOccupancy {
         self.words.iter().map(|w| w.count_ones()).sum()
     }
 
-    /// Rasterises an agent box the way UniAD's occupancy labels are drawn: corners map to
-    /// the nearest grid index (`np.round((p - start + res / 2) / res)`, halves to even), and
-    /// every cell on or inside the polygon of those indices is set (`cv2.fillPoly`).
+    /// Rasterises an agent box the way UniAD's occupancy labels are drawn
+    /// (`occflow_label.py`, `GenerateOccFlowLabels.__call__`): corners map to the nearest
+    /// grid index (`np.round((p - start + res / 2) / res)`, halves to even) and the
+    /// polygon of those indices is drawn with `cv2.fillPoly` (see [`fill_poly`]): its
+    /// interior and its 8-connected outline.
     pub fn fill_box(&mut self, b: &OrientedBox) {
-        let corners = b.corners().map(|p| (grid_index(p.x), grid_index(p.y)));
-        let (mut c_lo, mut c_hi, mut r_lo, mut r_hi) = (i64::MAX, i64::MIN, i64::MAX, i64::MIN);
-        for (c, r) in corners {
-            c_lo = c_lo.min(c);
-            c_hi = c_hi.max(c);
-            r_lo = r_lo.min(r);
-            r_hi = r_hi.max(r);
-        }
-        let (c_lo, c_hi) = (c_lo.max(0), c_hi.min(LAST));
-        let (r_lo, r_hi) = (r_lo.max(0), r_hi.min(LAST));
-        for r in r_lo..=r_hi {
-            for c in c_lo..=c_hi {
-                if inside_or_on(&corners, c, r) {
-                    self.set(r as usize, c as usize);
-                }
-            }
-        }
+        let poly = uniad_polygon(b).map(|p| fill_poly::Pixel {
+            x: grid_index(p.x),
+            y: grid_index(p.y),
+        });
+        fill_poly::fill_polygon(self, &poly);
     }
+}
+
+/// A box's corners in the order UniAD hands them to `cv2.fillPoly`: mmdet3d's bottom
+/// corners 0, 3, 7, 4 (rear right, rear left, front left, front right). The cells do not
+/// depend on the order except where an edge is clipped at the grid's border.
+pub fn uniad_polygon(b: &OrientedBox) -> [Vec2; 4] {
+    // Ours run rear right, front right, front left, rear left.
+    let c = b.corners();
+    [c[0], c[3], c[2], c[1]]
 }
 
 /// Nearest grid index of a coordinate, in UniAD's float32 arithmetic.
 fn grid_index(v: f32) -> i64 {
     let t = (v - BEV_FIRST_CENTER_M + 0.5 * BEV_RESOLUTION_M) / BEV_RESOLUTION_M;
-    // rintf rounds halves to even, as numpy's round does; |t| is bounded by the coordinate
-    // bound, so the cast is exact.
+    // rintf rounds halves to even, as numpy's round does; the cast saturates, and the
+    // filler clamps far-away vertices anyway.
     libm::rintf(t) as i64
 }
 
-/// Point `(c, r)` is inside or on the boundary of the convex quadrilateral `q` (either
-/// orientation; degenerate quads reduce to their segments). Integer arithmetic: exact.
-fn inside_or_on(q: &[(i64, i64); 4], c: i64, r: i64) -> bool {
-    let mut pos = false;
-    let mut neg = false;
-    for (&(ax, ay), &(bx, by)) in q.iter().zip(q.iter().cycle().skip(1)) {
-        let cross = (bx - ax) * (r - ay) - (by - ay) * (c - ax);
-        pos |= cross > 0;
-        neg |= cross < 0;
+/// One agent in UniAD's occupancy: its box at each future step where it is annotated.
+/// UniAD draws an agent only in the frames that have it, so a step without a box leaves
+/// no trace (unlike the oriented-box check, which holds a vanished agent at its last box).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct OccupancyForecast<const N: usize> {
+    /// Box at step `i`, or `None` where the agent is absent.
+    pub boxes: [Option<OrientedBox>; N],
+}
+
+impl<const N: usize> From<&AgentForecast<N>> for OccupancyForecast<N> {
+    fn from(f: &AgentForecast<N>) -> Self {
+        OccupancyForecast {
+            boxes: f.boxes.map(Some),
+        }
     }
-    if pos && neg {
-        return false;
-    }
-    if pos || neg {
-        return true;
-    }
-    // All four corners and the point are collinear: inside iff within the hull's extent.
-    let (c_lo, c_hi) = q.iter().fold((i64::MAX, i64::MIN), |(lo, hi), p| {
-        (lo.min(p.0), hi.max(p.0))
-    });
-    let (r_lo, r_hi) = q.iter().fold((i64::MAX, i64::MIN), |(lo, hi), p| {
-        (lo.min(p.1), hi.max(p.1))
-    });
-    (c_lo..=c_hi).contains(&c) && (r_lo..=r_hi).contains(&r)
 }
 
 /// Fills one grid per step with every agent's box at that step.
@@ -154,6 +153,22 @@ pub fn rasterize_forecasts<const N: usize>(
             if let Some(b) = a.boxes.get(step) {
                 grid.fill_box(b);
             }
+        }
+    }
+}
+
+/// Fills one grid per step with the boxes of the agents present at that step.
+pub fn rasterize_occupancy<const N: usize>(
+    agents: &[OccupancyForecast<N>],
+    grids: &mut [BevOccupancy; N],
+) {
+    for (step, grid) in grids.iter_mut().enumerate() {
+        grid.clear();
+        for b in agents
+            .iter()
+            .filter_map(|a| a.boxes.get(step).copied().flatten())
+        {
+            grid.fill_box(&b);
         }
     }
 }
@@ -180,23 +195,47 @@ pub struct UniadEgoBox {
     pub cols: (i64, i64),
 }
 
+/// UniAD's ego box (`PlanningMetric.__init__`: `self.W = 1.85`, `self.H = 4.084`, and
+/// `evaluate_single_coll` shifts it 0.5 m forward), metres.
+pub const UNIAD_EGO_LENGTH_M: f64 = 4.084;
+/// Width of UniAD's ego box, metres.
+pub const UNIAD_EGO_WIDTH_M: f64 = 1.85;
+/// Forward shift of UniAD's ego box centre, metres.
+pub const UNIAD_EGO_OFFSET_M: f64 = 0.5;
+
 impl UniadEgoBox {
-    /// Rasterises the footprint's axis-aligned rectangle like `skimage.draw.polygon` on the
-    /// vertex list UniAD builds. For a rectangle the even-odd test keeps integer rows `r`
-    /// with `lo <= r < hi` (vertex coordinates in cells) and likewise columns, and the
-    /// candidate range starts at 0.
+    /// The box UniAD's metric uses, whatever the vehicle: 4.084 m x 1.85 m, 0.5 m ahead
+    /// (32 cells).
+    pub fn uniad() -> UniadEgoBox {
+        Self::from_extent(UNIAD_EGO_LENGTH_M, UNIAD_EGO_WIDTH_M, UNIAD_EGO_OFFSET_M)
+    }
+
+    /// The same construction for another footprint (a study of other vehicles; UniAD's own
+    /// figures use [`UniadEgoBox::uniad`]).
     pub fn from_footprint(f: &EgoFootprint) -> UniadEgoBox {
+        Self::from_extent(
+            f64::from(f.length),
+            f64::from(f.width),
+            f64::from(f.center_offset),
+        )
+    }
+
+    /// Rasterises the axis-aligned rectangle like `skimage.draw.polygon` on the vertex list
+    /// UniAD builds, in float64 as numpy does. scikit-image's point-in-polygon test
+    /// (`_shared/geometry.pxi`, O'Rourke's crossing test) reports points on an edge or a
+    /// vertex as inside, so a rectangle keeps the integer rows `lo <= r <= hi` (vertex
+    /// coordinates in cells), and likewise columns; `_polygon` starts its candidates at
+    /// `int(max(0, min))`, so negative cells never count.
+    fn from_extent(length: f64, width: f64, offset: f64) -> UniadEgoBox {
         let to_cells = |v: f64| (v - f64::from(BEV_FIRST_CENTER_M)) / f64::from(BEV_RESOLUTION_M);
-        let half_l = f64::from(f.length) / 2.0;
-        let half_w = f64::from(f.width) / 2.0;
-        let off = f64::from(f.center_offset);
+        let (half_l, half_w) = (length / 2.0, width / 2.0);
         let span = |lo: f64, hi: f64| {
             let first = libm::ceil(to_cells(lo)).max(0.0) as i64;
-            let last = libm::ceil(to_cells(hi)) as i64 - 1;
+            let last = libm::floor(to_cells(hi)) as i64;
             (first, last)
         };
         UniadEgoBox {
-            rows: span(-half_l + off, half_l + off),
+            rows: span(-half_l + offset, half_l + offset),
             cols: span(-half_w, half_w),
         }
     }

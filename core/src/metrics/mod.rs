@@ -2,4 +2,4 @@
 
 mod planning;
 
-pub use planning::{PlanningAccumulator, PlanningFrame, PlanningReport, REPORT_SECONDS};
+pub use planning::{Averaging, PlanningAccumulator, PlanningFrame, PlanningReport, REPORT_SECONDS};

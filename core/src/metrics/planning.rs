@@ -1,7 +1,13 @@
-//! UniAD-style planning metrics over the standard 3 s horizon: L2 at 1, 2 and 3 s (the
-//! error at that step, not the average up to it), ADE = their mean, FDE = L2 at 3 s, and
-//! collision rates at the same steps and their mean, for the oriented-box check and for
-//! UniAD's grid (`obj_col`, `obj_box_col`).
+//! UniAD-style planning metrics over the standard 3 s horizon: L2 at 1, 2 and 3 s and
+//! collision rates at the same times, for the oriented-box check and for UniAD's grid
+//! (`obj_col`, `obj_box_col`), plus
+//! - `avg_l2`: the mean of the three L2 figures (UniAD's and the papers' "Avg." column);
+//! - `ade`: the mean L2 over all six waypoints, the usual average displacement error;
+//! - `fde`: the L2 at the last waypoint (3 s).
+//!
+//! Two ways to read a figure "at t" ([`Averaging`]): UniAD's (the value at the step t, as
+//! `PlanningMetric.compute` divides its per-step sums) and ST-P3's (the mean over the
+//! steps up to t, which UniAD later added as an option and VAD-style tables report).
 //!
 //! Sums are integers (L2 in nanometres), so accumulators merged in any order, on any
 //! machine, give bit-identical reports.
@@ -49,17 +55,64 @@ pub struct PlanningAccumulator {
     pub uniad_excluded: [u64; HORIZON],
 }
 
+/// How a figure "at t seconds" is read from the per-step values.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum Averaging {
+    /// The value at the step t (UniAD's planning metric).
+    #[default]
+    Uniad,
+    /// The mean of the values at the steps up to and including t (ST-P3's).
+    Stp3,
+}
+
+impl Averaging {
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Averaging::Uniad => "uniad",
+            Averaging::Stp3 => "stp3",
+        }
+    }
+
+    /// Parses [`Averaging::name`].
+    pub fn from_name(s: &str) -> Option<Averaging> {
+        match s {
+            "uniad" => Some(Averaging::Uniad),
+            "stp3" => Some(Averaging::Stp3),
+            _ => None,
+        }
+    }
+
+    /// The three report figures of a per-step series.
+    fn read(self, per_step: &[f64; HORIZON]) -> [f64; 3] {
+        REPORT_STEPS.map(|i| match self {
+            Averaging::Uniad => per_step.get(i).copied().unwrap_or(0.0),
+            Averaging::Stp3 => {
+                let upto = per_step.get(..=i).unwrap_or(&[]);
+                upto.iter().sum::<f64>() / upto.len().max(1) as f64
+            }
+        })
+    }
+}
+
 /// The figures read from a [`PlanningAccumulator`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PlanningReport {
     /// Frames.
     pub frames: u64,
+    /// How the figures at 1, 2, 3 s were read.
+    pub averaging: Averaging,
     /// L2 error at 1, 2, 3 s, metres.
     pub l2: [f64; 3],
-    /// Mean of `l2`.
+    /// Mean of `l2` (UniAD's "Avg.").
+    pub avg_l2: f64,
+    /// Mean L2 error over all six waypoints.
     pub ade: f64,
-    /// L2 at 3 s.
+    /// L2 at the last waypoint (3 s).
     pub fde: f64,
     /// Oriented-box collision rate at 1, 2, 3 s.
     pub collision: [f64; 3],
@@ -83,10 +136,6 @@ fn count(a: &mut [u64; HORIZON], flags: &[bool; HORIZON]) {
     for (x, f) in a.iter_mut().zip(flags) {
         *x = x.saturating_add(u64::from(*f));
     }
-}
-
-fn at_report_steps(per_step: &[f64; HORIZON]) -> [f64; 3] {
-    REPORT_STEPS.map(|i| per_step.get(i).copied().unwrap_or(0.0))
 }
 
 fn mean3(v: &[f64; 3]) -> f64 {
@@ -149,19 +198,27 @@ impl PlanningAccumulator {
         (self.frames > 0).then(|| self.l2_nm.map(|s| s as f64 / NM_PER_M / self.frames as f64))
     }
 
-    /// The report, or `None` before any frame.
+    /// The report read UniAD's way, or `None` before any frame.
     pub fn report(&self) -> Option<PlanningReport> {
-        let l2 = at_report_steps(&self.l2_per_step()?);
-        let collision = at_report_steps(&rates(&self.box_collisions, self.frames));
+        self.report_with(Averaging::Uniad)
+    }
+
+    /// The report with the figures at 1, 2, 3 s read as `averaging` says.
+    pub fn report_with(&self, averaging: Averaging) -> Option<PlanningReport> {
+        let per_step = self.l2_per_step()?;
+        let l2 = averaging.read(&per_step);
+        let collision = averaging.read(&rates(&self.box_collisions, self.frames));
         let uniad = self.uniad_frames > 0;
         let uniad_point =
-            uniad.then(|| at_report_steps(&rates(&self.uniad_point, self.uniad_frames)));
-        let uniad_box = uniad.then(|| at_report_steps(&rates(&self.uniad_box, self.uniad_frames)));
+            uniad.then(|| averaging.read(&rates(&self.uniad_point, self.uniad_frames)));
+        let uniad_box = uniad.then(|| averaging.read(&rates(&self.uniad_box, self.uniad_frames)));
         Some(PlanningReport {
             frames: self.frames,
+            averaging,
             l2,
-            ade: mean3(&l2),
-            fde: l2[2],
+            avg_l2: mean3(&l2),
+            ade: per_step.iter().sum::<f64>() / HORIZON as f64,
+            fde: per_step.last().copied().unwrap_or(0.0),
             collision,
             collision_mean: mean3(&collision),
             uniad_point,
@@ -197,11 +254,21 @@ mod tests {
         });
         let r = acc.report().unwrap();
         assert_eq!(r.l2, [2.0, 4.0, 6.0]);
-        assert_eq!(r.ade, 4.0);
+        assert_eq!(r.avg_l2, 4.0);
+        assert_eq!(r.ade, 3.5, "(1 + 2 + ... + 6) / 6");
         assert_eq!(r.fde, 6.0);
         assert_eq!(r.collision, [1.0, 0.0, 1.0]);
         assert_eq!(r.collision_mean, 2.0 / 3.0);
         assert_eq!(r.uniad_box, None);
+        // ST-P3 reads the mean up to each time: L2 (1+2)/2, (1..4)/4, (1..6)/6.
+        let s = acc.report_with(Averaging::Stp3).unwrap();
+        assert_eq!(s.l2, [1.5, 2.5, 3.5]);
+        assert_eq!(s.collision, [0.5, 0.25, 2.0 / 6.0]);
+        assert_eq!(
+            (s.ade, s.fde),
+            (r.ade, r.fde),
+            "ADE and FDE do not depend on it"
+        );
     }
 
     #[test]

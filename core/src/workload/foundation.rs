@@ -342,7 +342,7 @@ pub fn run_workload<C: Clock>(
     let report = planning.report();
     if let Some(r) = &report {
         feed_f64s(&mut d, &r.l2);
-        feed_f64s(&mut d, &[r.ade, r.fde, r.collision_mean]);
+        feed_f64s(&mut d, &[r.avg_l2, r.fde, r.collision_mean]);
     }
     feed_u64s(
         &mut d,

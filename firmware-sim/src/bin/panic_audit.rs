@@ -197,7 +197,7 @@ fn audit(bytes: &[u8], grids: &mut [BevOccupancy; HORIZON], scratch: &mut Scratc
         uniad: Some(u),
     });
     if let Some(r) = planning.report() {
-        acc += r.ade.to_bits();
+        acc += r.avg_l2.to_bits();
     }
     let s = run_workload(u64::from(word(26)), word(27) % 4, &mut NoClock, scratch);
     acc + u64::from(s.digest)

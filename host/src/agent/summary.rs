@@ -9,7 +9,7 @@ use crate::motion::data::sample_of;
 use crate::motion::evaluate::score;
 use crate::motion::sample::MotionSample;
 use drivelm_core::behavior::{BehaviorAccuracy, BehaviorAccuracyReport};
-use drivelm_core::metrics::PlanningReport;
+use drivelm_core::metrics::{Averaging, PlanningReport};
 use serde::{Deserialize, Serialize};
 
 /// One stage's figures.
@@ -146,7 +146,7 @@ pub fn summarize(
     }
     let motion = (!samples.is_empty()).then(|| {
         let (planning, behavior_consistency, guard_interventions) =
-            score(&samples, &plans, Some(&flags));
+            score(&samples, &plans, Some(&flags), Averaging::Uniad);
         MotionSummary {
             planning,
             behavior_consistency,
@@ -225,11 +225,12 @@ pub fn render(s: &RunSummary) -> String {
         let p = &m.planning;
         let _ = writeln!(
             out,
-            "motion over {} frames: L2 {:.3} / {:.3} / {:.3} m, ADE {:.3}, FDE {:.3}, col box {:.2} %, col grid {:.2} %, behaviour consistency {:.1} %, guard {} ({} planned without behaviour)",
+            "motion over {} frames: L2 {:.3} / {:.3} / {:.3} m, avg L2 {:.3}, ADE {:.3}, FDE {:.3}, col box {:.2} %, col grid {:.2} %, behaviour consistency {:.1} %, guard {} ({} planned without behaviour)",
             p.frames,
             p.l2[0],
             p.l2[1],
             p.l2[2],
+            p.avg_l2,
             p.ade,
             p.fde,
             100.0 * p.collision_mean,

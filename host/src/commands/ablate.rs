@@ -13,6 +13,7 @@ use crate::motion::evaluate::{container_plans, score};
 use crate::motion::sample::BehaviorContext;
 use anyhow::{bail, Context, Result};
 use drivelm_core::behavior::BehaviorAccuracyReport;
+use drivelm_core::metrics::Averaging;
 use drivelm_core::metrics::PlanningReport;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -75,7 +76,7 @@ fn baselines(
 ) -> Result<Vec<AblationRow>> {
     let samples = read_split(dir, split)?;
     let cm: Vec<_> = samples.iter().map(|s| means.plan(s.command)).collect();
-    let (planning, behavior_consistency, _) = score(&samples, &cm, None);
+    let (planning, behavior_consistency, _) = score(&samples, &cm, None, Averaging::Uniad);
     let mut rows = vec![AblationRow {
         split: split.to_string(),
         method: "Command Mean".into(),
@@ -86,7 +87,8 @@ fn baselines(
     }];
     if let Some(bytes) = container {
         let (_, guarded, flags) = container_plans(bytes, &samples, BehaviorContext::GroundTruth)?;
-        let (planning, behavior_consistency, _) = score(&samples, &guarded, Some(&flags));
+        let (planning, behavior_consistency, _) =
+            score(&samples, &guarded, Some(&flags), Averaging::Uniad);
         rows.push(AblationRow {
             split: split.to_string(),
             method: "ground-truth behaviour (B*)".into(),
@@ -105,7 +107,7 @@ pub fn render(rows: &[AblationRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<5} {:<30} {:<7} {:>7} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8}",
+        "{:<5} {:<30} {:<7} {:>7} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8}",
         "split",
         "method",
         "context",
@@ -115,6 +117,7 @@ pub fn render(rows: &[AblationRow]) -> String {
         "L2 1s",
         "L2 2s",
         "L2 3s",
+        "avg L2",
         "ADE",
         "col box",
         "col grid"
@@ -124,7 +127,7 @@ pub fn render(rows: &[AblationRow]) -> String {
         let p = &r.planning;
         let _ = writeln!(
             s,
-            "{:<5} {:<30} {:<7} {:>7} {:>7} {:>7} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.2}% {:>7.2}%",
+            "{:<5} {:<30} {:<7} {:>7} {:>7} {:>7} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.2}% {:>7.2}%",
             r.split,
             r.method,
             r.context,
@@ -134,6 +137,7 @@ pub fn render(rows: &[AblationRow]) -> String {
             p.l2[0],
             p.l2[1],
             p.l2[2],
+            p.avg_l2,
             p.ade,
             100.0 * p.collision_mean,
             100.0 * p.uniad_box_mean.unwrap_or(f64::NAN)

@@ -157,6 +157,8 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         containers: Vec::new(),
         json: false,
         out: Some(a.out.join("eval-motion.json")),
+        averaging: drivelm_core::metrics::Averaging::Uniad,
+        uniad_frames: None,
     })?;
 
     let report = a.out.join("report.html");

@@ -194,7 +194,8 @@ fn evaluate_in_pool(args: &EvalArgs) -> Result<EvalReport> {
         }
         Some(path) => {
             let input: crate::trajectory_file::TrajectoryFile = crate::json::read(path)?;
-            let r = crate::analyze::analyze(&input).with_context(|| path.display().to_string())?;
+            let r = crate::analyze::analyze(&input, drivelm_core::metrics::Averaging::Uniad)
+                .with_context(|| path.display().to_string())?;
             Some(r.summary)
         }
     };

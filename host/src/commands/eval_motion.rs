@@ -4,7 +4,9 @@ use crate::motion::baselines::CommandMeans;
 use crate::motion::checkpoint;
 use crate::motion::data::read_split;
 use crate::motion::evaluate::{evaluate_split, render, SplitReport};
+use crate::motion::uniad_frames;
 use anyhow::{Context, Result};
+use drivelm_core::metrics::Averaging;
 
 use std::path::{Path, PathBuf};
 
@@ -30,6 +32,26 @@ pub struct EvalMotionArgs {
     /// Also write the JSON report to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// How the figures at 1 / 2 / 3 s are read: `uniad` (the value at that step) or
+    /// `stp3` (the mean over the steps up to it).
+    #[arg(long, default_value = "uniad", value_parser = parse_averaging)]
+    pub averaging: Averaging,
+    /// Also write the inputs of UniAD's metric (every agent's class and annotated corners,
+    /// the truth and each row's plans) to this file, for the reference port in
+    /// `scripts/uniad_reference.py`.
+    #[arg(long)]
+    pub uniad_frames: Option<PathBuf>,
+}
+
+/// What the table's columns mean.
+const LEGEND: &str = "avg L2: mean of L2 at 1 / 2 / 3 s (UniAD's Avg.); ADE: mean L2 over the 6 waypoints; FDE: L2 at 3 s.
+col box: the simulator's ego footprint as an oriented box against every agent's true future (an agent that leaves is held at its last box), mean of 1 / 2 / 3 s.
+col grid: UniAD's obj_box_col with UniAD's conventions: vehicle classes only, agents absent where not annotated, its 4.084 x 1.85 m ego box 0.5 m ahead, boxes drawn as cv2.fillPoly draws them; mean of 1 / 2 / 3 s.
+Figures at t read the `{averaging}` way (uniad: the value at t; stp3: the mean up to t).";
+
+/// Parses `--averaging`.
+pub fn parse_averaging(s: &str) -> Result<Averaging, String> {
+    Averaging::from_name(s).ok_or_else(|| format!("`{s}`: expected `uniad` or `stp3`"))
 }
 
 fn default_containers(model: &Path) -> Vec<PathBuf> {
@@ -77,6 +99,7 @@ pub fn run(a: &EvalMotionArgs) -> Result<()> {
         containers.push((label, bytes));
     }
     let mut reports: Vec<SplitReport> = Vec::new();
+    let mut dumps = Vec::new();
     for split in ["val", "ped"] {
         if !a.data.join(format!("{split}.json")).exists() {
             continue;
@@ -88,7 +111,13 @@ pub fn run(a: &EvalMotionArgs) -> Result<()> {
             &command_means,
             &ck.net,
             &containers,
+            a.averaging,
         )?);
+        if a.uniad_frames.is_some() {
+            if let Some(r) = reports.last() {
+                dumps.push(uniad_frames::split(split, &samples, &r.rows));
+            }
+        }
     }
     anyhow::ensure!(
         !reports.is_empty(),
@@ -96,6 +125,9 @@ pub fn run(a: &EvalMotionArgs) -> Result<()> {
         a.data.display()
     );
     let json = serde_json::to_string_pretty(&reports)?;
+    if let Some(path) = &a.uniad_frames {
+        uniad_frames::write(path, &dumps)?;
+    }
     if let Some(out) = &a.out {
         crate::atomic::write_atomic(out, |w| Ok(std::io::Write::write_all(w, json.as_bytes())?))?;
     }
@@ -105,7 +137,7 @@ pub fn run(a: &EvalMotionArgs) -> Result<()> {
         for r in &reports {
             println!("{}", render(r));
         }
-        println!("col box: oriented-box collisions with the agents' true futures (mean of 1/2/3 s); col grid: UniAD's obj_box_col");
+        println!("{}", LEGEND.replace("{averaging}", a.averaging.name()));
     }
     Ok(())
 }

@@ -291,7 +291,8 @@ pub fn render_text(r: &EvalReport) -> String {
     if let Some(m) = p.motion.as_ref().and_then(|m| m.planning.as_ref()) {
         let _ = writeln!(
             s,
-            "  motion              ADE {}  FDE {}  collision {} ({} plans)",
+            "  motion              avg L2 {}  ADE {}  FDE {}  collision {} ({} plans)",
+            fig(m.avg_l2),
             fig(m.ade),
             fig(m.fde),
             fig(m.collision_mean),

@@ -2,7 +2,7 @@
 //! loading its QA graphs: the file is streamed scene by scene and only each key frame's
 //! `motion` extension is deserialised, so memory stays bounded by one scene.
 
-use super::sample::{future_boxes, raw_agent, MotionSample};
+use super::sample::{future_boxes, occupancy_boxes, raw_agent, AnnotatedAgent, MotionSample};
 use crate::dataset::motion::{MotionFrame, MOTION_KEY};
 use drivelm_core::motion::RouteCommand;
 use indexmap::IndexMap;
@@ -30,6 +30,7 @@ pub fn sample_of(id: String, m: &MotionFrame) -> anyhow::Result<MotionSample> {
         .ok_or_else(|| anyhow::anyhow!("{id}: unknown route command `{}`", m.ego.command))?;
     let mut agents = Vec::with_capacity(m.agents.len());
     let mut agent_futures = Vec::with_capacity(m.agents.len());
+    let mut annotated = Vec::with_capacity(m.agents.len());
     let mut pedestrian_crossing = false;
     for a in &m.agents {
         if let Some(r) = raw_agent(
@@ -45,6 +46,10 @@ pub fn sample_of(id: String, m: &MotionFrame) -> anyhow::Result<MotionSample> {
         if let Some(f) = future_boxes(a.current, &a.future, a.length, a.width) {
             agent_futures.push(f);
         }
+        annotated.push(AnnotatedAgent {
+            class: a.class.clone(),
+            boxes: occupancy_boxes(&a.future, a.length, a.width),
+        });
         pedestrian_crossing |= a.class == "pedestrian";
     }
     // The planner sees the nearest agents only (the request's capacity); all of them count
@@ -60,6 +65,7 @@ pub fn sample_of(id: String, m: &MotionFrame) -> anyhow::Result<MotionSample> {
         agents,
         future: m.ego.future,
         agent_futures,
+        annotated,
         footprint: m.ego.footprint(),
         pedestrian_crossing,
     })

@@ -9,10 +9,10 @@ use super::sample::{BehaviorContext, MotionSample};
 use drivelm_core::behavior::BehaviorThresholds;
 use drivelm_core::collision::check_collisions;
 use drivelm_core::collision::uniad::{
-    rasterize_forecasts, uniad_collisions, BevOccupancy, UniadEgoBox,
+    rasterize_occupancy, uniad_collisions, BevOccupancy, UniadEgoBox,
 };
 use drivelm_core::container::Container;
-use drivelm_core::metrics::{PlanningAccumulator, PlanningFrame, PlanningReport};
+use drivelm_core::metrics::{Averaging, PlanningAccumulator, PlanningFrame, PlanningReport};
 use drivelm_core::motion::prefix::prefix;
 use drivelm_core::motion::{Arena, GuardFlags, MotionModel, MotionPlanner};
 use drivelm_core::{Trajectory, HORIZON};
@@ -32,6 +32,9 @@ pub struct Row {
     pub behavior_consistency: f64,
     /// Share of requests where the guard replaced the model's trajectory.
     pub guard_interventions: Option<f64>,
+    /// The plans scored, one per frame (for `--uniad-frames`).
+    #[serde(skip)]
+    pub plans: Vec<Trajectory<HORIZON>>,
 }
 
 /// All methods on one split.
@@ -62,11 +65,13 @@ impl Tally {
     }
 }
 
-/// Scores `plans` (one per sample, with the guard's flags when a guard ran).
+/// Scores `plans` (one per sample, with the guard's flags when a guard ran), the figures
+/// at 1 / 2 / 3 s read as `averaging` says.
 pub fn score(
     samples: &[MotionSample],
     plans: &[Trajectory<HORIZON>],
     flags: Option<&[GuardFlags]>,
+    averaging: Averaging,
 ) -> (PlanningReport, f64, Option<f64>) {
     let thresholds = BehaviorThresholds::DRIVELM;
     let tally = samples
@@ -86,13 +91,11 @@ pub fn score(
                 let boxes = check_collisions(plan, &s.footprint, s.truth_boxes())
                     .map(|r| r.per_step)
                     .unwrap_or([false; HORIZON]);
-                rasterize_forecasts(s.truth_boxes(), &mut grids);
-                let uniad = uniad_collisions(
-                    plan,
-                    &s.future,
-                    &grids,
-                    &UniadEgoBox::from_footprint(&s.footprint),
-                );
+                // UniAD's column with UniAD's conventions: its occupancy (vehicles, present
+                // steps only) and its fixed ego box, whatever the simulated vehicle.
+                let occupancy: Vec<_> = s.uniad_occupancy().collect();
+                rasterize_occupancy(&occupancy, &mut grids);
+                let uniad = uniad_collisions(plan, &s.future, &grids, &UniadEgoBox::uniad());
                 t.planning.record(&PlanningFrame {
                     plan,
                     truth: &s.future,
@@ -109,17 +112,22 @@ pub fn score(
         .map(|(t, _)| t)
         .reduce(Tally::default, Tally::merge);
     let n = samples.len().max(1) as f64;
-    let report = tally.planning.report().unwrap_or(PlanningReport {
-        frames: 0,
-        l2: [f64::NAN; 3],
-        ade: f64::NAN,
-        fde: f64::NAN,
-        collision: [f64::NAN; 3],
-        collision_mean: f64::NAN,
-        uniad_point: None,
-        uniad_box: None,
-        uniad_box_mean: None,
-    });
+    let report = tally
+        .planning
+        .report_with(averaging)
+        .unwrap_or(PlanningReport {
+            frames: 0,
+            averaging,
+            l2: [f64::NAN; 3],
+            avg_l2: f64::NAN,
+            ade: f64::NAN,
+            fde: f64::NAN,
+            collision: [f64::NAN; 3],
+            collision_mean: f64::NAN,
+            uniad_point: None,
+            uniad_box: None,
+            uniad_box_mean: None,
+        });
     (
         report,
         tally.consistent as f64 / n,
@@ -133,14 +141,17 @@ fn row(
     samples: &[MotionSample],
     plans: &[Trajectory<HORIZON>],
     flags: Option<&[GuardFlags]>,
+    averaging: Averaging,
 ) -> Row {
-    let (planning, behavior_consistency, guard_interventions) = score(samples, plans, flags);
+    let (planning, behavior_consistency, guard_interventions) =
+        score(samples, plans, flags, averaging);
     Row {
         method: method.to_string(),
         context: context.to_string(),
         planning,
         behavior_consistency,
         guard_interventions,
+        plans: plans.to_vec(),
     }
 }
 
@@ -215,20 +226,28 @@ pub fn evaluate_split(
     command_means: &CommandMeans,
     net: &MotionNet,
     containers: &[(String, Vec<u8>)],
+    averaging: Averaging,
 ) -> anyhow::Result<SplitReport> {
     let mut rows = Vec::new();
     let truth: Vec<_> = samples.iter().map(|s| s.future).collect();
-    rows.push(row("expert (ground truth)", "-", samples, &truth, None));
+    rows.push(row(
+        "expert (ground truth)",
+        "-",
+        samples,
+        &truth,
+        None,
+        averaging,
+    ));
     let cm: Vec<_> = samples
         .iter()
         .map(|s| command_means.plan(s.command))
         .collect();
-    rows.push(row("Command Mean", "-", samples, &cm, None));
+    rows.push(row("Command Mean", "-", samples, &cm, None, averaging));
     let cv: Vec<_> = samples
         .iter()
         .map(|s| constant_velocity(s.ego_speed))
         .collect();
-    rows.push(row("constant velocity", "-", samples, &cv, None));
+    rows.push(row("constant velocity", "-", samples, &cv, None, averaging));
     for (ctx, name) in [
         (BehaviorContext::GroundTruth, "B*"),
         (BehaviorContext::None, "none"),
@@ -239,6 +258,7 @@ pub fn evaluate_split(
             samples,
             &float_plans(net, samples, ctx)?,
             None,
+            averaging,
         ));
         for (label, bytes) in containers {
             let (raw, guarded, flags) = container_plans(bytes, samples, ctx)?;
@@ -248,6 +268,7 @@ pub fn evaluate_split(
                 samples,
                 &raw,
                 None,
+                averaging,
             ));
             rows.push(row(
                 &format!("{label} (core runtime) + guard"),
@@ -255,6 +276,7 @@ pub fn evaluate_split(
                 samples,
                 &guarded,
                 Some(&flags),
+                averaging,
             ));
         }
     }
@@ -272,12 +294,13 @@ pub fn render(r: &SplitReport) -> String {
     let _ = writeln!(s, "{} ({} frames)", r.split, r.frames);
     let _ = writeln!(
         s,
-        "{:<34} {:<5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8} {:>8} {:>6}",
+        "{:<34} {:<5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8} {:>8} {:>6}",
         "method",
         "beh.",
         "L2 1s",
         "L2 2s",
         "L2 3s",
+        "avg L2",
         "ADE",
         "FDE",
         "col box",
@@ -289,12 +312,13 @@ pub fn render(r: &SplitReport) -> String {
         let p = &row.planning;
         let _ = writeln!(
             s,
-            "{:<34} {:<5} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.2}% {:>7.2}% {:>7.1}% {:>6}",
+            "{:<34} {:<5} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.2}% {:>7.2}% {:>7.1}% {:>6}",
             row.method,
             row.context,
             p.l2[0],
             p.l2[1],
             p.l2[2],
+            p.avg_l2,
             p.ade,
             p.fde,
             100.0 * p.collision_mean,

@@ -8,3 +8,4 @@ pub mod evaluate;
 pub mod net;
 pub mod sample;
 pub mod train;
+pub mod uniad_frames;

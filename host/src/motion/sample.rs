@@ -2,6 +2,7 @@
 //! [`MotionRequest`] built exactly as onboard) and the ground-truth future, plus what the
 //! metrics need (agents' true future boxes).
 
+use drivelm_core::collision::uniad::OccupancyForecast;
 use drivelm_core::collision::{AgentForecast, EgoFootprint, OrientedBox};
 use drivelm_core::motion::prefix::prefix;
 use drivelm_core::motion::{vocab, MotionConfig, MotionRequest, RawAgent, RouteCommand};
@@ -27,12 +28,24 @@ pub struct MotionSample {
     pub agents: Vec<RawAgent>,
     /// Ground-truth future of the ego.
     pub future: Trajectory<HORIZON>,
-    /// Ground-truth future boxes of the agents (for collision metrics).
+    /// Ground-truth future boxes of the agents (for the oriented-box collision check).
     pub agent_futures: Vec<AgentForecast<HORIZON>>,
+    /// Every agent as annotated: its class and its box at the future steps where it is
+    /// present (UniAD's occupancy is drawn from these).
+    pub annotated: Vec<AnnotatedAgent>,
     /// The ego's footprint.
     pub footprint: EgoFootprint,
     /// Whether a pedestrian crosses the ego's path (the `ped` split).
     pub pedestrian_crossing: bool,
+}
+
+/// An agent's class and annotated future boxes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnnotatedAgent {
+    /// nuScenes-style class name.
+    pub class: String,
+    /// Box at each future step, `None` where the agent is absent.
+    pub boxes: OccupancyForecast<HORIZON>,
 }
 
 /// With or without the behaviour as context.
@@ -71,10 +84,18 @@ impl MotionSample {
         .with_dynamics(Some(self.ego_acceleration), Some(self.ego_yaw_rate))
     }
 
-    /// Agents' true future boxes, for the collision metrics (boxes that left the scene are
-    /// held at their last known position).
+    /// Agents' true future boxes, for the oriented-box check (boxes that left the scene
+    /// are held at their last known position).
     pub fn truth_boxes(&self) -> &[AgentForecast<HORIZON>] {
         &self.agent_futures
+    }
+
+    /// UniAD's occupancy agents: vehicle classes only, each only where annotated.
+    pub fn uniad_occupancy(&self) -> impl Iterator<Item = OccupancyForecast<HORIZON>> + '_ {
+        self.annotated
+            .iter()
+            .filter(|a| uniad_vehicle(&a.class))
+            .map(|a| a.boxes)
     }
 }
 
@@ -155,6 +176,44 @@ pub fn raw_agent(
         length: length as f32,
         width: width as f32,
     })
+}
+
+/// Whether a class counts in UniAD's occupancy labels (`occflow_label.py`,
+/// `vehicle_classes`: car, bus, construction_vehicle, bicycle, motorcycle, truck, trailer;
+/// nuScenes files vans under car).
+pub fn uniad_vehicle(class: &str) -> bool {
+    matches!(
+        class,
+        "car"
+            | "van"
+            | "truck"
+            | "bus"
+            | "trailer"
+            | "construction_vehicle"
+            | "bicycle"
+            | "motorcycle"
+    )
+}
+
+/// An agent's annotated future boxes for UniAD's occupancy (absent steps stay absent).
+pub fn occupancy_boxes(
+    future: &[Option<[f64; 3]>],
+    length: f64,
+    width: f64,
+) -> OccupancyForecast<HORIZON> {
+    let mut boxes = [None; HORIZON];
+    for (slot, p) in boxes.iter_mut().zip(future) {
+        *slot = p.and_then(|p| {
+            OrientedBox::from_yaw(
+                drivelm_core::Vec2::new(p[0] as f32, p[1] as f32),
+                p[2] as f32,
+                length as f32,
+                width as f32,
+            )
+            .ok()
+        });
+    }
+    OccupancyForecast { boxes }
 }
 
 /// An agent's true future as boxes (steps it is absent repeat the last known box).

@@ -210,7 +210,8 @@ fn motion(out: &mut String, s: &RunSummary) {
             metres(p.l2[2])
         ),
     );
-    row(out, "ADE, m", &metres(p.ade));
+    row(out, "avg L2 (mean of 1 / 2 / 3 s), m", &metres(p.avg_l2));
+    row(out, "ADE (mean over the 6 waypoints), m", &metres(p.ade));
     row(out, "FDE, m", &metres(p.fde));
     row(
         out,

@@ -130,3 +130,42 @@ fn ground_truth_collisions_exclude_the_step() {
     assert_eq!(r.boxed, [true, false, false, false, false, false]);
     assert_eq!(r.excluded, [false, true, false, false, false, false]);
 }
+
+#[test]
+fn a_rotated_car_covers_its_outline_cells_as_cv2_fill_poly_does() {
+    // The case of issue 17: a 4.6 m x 1.9 m car 0.1 rad off the y axis at (0, 10).
+    // cv2.fillPoly on the rounded corners sets 41 cells (OpenCV 4.10); the
+    // cell-centre rule sets 31.
+    let b = OrientedBox::from_yaw(Vec2::new(0.0, 10.0), 1.670_796_3, 4.6, 1.9).unwrap();
+    let mut g = BevOccupancy::new();
+    g.fill_box(&b);
+    assert_eq!(g.count(), 41);
+}
+
+#[test]
+fn uniad_ego_box_is_its_own_whatever_the_footprint() {
+    assert_eq!(UniadEgoBox::uniad().cell_count(), 32);
+    assert_eq!(
+        UniadEgoBox::uniad(),
+        UniadEgoBox::from_footprint(&EgoFootprint::NUSCENES)
+    );
+    // A 1.5 m wide footprint puts the lateral edges exactly on cell centres 98 and 101:
+    // skimage counts both.
+    let f = EgoFootprint {
+        length: 4.0,
+        width: 1.5,
+        center_offset: 0.0,
+    };
+    assert_eq!(UniadEgoBox::from_footprint(&f).cols, (98, 101));
+}
+
+#[test]
+fn absent_agents_leave_no_trace_in_the_occupancy() {
+    let b = OrientedBox::from_yaw(Vec2::new(0.0, 10.0), 0.0, 4.0, 2.0).unwrap();
+    let mut boxes = [Some(b); HORIZON];
+    boxes[3] = None;
+    let mut grids: [BevOccupancy; HORIZON] = core::array::from_fn(|_| BevOccupancy::new());
+    rasterize_occupancy(&[OccupancyForecast { boxes }], &mut grids);
+    assert!(grids[2].count() > 0);
+    assert_eq!(grids[3].count(), 0);
+}
