@@ -204,8 +204,9 @@ pub fn run(a: &AblateArgs) -> Result<()> {
     print!("{}", render(&rows));
     println!(
         "beh: behaviour accuracy of the B answers; motion: {} with the guard, planned from the \
-         answered behaviour; col box: oriented boxes vs the agents' true futures; col grid: \
-         UniAD's obj_box_col. Runs and ablation.json in {}",
+         answered behaviour; avg L2: mean of L2 at 1 / 2 / 3 s; ADE: mean over the 6 waypoints; \
+         col box: oriented boxes vs the agents' true futures; col grid: UniAD's obj_box_col \
+         (vehicles only, UniAD's ego box). Runs and ablation.json in {}",
         a.run.container.display(),
         a.out.display()
     );
