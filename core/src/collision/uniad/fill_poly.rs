@@ -314,4 +314,31 @@ mod tests {
         let far = filled([(-1_000_000_000, 5), (5, 5), (5, 6), (-1_000_000_000, 6)]);
         assert_eq!(far.count(), 12);
     }
+
+    proptest::proptest! {
+        /// Any quadrilateral, on or off the grid: the fill stays inside the vertices'
+        /// bounding box, and every vertex on the grid is set (the outline starts and ends
+        /// on the vertices).
+        #[test]
+        fn fill_stays_in_the_hull_box_and_covers_its_vertices(
+            v in proptest::array::uniform4((-60i64..260, -60i64..260)),
+        ) {
+            let g = filled(v);
+            let (x_lo, x_hi) = (v.iter().map(|p| p.0).min().unwrap(), v.iter().map(|p| p.0).max().unwrap());
+            let (y_lo, y_hi) = (v.iter().map(|p| p.1).min().unwrap(), v.iter().map(|p| p.1).max().unwrap());
+            for r in 0..BEV_CELLS {
+                for c in 0..BEV_CELLS {
+                    if g.get(r, c) {
+                        let (x, y) = (c as i64, r as i64);
+                        proptest::prop_assert!((x_lo..=x_hi).contains(&x) && (y_lo..=y_hi).contains(&y));
+                    }
+                }
+            }
+            for (x, y) in v {
+                if (0..SIDE).contains(&x) && (0..SIDE).contains(&y) {
+                    proptest::prop_assert!(g.get(y as usize, x as usize), "vertex ({}, {})", x, y);
+                }
+            }
+        }
+    }
 }
