@@ -25,8 +25,8 @@ pub const fn byte_len(cfg: &MotionConfig) -> usize {
 }
 
 const fn positions(cfg: &MotionConfig) -> usize {
-    super::prefix::EGO_TOKENS
-        + super::prefix::AGENT_TOKENS * cfg.agent_slots
+    super::config::EGO_TOKENS
+        + super::config::AGENT_TOKENS * cfg.agent_slots
         + 2 * crate::trajectory::HORIZON
 }
 

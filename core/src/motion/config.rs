@@ -10,6 +10,12 @@ use crate::trajectory::HORIZON;
 pub const MAX_LAYERS: usize = 4;
 /// Most agent slots shown to the model.
 pub const MAX_AGENT_SLOTS: usize = 6;
+/// Conditioning tokens before the agents: speed and steering behaviour, route command, ego
+/// speed, acceleration and yaw rate (the layout `prefix` writes; here so that the
+/// configuration owns its sizes and `prefix` depends on it, not the other way round).
+pub const EGO_TOKENS: usize = 6;
+/// Tokens per agent slot: kind, lateral cell, longitudinal cell.
+pub const AGENT_TOKENS: usize = 3;
 /// Largest model width.
 pub const MAX_D_MODEL: usize = 256;
 /// Largest MLP width.
@@ -187,7 +193,7 @@ impl MotionConfig {
     /// Conditioning tokens before SOT: speed, steering, command, ego speed, acceleration,
     /// yaw rate, then three per agent slot.
     pub fn prefix_len(&self) -> usize {
-        super::prefix::EGO_TOKENS + super::prefix::AGENT_TOKENS * self.agent_slots
+        EGO_TOKENS + AGENT_TOKENS * self.agent_slots
     }
 
     /// Positions the model ever sees: the prefix, SOT and the first 11 bin tokens (the last

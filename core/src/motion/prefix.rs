@@ -2,14 +2,9 @@
 //! sequences with this same function, so training and onboard inference cannot drift.
 
 use super::config::{MotionConfig, MAX_AGENT_SLOTS};
+pub use super::config::{AGENT_TOKENS, EGO_TOKENS};
 use super::request::{AgentState, MotionRequest};
 use super::vocab;
-
-/// Conditioning tokens before the agents: speed and steering behaviour, route command, ego
-/// speed, acceleration and yaw rate.
-pub const EGO_TOKENS: usize = 6;
-/// Tokens per agent slot: kind, lateral cell, longitudinal cell.
-pub const AGENT_TOKENS: usize = 3;
 /// Most conditioning tokens.
 pub const MAX_PREFIX: usize = EGO_TOKENS + AGENT_TOKENS * MAX_AGENT_SLOTS;
 
