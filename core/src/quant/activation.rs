@@ -1,7 +1,8 @@
 //! Activations quantized to Q8_0 blocks before a quantized dot product, as ggml and candle
 //! do (`quantize_row_q8_0` on the input row).
 
-use super::{q8_0, QuantError, BLOCK};
+use super::kernels::{dot_unchecked, Kernel};
+use super::{q4_0, q8_0, DType, QuantError, BLOCK};
 
 /// A vector quantized to Q8_0 by [`quantize_activation`], borrowed from caller memory.
 ///
@@ -32,6 +33,25 @@ impl<'a> QuantizedActivation<'a> {
     /// True for an empty vector.
     pub fn is_empty(&self) -> bool {
         self.blocks == 0
+    }
+
+    /// Dot product of one quantized weight row (`Q8_0` or `Q4_0` bytes, as many blocks as
+    /// this activation) with this activation, on `kernel` (the reference when `kernel`
+    /// cannot run here).
+    pub fn dot(&self, kernel: Kernel, dtype: DType, weights: &[u8]) -> Result<f32, QuantError> {
+        let per_block = match dtype {
+            DType::Q8_0 => q8_0::BLOCK_BYTES,
+            DType::Q4_0 => q4_0::BLOCK_BYTES,
+            other => return Err(QuantError::Unsupported(other)),
+        };
+        super::expect_len(weights.len(), self.blocks * per_block)?;
+        Ok(dot_unchecked(
+            kernel.usable(),
+            dtype,
+            weights,
+            self.bytes,
+            self.blocks,
+        ))
     }
 }
 

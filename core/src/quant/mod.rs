@@ -14,6 +14,7 @@ pub mod activation;
 mod dtype;
 mod f16;
 pub mod kernels;
+mod layout;
 pub mod matrix;
 pub mod packed;
 pub mod q4_0;

@@ -19,21 +19,9 @@
 //! Rows past the last (the tail of the final group) have scale 0 and weight 0.
 
 use super::kernels::{packed_matvec_unchecked, Kernel};
+pub use super::layout::{ALIGN, GROUP_BLOCK_BYTES, GROUP_ROWS};
 use super::matrix::MatrixView;
 use super::{f16_bits_to_f32, q4_0, q8_0, DType, QuantError, QuantizedActivation, BLOCK};
-
-/// Rows side by side in one group.
-pub const GROUP_ROWS: usize = 16;
-
-/// Lanes of four elements per block.
-pub(crate) const LANES: usize = BLOCK / 4;
-
-/// Bytes of one row group's record for one block: 16 scales, then the weights.
-pub const GROUP_BLOCK_BYTES: usize = GROUP_ROWS * 4 + GROUP_ROWS * BLOCK;
-
-/// Alignment of the packed records inside the caller's buffer: a cache line, so that no
-/// 64-byte vector load straddles two (which costs about 15 % at 128 x 512).
-pub const ALIGN: usize = 64;
 
 /// A matrix in the packed layout, borrowed from caller memory.
 #[derive(Clone, Copy, Debug)]
@@ -42,15 +30,6 @@ pub struct PackedMatrix<'a> {
     rows: usize,
     cols: usize,
     data: &'a [u8],
-}
-
-/// The offset that makes weights unsigned: Q8_0 128, Q4_0 8 (as `log2`).
-pub(crate) fn offset_shift(dtype: DType) -> u32 {
-    if dtype == DType::Q4_0 {
-        3
-    } else {
-        7
-    }
 }
 
 impl MatrixView<'_> {
@@ -205,46 +184,6 @@ impl<'a> PackedMatrix<'a> {
             out,
         );
         Ok(())
-    }
-}
-
-/// The portable packed product: the reference order, read from the packed layout.
-pub(crate) fn matvec_portable(
-    dtype: DType,
-    w: &[u8],
-    rows: usize,
-    x: &[u8],
-    blocks: usize,
-    out: &mut [f32],
-) {
-    let offset = 1i32 << offset_shift(dtype);
-    for (r, o) in out.iter_mut().enumerate().take(rows) {
-        let (g, i) = (r / GROUP_ROWS, r % GROUP_ROWS);
-        let mut lanes = [0.0f32; LANES];
-        for b in 0..blocks {
-            let Some(rec) = w.get((g * blocks + b) * GROUP_BLOCK_BYTES..) else {
-                return;
-            };
-            let xb = x.get(b * q8_0::BLOCK_BYTES..).unwrap_or(&[]);
-            let dx = match xb {
-                [a, c, ..] => f16_bits_to_f32(u16::from_le_bytes([*a, *c])),
-                _ => 0.0,
-            };
-            let dw = crate::bytes::f32_le(rec, i * 4).unwrap_or(0.0);
-            let d = dw * dx;
-            for (l, lane) in lanes.iter_mut().enumerate() {
-                let at = GROUP_ROWS * 4 + (l * GROUP_ROWS + i) * 4;
-                let mut s = 0i32;
-                for k in 0..4 {
-                    let u = i32::from(rec.get(at + k).copied().unwrap_or(0));
-                    let xv = i32::from(xb.get(2 + 4 * l + k).copied().unwrap_or(0) as i8);
-                    s += (u - offset) * xv;
-                }
-                // Exact: |s| < 2^24, as in the reference.
-                *lane = libm::fmaf(d, s as f32, *lane);
-            }
-        }
-        *o = super::kernels::lane_sum(&lanes);
     }
 }
 

@@ -1,4 +1,4 @@
-use super::kernels::{dot, Kernel};
+use super::kernels::Kernel;
 extern crate std;
 
 use super::*;
@@ -112,9 +112,9 @@ proptest! {
         for dtype in [DType::Q8_0, DType::Q4_0] {
             let w = random_weights(dtype, blocks, &wbytes);
             let w = &w[..blocks * dtype.block_bytes()];
-            let want = dot(Kernel::Reference, dtype, w, &xq).unwrap();
+            let want = xq.dot(Kernel::Reference, dtype, w).unwrap();
             for k in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
-                let got = dot(k, dtype, w, &xq).unwrap();
+                let got = xq.dot(k, dtype, w).unwrap();
                 prop_assert_eq!(got.to_bits(), want.to_bits(), "{:?} {:?}", k, dtype);
             }
         }

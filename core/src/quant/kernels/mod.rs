@@ -10,9 +10,7 @@ mod cortex_m;
 #[cfg(target_arch = "x86_64")]
 mod x86;
 
-use super::{q4_0, q8_0, DType, QuantError, QuantizedActivation};
-
-pub(crate) use reference::hsum as lane_sum;
+use super::{q8_0, DType, QuantError};
 
 /// An implementation of the quantized dot products.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,31 +78,7 @@ impl Kernel {
     }
 }
 
-/// Dot product of one quantized weight row (`Q8_0` or `Q4_0` bytes, as many blocks as the
-/// activation) with a quantized activation.
-pub fn dot(
-    kernel: Kernel,
-    dtype: DType,
-    weights: &[u8],
-    x: &QuantizedActivation<'_>,
-) -> Result<f32, QuantError> {
-    let blocks = x.blocks();
-    let per_block = match dtype {
-        DType::Q8_0 => q8_0::BLOCK_BYTES,
-        DType::Q4_0 => q4_0::BLOCK_BYTES,
-        other => return Err(QuantError::Unsupported(other)),
-    };
-    super::expect_len(weights.len(), blocks * per_block)?;
-    Ok(dot_unchecked(
-        kernel.usable(),
-        dtype,
-        weights,
-        x.bytes(),
-        blocks,
-    ))
-}
-
-/// [`dot`] once lengths are known to match (`weights` and `x` hold `blocks` blocks) and the
+/// `QuantizedActivation::dot` once lengths are known to match (`weights` and `x` hold `blocks` blocks) and the
 /// kernel is available.
 pub(crate) fn dot_unchecked(
     kernel: Kernel,
@@ -210,7 +184,7 @@ pub(crate) fn packed_matvec_unchecked(
         && (1..=x86::MAX_PREPARED_BLOCKS).contains(&blocks)
         && out.len() >= rows
         && w.len()
-            >= rows.div_ceil(super::packed::GROUP_ROWS) * blocks * super::packed::GROUP_BLOCK_BYTES
+            >= rows.div_ceil(super::layout::GROUP_ROWS) * blocks * super::layout::GROUP_BLOCK_BYTES
     {
         #[allow(unsafe_code)]
         // SAFETY: `usable()` checked the CPU features; the lengths were checked above and
@@ -222,7 +196,7 @@ pub(crate) fn packed_matvec_unchecked(
     }
     // (Only x86-64 has a packed fast path; elsewhere the kernel choice changes nothing.)
     let _ = kernel;
-    super::packed::matvec_portable(dtype, w, rows, x, blocks, out);
+    reference::packed_matvec(dtype, w, rows, x, blocks, out);
 }
 
 /// Quantizes an activation (a whole number of blocks, `out` sized to match) to Q8_0 with

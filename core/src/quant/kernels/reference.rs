@@ -9,7 +9,8 @@
 //! `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`. Integer sums are exact and FMA is
 //! correctly rounded everywhere, so any implementation of this order gives identical bits.
 
-use crate::quant::{f16_bits_to_f32, q4_0, q8_0, BLOCK};
+use crate::quant::layout::{offset_shift, GROUP_BLOCK_BYTES, GROUP_ROWS};
+use crate::quant::{f16_bits_to_f32, q4_0, q8_0, DType, BLOCK};
 
 /// Lanes per block.
 pub(crate) const LANES: usize = 8;
@@ -78,4 +79,44 @@ pub(crate) fn dot_q4_0(w: &[u8], x: &[u8]) -> f32 {
         );
     }
     hsum(&lanes)
+}
+
+/// The portable packed product: the reference order, read from the packed layout.
+pub(crate) fn packed_matvec(
+    dtype: DType,
+    w: &[u8],
+    rows: usize,
+    x: &[u8],
+    blocks: usize,
+    out: &mut [f32],
+) {
+    let offset = 1i32 << offset_shift(dtype);
+    for (r, o) in out.iter_mut().enumerate().take(rows) {
+        let (g, i) = (r / GROUP_ROWS, r % GROUP_ROWS);
+        let mut lanes = [0.0f32; LANES];
+        for b in 0..blocks {
+            let Some(rec) = w.get((g * blocks + b) * GROUP_BLOCK_BYTES..) else {
+                return;
+            };
+            let xb = x.get(b * q8_0::BLOCK_BYTES..).unwrap_or(&[]);
+            let dx = match xb {
+                [a, c, ..] => f16_bits_to_f32(u16::from_le_bytes([*a, *c])),
+                _ => 0.0,
+            };
+            let dw = crate::bytes::f32_le(rec, i * 4).unwrap_or(0.0);
+            let d = dw * dx;
+            for (l, lane) in lanes.iter_mut().enumerate() {
+                let at = GROUP_ROWS * 4 + (l * GROUP_ROWS + i) * 4;
+                let mut s = 0i32;
+                for k in 0..4 {
+                    let u = i32::from(rec.get(at + k).copied().unwrap_or(0));
+                    let xv = i32::from(xb.get(2 + 4 * l + k).copied().unwrap_or(0) as i8);
+                    s += (u - offset) * xv;
+                }
+                // Exact: |s| < 2^24, as in the reference.
+                *lane = libm::fmaf(d, s as f32, *lane);
+            }
+        }
+        *o = hsum(&lanes);
+    }
 }

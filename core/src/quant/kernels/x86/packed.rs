@@ -3,8 +3,9 @@
 //! sums, one subtraction and one FMA update sixteen lane accumulators, and the final lane
 //! sum is eight vertical additions in the reference order. Two row groups run per pass.
 
+use super::super::reference::LANES;
 use super::MAX_PREPARED_BLOCKS;
-use crate::quant::packed::{offset_shift, GROUP_BLOCK_BYTES, GROUP_ROWS, LANES};
+use crate::quant::layout::{offset_shift, GROUP_BLOCK_BYTES, GROUP_ROWS};
 use crate::quant::{q8_0, DType};
 use core::arch::x86_64::*;
 
