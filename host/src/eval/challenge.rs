@@ -5,6 +5,7 @@
 use super::coords;
 use super::judge::{Judge, Verdict};
 use super::language::{self, LanguageEval, LanguageScores};
+use super::missing::{Missing, Part, Reason};
 use super::npmean::py_mean;
 use super::official::Item;
 use super::score;
@@ -71,7 +72,7 @@ pub struct ChallengeScores {
     /// The final score.
     pub final_score: Option<f64>,
     /// Why parts are missing.
-    pub missing: Vec<String>,
+    pub missing: Vec<Missing>,
     /// Judged answers that got no score.
     pub judge_failures: Vec<JudgeFailure>,
     /// Notes on quirks of the reference that the data triggered.
@@ -87,9 +88,9 @@ pub struct ChallengeScores {
 fn judged_mean(
     items: &[&Item<'_>],
     verdicts: &[Verdict],
-    part: &'static str,
+    part: Part,
     failures: &mut Vec<JudgeFailure>,
-    missing: &mut Vec<String>,
+    missing: &mut Vec<Missing>,
 ) -> Option<f64> {
     let mut scores = Vec::with_capacity(verdicts.len());
     let before = failures.len();
@@ -98,19 +99,22 @@ fn judged_mean(
             Verdict::Score(s, _) => scores.push(*s),
             Verdict::Failed(reason) => failures.push(JudgeFailure {
                 id: it.id.clone(),
-                part,
+                part: part.name(),
                 reason: reason.clone(),
             }),
         }
     }
     let failed = failures.len() - before;
     if items.is_empty() {
-        missing.push(format!("{part}: no scored answers"));
+        missing.push(Missing::new(part, Reason::NoScoredAnswers));
         None
     } else if failed > 0 {
-        missing.push(format!(
-            "{part}: {failed} of {} judge scores missing (see judge_failures)",
-            items.len()
+        missing.push(Missing::new(
+            part,
+            Reason::JudgeScoresMissing {
+                failed,
+                total: items.len(),
+            },
         ));
         None
     } else {
@@ -159,7 +163,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
         .collect();
     let accuracy = py_mean(&acc);
     if accuracy.is_none() {
-        missing.push("accuracy: no scored answers".into());
+        missing.push(Missing::new(Part::Accuracy, Reason::NoScoredAnswers));
     }
 
     // Judge scores for tags 1 and 3 in one batch (identical prompts asked once).
@@ -187,7 +191,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
     let chatgpt = judged_mean(
         &gpt_items,
         gpt_verdicts,
-        "chatgpt",
+        Part::Chatgpt,
         &mut failures,
         &mut missing,
     );
@@ -208,7 +212,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
         }
         Some(l)
     } else {
-        missing.push("language: no scored answers".into());
+        missing.push(Missing::new(Part::Language, Reason::NoScoredAnswers));
         None
     };
 
@@ -224,7 +228,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
     let match_chatgpt = judged_mean(
         &match_items,
         match_verdicts,
-        "match",
+        Part::Match,
         &mut failures,
         &mut missing,
     );
@@ -238,7 +242,7 @@ pub fn compute(items: &[Item<'_>], judge: &Judge) -> anyhow::Result<ChallengeSco
     let final_score = match (chatgpt, language_score, match_score, accuracy) {
         (Some(c), Some(l), Some(m), Some(a)) => Some(score::final_score(c, l, m, a)),
         _ => {
-            missing.push("final_score: needs every part".into());
+            missing.push(Missing::new(Part::FinalScore, Reason::NeedsEveryPart));
             None
         }
     };

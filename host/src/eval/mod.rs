@@ -15,6 +15,7 @@ pub mod coords;
 pub mod judge;
 pub mod language;
 pub mod meteor;
+pub mod missing;
 pub mod ngrams;
 pub mod npmean;
 pub mod official;

@@ -2,6 +2,7 @@
 //! precision (shortest round-trip form), and breakdowns by stage and question type.
 
 use super::challenge::{ChallengeScores, ItemScores};
+use super::missing::{reason_of, Part, Reason};
 use super::official::Item;
 use super::paper::{BehaviorMetrics, Completeness};
 use crate::analyze::Summary as MotionSummary;
@@ -183,18 +184,14 @@ pub fn render_text(r: &EvalReport) -> String {
     let _ = writeln!(s);
     let _ = writeln!(s, "{:<16} {:>13}  score", "part", "scored/total");
     let names = ["accuracy", "chatgpt", "language", "match"];
-    let missing = |p: &str| -> String {
-        c.missing
-            .iter()
-            .find_map(|m| m.strip_prefix(p).and_then(|r| r.strip_prefix(": ")))
-            .unwrap_or("see missing")
-            .to_string()
+    let missing = |p: Part| -> String {
+        reason_of(&c.missing, p).map_or("see missing".to_string(), ToString::to_string)
     };
     let values = [
-        opt(c.accuracy, &missing("accuracy")),
-        opt(c.chatgpt, &missing("chatgpt")),
-        opt(c.language_score, &missing("language")),
-        opt(c.match_score, &missing("match")),
+        opt(c.accuracy, &missing(Part::Accuracy)),
+        opt(c.chatgpt, &missing(Part::Chatgpt)),
+        opt(c.language_score, &missing(Part::Language)),
+        opt(c.match_score, &missing(Part::Match)),
     ];
     for (i, (n, v)) in names.iter().zip(values).enumerate() {
         let k = c.counts[i];
@@ -216,21 +213,21 @@ pub fn render_text(r: &EvalReport) -> String {
         "  {:<14} {:>13}  {}",
         "match F1 x 100",
         "",
-        opt(c.match_f1, "no scored answers")
+        opt(c.match_f1, &Reason::NoScoredAnswers.to_string())
     );
     let _ = writeln!(
         s,
         "  {:<14} {:>13}  {}",
         "match chatgpt",
         "",
-        opt(c.match_chatgpt, &missing("match"))
+        opt(c.match_chatgpt, &missing(Part::Match))
     );
     let _ = writeln!(
         s,
         "{:<16} {:>13}  {}",
         "final score",
         "",
-        opt(c.final_score, "needs every part")
+        opt(c.final_score, &Reason::NeedsEveryPart.to_string())
     );
     for m in &c.missing {
         let _ = writeln!(s, "missing: {m}");

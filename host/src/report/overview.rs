@@ -9,6 +9,7 @@ use super::order::id_index;
 use super::scores::ChallengeView;
 use crate::agent::record::{ErrorKind, FrameRecord};
 use crate::agent::summary::RunSummary;
+use crate::eval::missing::Part;
 use drivelm_core::behavior::{SpeedBin, SteerBin};
 use std::fmt::Write;
 
@@ -266,24 +267,24 @@ fn challenge(out: &mut String, c: &Challenge) {
             .map_or(String::new(), |c| format!("{}/{}", c.scored, c.total))
     };
     let lang = |f: fn(&super::scores::LanguageView) -> f64| v.language.as_ref().map(f);
-    let rows: [(&str, Option<f64>, &str, String); 12] = [
-        ("accuracy", v.accuracy, "accuracy", count(0)),
-        ("ChatGPT", v.chatgpt, "chatgpt", count(1)),
-        ("BLEU-1", lang(|l| l.bleu[0]), "language", count(2)),
-        ("BLEU-2", lang(|l| l.bleu[1]), "language", count(2)),
-        ("BLEU-3", lang(|l| l.bleu[2]), "language", count(2)),
-        ("BLEU-4", lang(|l| l.bleu[3]), "language", count(2)),
-        ("ROUGE_L", lang(|l| l.rouge_l), "language", count(2)),
-        ("CIDEr", lang(|l| l.cider), "language", count(2)),
+    let rows: [(&str, Option<f64>, Part, String); 12] = [
+        ("accuracy", v.accuracy, Part::Accuracy, count(0)),
+        ("ChatGPT", v.chatgpt, Part::Chatgpt, count(1)),
+        ("BLEU-1", lang(|l| l.bleu[0]), Part::Language, count(2)),
+        ("BLEU-2", lang(|l| l.bleu[1]), Part::Language, count(2)),
+        ("BLEU-3", lang(|l| l.bleu[2]), Part::Language, count(2)),
+        ("BLEU-4", lang(|l| l.bleu[3]), Part::Language, count(2)),
+        ("ROUGE_L", lang(|l| l.rouge_l), Part::Language, count(2)),
+        ("CIDEr", lang(|l| l.cider), Part::Language, count(2)),
         (
             "language (normalised)",
             v.language_score,
-            "language",
+            Part::Language,
             count(2),
         ),
-        ("match F1 x 100", v.match_f1, "match", count(3)),
-        ("match", v.match_score, "match", count(3)),
-        ("final", v.final_score, "final_score", String::new()),
+        ("match F1 x 100", v.match_f1, Part::Match, count(3)),
+        ("match", v.match_score, Part::Match, count(3)),
+        ("final", v.final_score, Part::FinalScore, String::new()),
     ];
     out.push_str(r#"<table class="kv"><tr><th>part</th><td><i>scored/total</i></td><td><i>score</i></td></tr>"#);
     for (name, value, part, n) in rows {

@@ -5,6 +5,7 @@
 
 use crate::agent::rundir::RunConfig;
 use crate::agent::summary::RunSummary;
+use crate::eval::missing::{reason_of, Missing, Part};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -74,19 +75,15 @@ pub struct ChallengeView {
     pub match_score: Option<f64>,
     /// The final score.
     pub final_score: Option<f64>,
-    /// Why parts are missing: `"part: reason"`.
+    /// Why parts are missing.
     #[serde(default)]
-    pub missing: Vec<String>,
+    pub missing: Vec<Missing>,
 }
 
 impl ChallengeView {
-    /// Why `part` (`accuracy`, `chatgpt`, `language`, `match`, `final_score`) is missing.
-    pub fn reason(&self, part: &str) -> String {
-        self.missing
-            .iter()
-            .find_map(|m| m.strip_prefix(part).and_then(|r| r.strip_prefix(": ")))
-            .unwrap_or("no reason recorded")
-            .to_string()
+    /// Why `part` is missing.
+    pub fn reason(&self, part: Part) -> String {
+        reason_of(&self.missing, part).map_or("no reason recorded".to_string(), ToString::to_string)
     }
 }
 
