@@ -216,12 +216,12 @@ fn motion(out: &mut String, s: &RunSummary) {
     row(out, "FDE, m", &metres(p.fde));
     row(
         out,
-        "box collision %, 1 / 2 / 3 s (mean)",
+        "box collision % (the simulator's footprint, every agent), 1 / 2 / 3 s (mean)",
         &format!("{} ({})", at(p.collision), pct(Some(p.collision_mean))),
     );
     row(
         out,
-        "grid collision %, 1 / 2 / 3 s (mean)",
+        "grid collision % (UniAD's: vehicles, its ego box), 1 / 2 / 3 s (mean)",
         &match (p.uniad_box, p.uniad_box_mean) {
             (Some(v), Some(mean)) => format!("{} ({})", at(v), pct(Some(mean))),
             _ => "not computed (no frame has an occupancy grid)".to_string(),
