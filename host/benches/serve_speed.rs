@@ -47,7 +47,7 @@ const TARGET_RPS: f64 = 2000.0;
 /// Default client threads: the connection threads tiny_http 0.12 keeps idle (`MIN_THREADS`
 /// of its task pool). More keep-alive connections opened in one burst can be left unserved
 /// until another closes: its pool counts a notified thread as still waiting and queues a
-/// connection for it (a known limitation of the server crate, see the README).
+/// connection for it (a known limitation of the server crate, see docs/agent.md).
 const DEFAULT_CLIENTS: usize = 4;
 /// Default timed requests per client: 10,000 in all with 4 clients, about 5 s at the
 /// target rate, long enough for the rate to settle.
