@@ -17,7 +17,9 @@ if [ ! -f "$DRIVELM_SHARED/train_sample.json" ]; then
   exit 1
 fi
 
-step() { printf '\n== %s\n' "$*"; }
+started=$(date +%s)
+# Each step says when it starts (seconds since the script began): where the time goes.
+step() { printf '\n== %s  [%ss]\n' "$*" "$(($(date +%s) - started))"; }
 
 step "reference tools (Python 3, Java, pycocoevalcap 1.2 in target/conformance-venv)"
 command -v python3 >/dev/null || { echo "conformance: python3 is required" >&2; exit 1; }
@@ -35,15 +37,22 @@ harness=tests/reference/drivelm_reference.py
 java -version 2>&1 | head -n 1
 "$py" -c "import pycocoevalcap, numpy; print('numpy', numpy.__version__)"
 
-step "build"
-cargo build --release --quiet -p drivelm --bin drivelm --example ptb_tokenize -p drivelm-quantize --bin drivelm-quantize
-bin=target/release/drivelm
+step "build (the test profile: after scripts/test.sh everything is already built)"
+# The same build as the test run (bins, examples and tests of the workspace), not a second
+# full build of the dependencies in another profile.
+cargo test --workspace --no-run --quiet
+bin=target/debug/drivelm
+for b in "$bin" target/debug/drivelm-quantize target/debug/examples/ptb_tokenize; do
+  [ -x "$b" ] || { echo "conformance: $b was not built" >&2; exit 1; }
+done
 
 step "Rust conformance tests"
-cargo test --release -p drivelm-tests --features conformance --test conformance -- --nocapture
+# Selected across the workspace (not `-p drivelm-tests`), so that every dependency keeps
+# the features of the test build and only the conformance test itself is compiled.
+cargo test --workspace --features drivelm-tests/conformance --test conformance -- --nocapture
 
 step "PTB tokenizer vs the Stanford jar"
-"$py" "$harness" tokcheck target/release/examples/ptb_tokenize "$DRIVELM_SHARED" host/tests/data/ptb_jar_cases.json
+"$py" "$harness" tokcheck target/debug/examples/ptb_tokenize "$DRIVELM_SHARED" host/tests/data/ptb_jar_cases.json
 
 step "challenge metrics vs the reference (1e-9), judge scores injected through the cache"
 work=target/conformance-work
@@ -96,7 +105,7 @@ done
 # eval-motion on a val split: every row's UniAD columns, read both ways.
 "$bin" generate --split val --scenes 2 --seed 5 --out "$gen_dir" --quiet
 "$bin" train-motion --data "$gen_dir" --out "$uq/motion.safetensors" --steps 60 --batch 64 --eval-every 1000 --qat-steps 0 --quiet >/dev/null
-target/release/drivelm-quantize "$uq/motion.safetensors" --dtype q4_0 -o "$uq/motion-q4_0.dlmc" >/dev/null
+target/debug/drivelm-quantize "$uq/motion.safetensors" --dtype q4_0 -o "$uq/motion-q4_0.dlmc" >/dev/null
 for averaging in uniad stp3; do
   "$bin" eval-motion --data "$gen_dir" --model "$uq/motion.safetensors" --averaging "$averaging" --uniad-frames "$uq/frames-$averaging.json" --json >/dev/null
   "$py" "$uref" check-rows "$uq/frames-$averaging.json" || status=1

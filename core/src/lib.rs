@@ -8,8 +8,36 @@
 //! - [`tokenizer`]: the motion stage M's interface: RT-2 style trajectory tokens;
 //! - [`collision`]: checks: oriented boxes (SAT) and UniAD's planning grid;
 //! - [`metrics`]: metrics out: L2 / ADE / FDE / collision rates, mergeable;
-//! - [`workload`]: a deterministic workload and digest proving bit-identical results on
-//!   x86-64 and Cortex-M.
+//! - [`quant`]: ggml Q8_0 / Q4_0 blocks and the quantized matrix-vector kernels (a portable
+//!   reference, AVX2 / AVX-512 on x86-64, the DSP extension on Cortex-M);
+//! - [`container`]: the model container, a quantized model as it sits in flash;
+//! - [`motion`]: the onboard motion stage: the transformer run from a container, greedy
+//!   decoding in the trajectory grammar, and the guard;
+//! - `workload` (feature `workload`): seeded workloads and digests proving bit-identical
+//!   results on x86-64 and Cortex-M; test fixtures, so production builds leave it out.
+//!
+//! Planning one request with the shipped Q4_0 model (what the firmware does per request):
+//!
+//! ```
+//! use drivelm_core::container::Container;
+//! use drivelm_core::motion::{Arena, MotionModel, MotionPlanner, MotionRequest};
+//!
+//! # fn main() -> Result<(), Box<dyn core::error::Error>> {
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/motion-q4_0.dlmc");
+//! let bytes = std::fs::read(path)?;
+//! let planner = MotionPlanner::new(MotionModel::from_container(&Container::parse(&bytes)?)?);
+//! // The arena: every buffer the model needs, allocated by the caller (statics on a device).
+//! let (f32_len, byte_len) = planner.model().arena_len();
+//! let (mut f, mut b) = (vec![0.0f32; f32_len], vec![0u8; byte_len]);
+//! // Behaviour bins (speed 2 "normal speed", steering 2 "going straight"), 8 m/s, route
+//! // command 0, no agents around.
+//! let request = MotionRequest::from_raw(Some((2, 2)), Some(8.0), 0, &[])?;
+//! let plan = planner.plan(&request, &mut Arena::new(&mut f, &mut b))?;
+//! assert_eq!(plan.trajectory.points().len(), drivelm_core::HORIZON);
+//! println!("{:?} -> {:?}", plan.behavior, plan.trajectory.points());
+//! # Ok(())
+//! # }
+//! ```
 //!
 //! Every fallible operation returns `Result`; nothing indexes out of bounds or divides by
 //! zero on any input. All arithmetic is IEEE `f32`/`f64` without fused operations, and
@@ -41,6 +69,7 @@ pub mod motion;
 pub mod quant;
 pub mod tokenizer;
 pub mod trajectory;
+#[cfg(feature = "workload")]
 pub mod workload;
 
 pub use behavior::{Behavior, BehaviorThresholds, SpeedBin, SteerBin};

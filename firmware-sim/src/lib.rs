@@ -13,5 +13,9 @@
 
 pub mod report;
 
+/// The snapshot files of the binaries' outputs (host only: tests read and write them).
+#[cfg(not(target_os = "none"))]
+pub mod snapshot;
+
 #[cfg(target_os = "none")]
 pub mod device;

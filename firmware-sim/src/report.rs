@@ -2,6 +2,7 @@
 
 use core::fmt::{self, Write};
 use drivelm_core::workload::kernels::KernelSummary;
+use drivelm_core::workload::motion::MotionSummary;
 use drivelm_core::workload::{Stage, WorkloadSummary};
 
 /// What the clock of a run counts.
@@ -88,4 +89,14 @@ pub fn write_kernels<W: Write>(
         )?;
     }
     writeln!(w)
+}
+
+/// Writes the motion workload's digest line (platform independent; the budget line, which
+/// depends on the target, is the binary's own).
+pub fn write_motion<W: Write>(w: &mut W, s: &MotionSummary) -> fmt::Result {
+    writeln!(
+        w,
+        "motion: requests={} digest={:#010x} interventions={} mismatches={}",
+        s.requests, s.digest, s.interventions, s.mismatches
+    )
 }

@@ -4,8 +4,8 @@
 #![no_main]
 
 use drivelm_core::container::Container;
+use drivelm_core::container::CRC32;
 use drivelm_core::quant::Kernel;
-use drivelm_core::workload::CRC32;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -5,8 +5,8 @@
 #![no_main]
 
 use drivelm_core::container::Container;
+use drivelm_core::container::CRC32;
 use drivelm_core::motion::{Arena, MotionModel, MotionPlanner, MotionRequest, RawAgent};
-use drivelm_core::workload::CRC32;
 use libfuzzer_sys::fuzz_target;
 
 static SHIPPED: &[u8] = include_bytes!("../../models/motion-q4_0.dlmc");

@@ -7,6 +7,11 @@
 //! - [`atomic`]: output files that appear whole or not at all;
 //! - [`dataset`]: DriveLM-nuScenes v1.1 files, the challenge's derived files, predictions;
 //! - [`trajectory_file`]: the trajectory file format of `drivelm analyze`;
+//! - [`sim`]: the traffic simulator (road network, agents, the rule-based expert, the referee);
+//! - [`gvqa_gen`]: the DriveLM-CARLA-style generator: key frames, BEV images, graph QAs;
+//! - [`datacheck`]: `drivelm check-data`: answers of one key frame that contradict each other;
+//! - [`agent`]: the GVQA agent: the graph, context prompting, backends, the runner;
+//! - [`motion`]: the motion stage M on the host: samples, training, evaluation, baselines;
 //! - [`analyze`]: behaviour sentences, trajectory tokens, collisions and planning metrics;
 //! - [`eval`]: the DriveLM challenge evaluation (exact) and the paper's metrics;
 //! - [`llm`]: the OpenAI-compatible chat client of the judge and the agent;

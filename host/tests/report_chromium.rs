@@ -4,7 +4,6 @@
 //! window's size that is not one flat colour, and the DOM must hold the summary and exactly
 //! one frame section per frame. Without Chromium the test fails: run `scripts/setup.sh`.
 
-use drivelm_tests::{drivelm_binary, workspace_root};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -158,7 +157,7 @@ fn png_facts(path: &Path) -> (u32, u32, bool) {
 #[test]
 fn report_renders_in_headless_chromium() {
     let browser = chromium();
-    let drivelm = drivelm_binary();
+    let drivelm = PathBuf::from(env!("CARGO_BIN_EXE_drivelm"));
     let tmp = Scratch::new();
     let (data, run_dir, page) = (
         tmp.0.join("data"),
@@ -169,7 +168,7 @@ fn report_renders_in_headless_chromium() {
         run(
             &format!("drivelm {what}"),
             Command::new(&drivelm)
-                .current_dir(workspace_root())
+                .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
                 .args(args),
         )
     };

@@ -1,6 +1,6 @@
 //! Encoding f32 values to a type's bytes and back, with the core's ggml-exact formats.
 
-use drivelm_core::quant::{f16_bits_to_f32, f32_to_f16_bits, q4_0, q8_0, DType, QuantError};
+use drivelm_core::quant::{f16, q4_0, q8_0, DType, QuantError};
 
 /// `values` encoded as `dtype` (quantized types need a whole number of 32-value blocks).
 pub fn encode(values: &[f32], dtype: DType) -> Result<Vec<u8>, QuantError> {
@@ -13,7 +13,7 @@ pub fn encode(values: &[f32], dtype: DType) -> Result<Vec<u8>, QuantError> {
         DType::Q4_0 => q4_0::quantize_into(values, &mut out)?,
         DType::F16 => {
             for (dst, v) in out.chunks_exact_mut(2).zip(values) {
-                dst.copy_from_slice(&f32_to_f16_bits(*v).to_le_bytes());
+                dst.copy_from_slice(&f16::encode(*v));
             }
         }
         DType::F32 => {
@@ -42,7 +42,7 @@ pub fn decode(bytes: &[u8], dtype: DType, len: usize) -> Result<Vec<f32>, QuantE
         DType::Q4_0 => q4_0::dequantize_into(bytes, &mut out)?,
         DType::F16 => {
             for (o, b) in out.iter_mut().zip(bytes.chunks_exact(2)) {
-                *o = f16_bits_to_f32(u16::from_le_bytes([b[0], b[1]]));
+                *o = f16::decode([b[0], b[1]]);
             }
         }
         DType::F32 => {

@@ -129,7 +129,7 @@ fn read_safetensors(path: &Path, bytes: &[u8]) -> Result<Source> {
             Dtype::F16 => (
                 InputDType::F16,
                 data.chunks_exact(2)
-                    .map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32())
+                    .map(|b| drivelm_core::quant::f16::decode([b[0], b[1]]))
                     .collect(),
                 Some((DType::F16, data.to_vec())),
             ),

@@ -1,5 +1,5 @@
 //! Helpers for the cross-crate tests: building firmware images for the Cortex-M target,
-//! running them under QEMU, and reading their report lines; building the `drivelm` binary.
+//! running them under QEMU, and reading their report lines.
 //!
 //! Firmware is built by a nested `cargo` into its own target directory
 //! (`target/qemu-tests`), so that the outer `cargo test` holds no lock it needs.
@@ -12,22 +12,36 @@ use std::time::{Duration, Instant};
 /// The Cortex-M target of the device images.
 pub const DEVICE_TARGET: &str = "thumbv7em-none-eabihf";
 
-/// QEMU arguments (before `-kernel IMAGE`); keep in step with `.cargo/config.toml`.
-pub const QEMU_ARGS: [&str; 13] = [
-    "-machine",
-    "mps2-an386",
-    "-cpu",
-    "cortex-m4",
-    "-nographic",
-    "-monitor",
-    "none",
-    "-serial",
-    "none",
-    "-semihosting-config",
-    "enable=on,target=native",
-    "-icount",
-    "shift=0",
-];
+/// The QEMU command line of device images (program and arguments, up to and including
+/// `-kernel`), read from the runner in `.cargo/config.toml`: the one place it is written,
+/// used by `cargo run --target thumbv7em-none-eabihf` and by these tests alike.
+pub fn qemu_command() -> Vec<String> {
+    let path = workspace_root().join(".cargo").join("config.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: cannot read ({e})", path.display()));
+    let doc: toml_edit::DocumentMut = text
+        .parse()
+        .unwrap_or_else(|e| panic!("{}: not TOML: {e}", path.display()));
+    let runner = doc
+        .get("target")
+        .and_then(|t| t.get(DEVICE_TARGET))
+        .and_then(|t| t.get("runner"))
+        .and_then(|r| r.as_str())
+        .unwrap_or_else(|| {
+            panic!(
+                "{}: no string `target.{DEVICE_TARGET}.runner`",
+                path.display()
+            )
+        });
+    let words: Vec<String> = runner.split_whitespace().map(str::to_string).collect();
+    assert!(
+        words.first().is_some_and(|w| w == "qemu-system-arm")
+            && words.last().is_some_and(|w| w == "-kernel"),
+        "{}: the runner must be `qemu-system-arm ... -kernel`, found `{runner}`",
+        path.display()
+    );
+    words
+}
 
 /// The workspace root.
 pub fn workspace_root() -> PathBuf {
@@ -69,68 +83,6 @@ pub fn build_firmware(bin: &str) -> PathBuf {
     target_dir.join(DEVICE_TARGET).join("firmware").join(bin)
 }
 
-/// Environment variables cargo sets for a test's process (besides `CARGO_PKG_*`), which a
-/// nested cargo must not inherit.
-const SET_FOR_TESTS: [&str; 7] = [
-    "CARGO_MANIFEST_DIR",
-    "CARGO_MANIFEST_PATH",
-    "CARGO_CRATE_NAME",
-    "CARGO_BIN_NAME",
-    "CARGO_PRIMARY_PACKAGE",
-    "CARGO_TARGET_TMPDIR",
-    "OUT_DIR",
-];
-
-/// The `drivelm` binary, built by a nested `cargo` into the target directory and profile of
-/// the running test (its own build is then up to date but for linking the binary). A test
-/// of this crate cannot name another package's binary (`CARGO_BIN_EXE_*` is set for the
-/// package's own only), and cargo holds no build lock while the tests run.
-pub fn drivelm_binary() -> PathBuf {
-    let exe = std::env::current_exe().expect("the test's own path");
-    // <target>/<profile dir>/deps/<test binary>
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("test binaries live in <target>/<profile>/deps");
-    let target_dir = profile_dir.parent().expect("a profile folder has a parent");
-    let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
-        Some("debug") => "dev".to_string(),
-        Some(name) => name.to_string(),
-        None => panic!("{}: not a profile folder", profile_dir.display()),
-    };
-    let mut cargo = Command::new(env!("CARGO"));
-    // The variables cargo sets for this test's process: build scripts that watch one (ring
-    // watches CARGO_MANIFEST_DIR) would otherwise be rebuilt, and everything above them, on
-    // every alternation between this build and a plain `cargo build`.
-    for (key, _) in std::env::vars_os() {
-        let k = key.to_string_lossy();
-        if k.starts_with("CARGO_PKG_") || SET_FOR_TESTS.contains(&k.as_ref()) {
-            cargo.env_remove(&key);
-        }
-    }
-    let out = cargo
-        .current_dir(workspace_root())
-        .env("CARGO_TARGET_DIR", target_dir)
-        .args([
-            "build",
-            "--quiet",
-            "-p",
-            "drivelm",
-            "--bin",
-            "drivelm",
-            "--profile",
-        ])
-        .arg(&profile)
-        .output()
-        .expect("run cargo");
-    assert!(
-        out.status.success(),
-        "building the drivelm binary failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    profile_dir.join(format!("drivelm{}", std::env::consts::EXE_SUFFIX))
-}
-
 /// What a QEMU run printed and how it ended.
 #[derive(Debug)]
 pub struct QemuRun {
@@ -144,9 +96,9 @@ pub struct QemuRun {
 
 /// Runs an image under `qemu-system-arm` (which must be installed) with a timeout.
 pub fn run_qemu(image: &Path, timeout: Duration) -> QemuRun {
-    let mut child = Command::new("qemu-system-arm")
-        .args(QEMU_ARGS)
-        .arg("-kernel")
+    let command = qemu_command();
+    let mut child = Command::new(&command[0])
+        .args(&command[1..])
         .arg(image)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())

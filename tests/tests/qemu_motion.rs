@@ -1,11 +1,14 @@
 //! The onboard motion module on a Cortex-M4 (QEMU): the shipped Q4_0 container plans 200
-//! seeded requests with the same tokens and waypoints as the core runtime on this host,
-//! within the onboard budget (10 million instructions per trajectory including the guard,
-//! 64 KiB of RAM, 256 KiB of flash).
+//! seeded requests with the same tokens and waypoints as the core runtime on this host (both
+//! print the digest line of `firmware-sim/snapshots/motion.txt`), within the onboard budget
+//! (10 million instructions per trajectory including the guard, 64 KiB of RAM, 256 KiB of
+//! flash).
 
 use drivelm_core::motion::{arena, Arena, MotionConfig};
 use drivelm_core::workload::motion::{run_motion_workload, MOTION_REQUESTS, MOTION_SEED};
 use drivelm_core::workload::NoClock;
+use drivelm_firmware::report::write_motion;
+use drivelm_firmware::snapshot::{self, digest_lines};
 use drivelm_tests::{build_firmware, report_fields, run_qemu, workspace_root};
 use std::time::Duration;
 
@@ -32,15 +35,16 @@ fn device_plans_equal_host_plans_within_budget() {
         "motion firmware failed under QEMU:\n{}\n{}",
         run.stdout, run.stderr
     );
-    let m = report_fields(&run.stdout, "motion:");
-    assert_eq!(m["requests"], MOTION_REQUESTS.to_string());
-    let digest = u32::from_str_radix(m["digest"].trim_start_matches("0x"), 16).unwrap();
+    let mut host_line = String::new();
+    write_motion(&mut host_line, &host).unwrap();
+    snapshot::check("motion", "x86-64 (in process)", &host_line).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(
-        digest, host.digest,
+        digest_lines(&run.stdout),
+        host_line,
         "Cortex-M4 and x86-64 plans differ:\n{}",
         run.stdout
     );
-    assert_eq!(m["interventions"], host.interventions.to_string());
+    snapshot::check("motion", "Cortex-M4 (QEMU)", &run.stdout).unwrap_or_else(|e| panic!("{e}"));
 
     let budget = report_fields(&run.stdout, "motion.budget");
     let n = |k: &str| budget[k].parse::<u64>().unwrap();

@@ -1,20 +1,17 @@
 //! The core is bit-identical on Cortex-M4 (QEMU) and on this host. The self-test firmware
 //! runs the foundation workload (1,000 generated trajectories through every primitive) and
-//! the kernel workload (quantization and Q8_0 / Q4_0 matrix-vector products); its digests
-//! must equal the digests computed here, and both must equal the recorded references (so a
-//! change on either side fails).
+//! the kernel workload (quantization and Q8_0 / Q4_0 matrix-vector products); the digest
+//! lines it prints must equal the lines of the same workloads run here, and both must equal
+//! the binary's snapshot `firmware-sim/snapshots/selftest.txt` (so a change on either side
+//! fails; `drivelm_firmware::snapshot` says how to refresh it after a deliberate change).
 
 use drivelm_core::workload::kernels::{run_kernel_workload, KernelScratch, KERNEL_SEED};
 use drivelm_core::workload::{run_workload, NoClock, Scratch, REFERENCE_CASES, REFERENCE_SEED};
+use drivelm_firmware::report::{write_foundation, write_kernels, CountUnit};
+use drivelm_firmware::snapshot::{self, digest_lines};
 use drivelm_tests::{build_firmware, report_fields, run_qemu, QemuRun};
 use std::sync::OnceLock;
 use std::time::Duration;
-
-/// Digest of the foundation workload. A deliberate change to any core output changes it:
-/// update it together with that change, after checking that the QEMU run agrees.
-const FOUNDATION_DIGEST: u32 = 0x7f24_9b96;
-/// Digest of the kernel workload (same rule).
-const KERNEL_DIGEST: u32 = 0xc7d3_7291;
 
 fn device_run() -> &'static QemuRun {
     static RUN: OnceLock<QemuRun> = OnceLock::new();
@@ -30,36 +27,42 @@ fn device_run() -> &'static QemuRun {
     })
 }
 
-fn hex(v: &str) -> u32 {
-    u32::from_str_radix(v.trim_start_matches("0x"), 16).unwrap()
-}
-
 #[test]
-fn foundation_digests_match() {
-    let host = run_workload(
+fn device_and_host_print_the_snapshot_digests() {
+    let foundation = run_workload(
         REFERENCE_SEED,
         REFERENCE_CASES,
         &mut NoClock,
         &mut Scratch::new(),
     );
-    assert_eq!(host.parse_failures, 0);
-    let run = device_run();
-    let f = report_fields(&run.stdout, "foundation:");
-    assert_eq!(f["cases"], REFERENCE_CASES.to_string());
+    assert_eq!(foundation.parse_failures, 0);
+    let kernels = run_kernel_workload(
+        KERNEL_SEED,
+        &mut NoClock,
+        &mut Box::new(KernelScratch::new()),
+    );
     assert_eq!(
-        hex(&f["digest"]),
-        host.digest,
+        kernels.mismatches, 0,
+        "host fast path differs from the reference"
+    );
+    let mut host = String::new();
+    write_foundation(&mut host, &foundation, CountUnit::Nanoseconds, 1).unwrap();
+    write_kernels(&mut host, &kernels, CountUnit::Nanoseconds, 1).unwrap();
+    snapshot::check("selftest", "x86-64 (in process)", &host).unwrap_or_else(|e| panic!("{e}"));
+
+    let run = device_run();
+    assert_eq!(
+        digest_lines(&run.stdout),
+        digest_lines(&host),
         "Cortex-M4 and x86-64 disagree:\n{}",
         run.stdout
     );
-    assert_eq!(f["collisions"], host.collisions.to_string());
-    assert_eq!(f["clamped"], host.clamped.to_string());
-    assert_eq!(
-        host.digest, FOUNDATION_DIGEST,
-        "the core's outputs changed (digest {:#010x}); if intended, update FOUNDATION_DIGEST",
-        host.digest
-    );
+    snapshot::check("selftest", "Cortex-M4 (QEMU)", &run.stdout).unwrap_or_else(|e| panic!("{e}"));
+}
 
+#[test]
+fn foundation_costs_are_counted_in_instructions() {
+    let run = device_run();
     // SysTick counts instructions at 40 per tick under -icount shift=0.
     let c = report_fields(&run.stdout, "calibration:");
     assert_eq!(c["ticks"], c["expected_ticks"], "{}", run.stdout);
@@ -73,34 +76,13 @@ fn foundation_digests_match() {
 }
 
 #[test]
-fn kernel_digests_match() {
-    let host = run_kernel_workload(
-        KERNEL_SEED,
-        &mut NoClock,
-        &mut Box::new(KernelScratch::new()),
-    );
-    assert_eq!(
-        host.mismatches, 0,
-        "host fast path differs from the reference"
-    );
+fn device_kernels_beat_the_reference() {
     let run = device_run();
     let k = report_fields(&run.stdout, "kernels:");
     assert_eq!(
         k["mismatches"], "0",
         "device fast path differs from the reference:\n{}",
         run.stdout
-    );
-    assert_eq!(k["matvecs"], host.matvecs.to_string());
-    assert_eq!(
-        hex(&k["digest"]),
-        host.digest,
-        "Cortex-M4 and x86-64 disagree:\n{}",
-        run.stdout
-    );
-    assert_eq!(
-        host.digest, KERNEL_DIGEST,
-        "quantization or kernel outputs changed (digest {:#010x}); if intended, update KERNEL_DIGEST",
-        host.digest
     );
     let cost = report_fields(&run.stdout, "kernels.per_mac");
     assert_eq!(

@@ -61,6 +61,9 @@ pub const MAX_NAME_LEN: usize = 128;
 pub const MAX_RANK: usize = 4;
 /// Size of the CRC trailer.
 pub const TRAILER_LEN: usize = 4;
+/// The trailer's checksum: CRC-32/ISO-HDLC (the zlib polynomial), which every tool can
+/// recompute (`zlib.crc32`, `crc32` on the command line).
+pub const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
 
 /// Rounds `n` up to a multiple of [`ALIGN`].
 pub(crate) fn align_up(n: usize) -> Option<usize> {

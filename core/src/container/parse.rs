@@ -1,6 +1,7 @@
 //! Zero-copy parsing and validation of a container held in memory (flash on a device).
 
 use super::error::{name_buf, ContainerError};
+use super::CRC32;
 use super::{
     ALIGN, HEADER_LEN, MAGIC, MAX_NAME_LEN, MAX_PARAMS, MAX_RANK, MAX_TENSORS, PARAM_RECORD_LEN,
     TENSOR_RECORD_LEN, TRAILER_LEN, VERSION,
@@ -8,7 +9,6 @@ use super::{
 use crate::bytes::{array, f32_le, u16_le, u32_le};
 use crate::quant::{DType, MatrixView, VectorView};
 use crate::tokenizer::{AxisBins, TrajectoryTokenizer};
-use crate::workload::CRC32;
 
 /// A validated container, borrowing the bytes it was parsed from.
 #[derive(Clone, Copy, Debug)]

@@ -81,7 +81,7 @@ fn sample() -> Vec<u8> {
 fn fix_crc(bytes: &mut [u8]) {
     let n = bytes.len();
     if n >= HEADER_LEN + TRAILER_LEN {
-        let crc = crate::workload::CRC32.checksum(&bytes[..n - 4]);
+        let crc = super::CRC32.checksum(&bytes[..n - 4]);
         bytes[n - 4..].copy_from_slice(&crc.to_le_bytes());
     }
 }

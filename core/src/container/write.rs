@@ -2,13 +2,13 @@
 
 use super::error::ContainerError;
 use super::parse::ParamValue;
+use super::CRC32;
 use super::{
     align_up, ALIGN, HEADER_LEN, MAGIC, MAX_NAME_LEN, MAX_PARAMS, MAX_RANK, MAX_TENSORS,
     PARAM_RECORD_LEN, TENSOR_RECORD_LEN, TRAILER_LEN, VERSION,
 };
 use crate::quant::DType;
 use crate::tokenizer::TrajectoryTokenizer;
-use crate::workload::CRC32;
 
 /// A tensor to store.
 #[derive(Clone, Copy, Debug)]

@@ -1,8 +1,11 @@
 //! Zero-copy views of weight matrices and vectors stored as bytes (in flash on a device),
 //! and matrix-vector products.
 
+use super::block::{Block, BlockQ4_0, BlockQ8_0};
 use super::kernels::{matvec_unchecked, Kernel};
-use super::{activation, f16_bits_to_f32, q4_0, q8_0, DType, QuantError, QuantizedActivation};
+use super::{
+    activation, f16, f16_bits_to_f32, q4_0, q8_0, DType, QuantError, QuantizedActivation, BLOCK,
+};
 
 /// A `rows x cols` row-major matrix of `dtype`, borrowed as bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -26,17 +29,12 @@ fn element(dtype: DType, data: &[u8], i: usize) -> Option<f32> {
         DType::F32 => crate::bytes::f32_le(data, i.checked_mul(4)?),
         DType::F16 => crate::bytes::u16_le(data, i.checked_mul(2)?).map(f16_bits_to_f32),
         DType::Q8_0 => {
-            let block = data.get(i / 32 * q8_0::BLOCK_BYTES..)?;
-            let d = f16_bits_to_f32(u16::from_le_bytes([*block.first()?, *block.get(1)?]));
-            Some(f32::from(*block.get(2 + i % 32)? as i8) * d)
+            let block = BlockQ8_0::first(data.get(i / BLOCK * q8_0::BLOCK_BYTES..)?)?;
+            Some(f32::from(*block.qs.get(i % BLOCK)?) * block.scale())
         }
         DType::Q4_0 => {
-            let block = data.get(i / 32 * q4_0::BLOCK_BYTES..)?;
-            let d = f16_bits_to_f32(u16::from_le_bytes([*block.first()?, *block.get(1)?]));
-            let j = i % 32;
-            let byte = *block.get(2 + j % 16)?;
-            let nibble = if j < 16 { byte & 0x0F } else { byte >> 4 };
-            Some(f32::from(nibble as i8 - 8) * d)
+            let block = BlockQ4_0::first(data.get(i / BLOCK * q4_0::BLOCK_BYTES..)?)?;
+            Some(f32::from(*block.quants().get(i % BLOCK)?) * block.scale())
         }
     }
 }
@@ -90,7 +88,7 @@ impl<'a> VectorView<'a> {
             DType::F16 => {
                 for (o, b) in out.iter_mut().zip(self.data.chunks_exact(2)) {
                     if let [a, b] = b {
-                        *o = f16_bits_to_f32(u16::from_le_bytes([*a, *b]));
+                        *o = f16::decode([*a, *b]);
                     }
                 }
                 Ok(())

@@ -1,6 +1,8 @@
 //! Quantized tensors, bit-compatible with ggml / GGUF (and therefore with candle-core):
 //! Q8_0 and Q4_0 blocks of 32 values with an f16 scale, plus F16 and F32.
 //!
+//! - [`block`]: the blocks as byte-aligned `#[repr(C)]` types, read in place;
+//! - [`f16`]: the one f16 encode / decode of scales and F16 tensors;
 //! - [`q8_0`], [`q4_0`]: block layouts, quantization by the ggml reference rules,
 //!   dequantization;
 //! - [`activation`]: activations quantized to Q8_0 blocks, as ggml does before a quantized
@@ -11,8 +13,9 @@
 //! - [`packed`]: matrices repacked once for wide SIMD, with the same products.
 
 pub mod activation;
+pub mod block;
 mod dtype;
-mod f16;
+pub mod f16;
 pub mod kernels;
 mod layout;
 pub mod matrix;
@@ -21,6 +24,7 @@ pub mod q4_0;
 pub mod q8_0;
 
 pub use activation::{quantize_activation, QuantizedActivation};
+pub use block::{Block, BlockQ4_0, BlockQ8_0};
 pub use dtype::DType;
 pub use f16::{f16_bits_to_f32, f32_to_f16_bits};
 pub use kernels::Kernel;

@@ -18,10 +18,11 @@
 //!
 //! Rows past the last (the tail of the final group) have scale 0 and weight 0.
 
+use super::block::leading_scale;
 use super::kernels::{packed_matvec_unchecked, Kernel};
 pub use super::layout::{ALIGN, GROUP_BLOCK_BYTES, GROUP_ROWS};
 use super::matrix::MatrixView;
-use super::{f16_bits_to_f32, q4_0, q8_0, DType, QuantError, QuantizedActivation, BLOCK};
+use super::{q4_0, q8_0, DType, QuantError, QuantizedActivation, BLOCK};
 
 /// A matrix in the packed layout, borrowed from caller memory.
 #[derive(Clone, Copy, Debug)]
@@ -104,10 +105,7 @@ impl MatrixView<'_> {
 
 /// A block's f32 scale and its 32 weights as unsigned bytes (`w + offset`).
 fn unsigned_quants(dtype: DType, block: &[u8]) -> (f32, [u8; BLOCK]) {
-    let d = match block {
-        [a, b, ..] => f16_bits_to_f32(u16::from_le_bytes([*a, *b])),
-        _ => 0.0,
-    };
+    let d = leading_scale(block);
     let mut q = [0u8; BLOCK];
     if dtype == DType::Q4_0 {
         if let Ok(block) = <&[u8; q4_0::BLOCK_BYTES]>::try_from(block) {

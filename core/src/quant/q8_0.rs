@@ -2,11 +2,11 @@
 //! signed bytes; value = q x d. Quantization follows ggml's reference `quantize_row_q8_0`
 //! (as candle-core implements it): d = max|x| / 127, q = round(x / d), halves away from 0.
 
-use super::f16::{f16_bits_to_f32, f32_to_f16_bits};
-use super::{QuantError, BLOCK};
+use super::block::{Block, BlockQ8_0};
+use super::{f16, QuantError, BLOCK};
 
 /// Bytes per block: 2 (f16 scale) + 32.
-pub const BLOCK_BYTES: usize = 2 + BLOCK;
+pub const BLOCK_BYTES: usize = core::mem::size_of::<BlockQ8_0>();
 
 /// Quantizes one block of 32 values.
 pub fn quantize_block(x: &[f32; BLOCK]) -> [u8; BLOCK_BYTES] {
@@ -14,14 +14,14 @@ pub fn quantize_block(x: &[f32; BLOCK]) -> [u8; BLOCK_BYTES] {
     let d = amax / 127.0;
     // The inverse comes from the f32 scale, not from its f16 rounding (as ggml does).
     let id = if d != 0.0 { 1.0 / d } else { 0.0 };
-    let mut out = [0u8; BLOCK_BYTES];
-    let [d0, d1] = f32_to_f16_bits(d).to_le_bytes();
-    out[0] = d0;
-    out[1] = d1;
-    for (q, v) in out.iter_mut().skip(2).zip(x.iter()) {
-        *q = round_to_i8(*v * id) as u8;
+    let mut out = BlockQ8_0 {
+        d: f16::encode(d),
+        qs: [0; BLOCK],
+    };
+    for (q, v) in out.qs.iter_mut().zip(x.iter()) {
+        *q = round_to_i8(*v * id);
     }
-    out
+    bytemuck::cast(out)
 }
 
 /// `roundf(p) as i8`: round half away from zero (C's `roundf`, Rust's `f32::round`), then
@@ -70,17 +70,19 @@ pub(crate) fn abs_max(x: &[f32; BLOCK]) -> f32 {
 
 /// The scale of a block.
 pub fn scale(block: &[u8; BLOCK_BYTES]) -> f32 {
-    f16_bits_to_f32(u16::from_le_bytes([block[0], block[1]]))
+    typed(block).scale()
 }
 
 /// Dequantizes one block.
 pub fn dequantize_block(block: &[u8; BLOCK_BYTES]) -> [f32; BLOCK] {
-    let d = scale(block);
-    let mut out = [0.0f32; BLOCK];
-    for (o, q) in out.iter_mut().zip(block.iter().skip(2)) {
-        *o = f32::from(*q as i8) * d;
-    }
-    out
+    let b = typed(block);
+    let d = b.scale();
+    b.qs.map(|q| f32::from(q) * d)
+}
+
+/// The bytes of a block as the block (same size, byte alignment: a free cast).
+fn typed(block: &[u8; BLOCK_BYTES]) -> &BlockQ8_0 {
+    bytemuck::cast_ref(block)
 }
 
 /// Quantizes `x` (a whole number of blocks) into `out` (34 bytes per block).

@@ -21,8 +21,8 @@ pub use foundation::{
 use rand_core::{Rng, SeedableRng};
 use rand_pcg::Pcg32;
 
-/// The CRC used for digests and containers (CRC-32/ISO-HDLC, the zlib polynomial).
-pub const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+/// The CRC of digests: the containers' (CRC-32/ISO-HDLC).
+pub use crate::container::CRC32;
 
 /// A monotonic counter (cycles on a device, nanoseconds on a host, or nothing).
 pub trait Clock {

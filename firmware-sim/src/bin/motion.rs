@@ -11,6 +11,7 @@
 
 use drivelm_core::motion::{arena, Arena, MotionConfig};
 use drivelm_core::workload::motion::{run_motion_workload, MOTION_REQUESTS, MOTION_SEED};
+use drivelm_firmware::report::write_motion;
 
 /// The arena of the shipped configuration, sized at compile time.
 const ARENA_F32: usize = arena::f32_len(&MotionConfig::DEFAULT, 256);
@@ -114,11 +115,7 @@ mod device_main {
                     )
                 };
                 let flash = unsafe { addr(&__sidata) } + data;
-                let _ = writeln!(
-                    out,
-                    "motion: requests={} digest={:#010x} interventions={} mismatches={}",
-                    s.requests, s.digest, s.interventions, s.mismatches
-                );
+                let _ = write_motion(&mut out, &s);
                 let _ = writeln!(
                     out,
                     "motion.budget unit=instructions per_trajectory={} ram_static={} stack_peak={} ram_total={} flash={} model_bytes={}",
@@ -174,10 +171,9 @@ fn main() {
         &mut clock,
     ) {
         Ok(s) => {
-            println!(
-                "motion: requests={} digest={:#010x} interventions={} mismatches={}",
-                s.requests, s.digest, s.interventions, s.mismatches
-            );
+            let mut line = String::new();
+            write_motion(&mut line, &s).expect("format report");
+            print!("{line}");
             println!(
                 "motion.budget unit=ns per_trajectory={} model_bytes={}",
                 s.counts / u64::from(s.requests.max(1)),

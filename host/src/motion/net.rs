@@ -54,6 +54,12 @@ pub fn q4_0_round_trip(w: &Tensor) -> candle_core::Result<Tensor> {
 
 /// A standard normal sample by Box-Muller from the seeded generator (portable, so that a
 /// seed gives the same initial weights everywhere).
+/// The trainer's random numbers: PCG-32 (rand's `rand_pcg`) seeded through SplitMix64, the
+/// same stream for a seed on every platform, so a seeded run is reproducible.
+pub(crate) fn trainer_rng(seed: u64) -> rand_pcg::Pcg32 {
+    rand_core::SeedableRng::seed_from_u64(seed)
+}
+
 fn normal(rng: &mut rand_pcg::Pcg32) -> f32 {
     let u1 = ((rng.next_u32() >> 8) as f32 + 1.0) / 16_777_217.0;
     let u2 = (rng.next_u32() >> 8) as f32 / 16_777_216.0;
@@ -99,7 +105,7 @@ impl MotionNet {
         seed: u64,
     ) -> anyhow::Result<Self> {
         cfg.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-        let mut rng = drivelm_core::workload::generator(seed);
+        let mut rng = trainer_rng(seed);
         let mut vars = BTreeMap::new();
         for (name, shape) in tensor_shapes(&cfg, &tokenizer) {
             let n: usize = shape.iter().product();
@@ -343,7 +349,7 @@ mod tests {
 
     #[test]
     fn fake_quantizer_matches_the_container_quantizer() {
-        let mut rng = drivelm_core::workload::generator(9);
+        let mut rng = trainer_rng(9);
         let (rows, cols) = (8, 64);
         let mut w: Vec<f32> = (0..rows * cols).map(|_| normal(&mut rng) * 0.1).collect();
         w[..32].fill(0.0); // an all-zero block

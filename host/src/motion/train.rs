@@ -138,7 +138,7 @@ pub fn train(
     anyhow::ensure!(!train.is_empty(), "no training samples");
     let started = std::time::Instant::now();
     let tokenizer = fit_tokenizer(train)?;
-    let mut rng = drivelm_core::workload::generator(tc.seed ^ 0x5EED);
+    let mut rng = super::net::trainer_rng(tc.seed ^ 0x5EED);
     // Every sample twice: with its behaviour, and (for the dropout share) without.
     let mut with: Vec<Sequence> = Vec::with_capacity(train.len());
     let mut without: Vec<Sequence> = Vec::with_capacity(train.len());

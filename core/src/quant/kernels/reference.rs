@@ -9,8 +9,9 @@
 //! `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`. Integer sums are exact and FMA is
 //! correctly rounded everywhere, so any implementation of this order gives identical bits.
 
+use crate::quant::block::leading_scale;
 use crate::quant::layout::{offset_shift, GROUP_BLOCK_BYTES, GROUP_ROWS};
-use crate::quant::{f16_bits_to_f32, q4_0, q8_0, DType, BLOCK};
+use crate::quant::{q4_0, q8_0, DType, BLOCK};
 
 /// Lanes per block.
 pub(crate) const LANES: usize = 8;
@@ -18,13 +19,6 @@ pub(crate) const LANES: usize = 8;
 /// The canonical horizontal sum of the eight lanes.
 pub(crate) fn hsum(l: &[f32; LANES]) -> f32 {
     ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]))
-}
-
-fn scale_of(block: &[u8]) -> f32 {
-    match block {
-        [a, b, ..] => f16_bits_to_f32(u16::from_le_bytes([*a, *b])),
-        _ => 0.0,
-    }
 }
 
 /// Adds one block's contribution to the lanes, given its signed weight quants.
@@ -50,7 +44,7 @@ pub(crate) fn dot_q8_0(w: &[u8], x: &[u8]) -> f32 {
         .chunks_exact(q8_0::BLOCK_BYTES)
         .zip(x.chunks_exact(q8_0::BLOCK_BYTES))
     {
-        let d = scale_of(wb) * scale_of(xb);
+        let d = leading_scale(wb) * leading_scale(xb);
         let mut wq = [0i8; BLOCK];
         for (q, b) in wq.iter_mut().zip(wb.iter().skip(2)) {
             *q = *b as i8;
@@ -67,7 +61,7 @@ pub(crate) fn dot_q4_0(w: &[u8], x: &[u8]) -> f32 {
         .chunks_exact(q4_0::BLOCK_BYTES)
         .zip(x.chunks_exact(q8_0::BLOCK_BYTES))
     {
-        let d = scale_of(wb) * scale_of(xb);
+        let d = leading_scale(wb) * leading_scale(xb);
         let Ok(block) = <&[u8; q4_0::BLOCK_BYTES]>::try_from(wb) else {
             continue;
         };
@@ -99,10 +93,7 @@ pub(crate) fn packed_matvec(
                 return;
             };
             let xb = x.get(b * q8_0::BLOCK_BYTES..).unwrap_or(&[]);
-            let dx = match xb {
-                [a, c, ..] => f16_bits_to_f32(u16::from_le_bytes([*a, *c])),
-                _ => 0.0,
-            };
+            let dx = leading_scale(xb);
             let dw = crate::bytes::f32_le(rec, i * 4).unwrap_or(0.0);
             let d = dw * dx;
             for (l, lane) in lanes.iter_mut().enumerate() {

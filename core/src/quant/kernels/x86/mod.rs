@@ -19,7 +19,7 @@ pub(crate) use packed::packed_matvec;
 
 pub(crate) use quantize::quantize_q8_0;
 
-use crate::quant::{f16_bits_to_f32, q8_0, DType};
+use crate::quant::{f16, q8_0, DType};
 
 cpufeatures::new!(avx2_fma, "avx2", "fma", "f16c");
 cpufeatures::new!(
@@ -75,7 +75,7 @@ impl Prepared {
         let mut any_min = 0i32;
         for b in 0..blocks.min(MAX_PREPARED_BLOCKS) {
             let px = x.as_ptr().add(b * q8_0::BLOCK_BYTES);
-            p.scales[b] = f16_bits_to_f32(u16::from_le_bytes([*px, *px.add(1)]));
+            p.scales[b] = f16::decode([*px, *px.add(1)]);
             let q = _mm256_loadu_si256(px.add(2) as *const __m256i);
             // Sums of four signed bytes: ones (unsigned) x q in pairs, then pairs of pairs.
             let sums = _mm256_madd_epi16(_mm256_maddubs_epi16(ones8, q), ones16);
