@@ -7,6 +7,7 @@
 #   bash scripts/fuzz.sh eval_files [SECONDS]         (evaluation + prediction files)
 #   bash scripts/fuzz.sh judge_reply [SECONDS]        (the judge's reply parser)
 #   bash scripts/fuzz.sh motion_model [SECONDS]       (motion runtime on patched shipped models)
+#   bash scripts/fuzz.sh link_frames [SECONDS]        (the host <-> module link's frame decoder)
 # Needs a nightly toolchain (sanitizers) and cargo-fuzz; installs cargo-fuzz when missing.
 # Seeds the container corpus with a real container made by drivelm-quantize.
 set -euo pipefail

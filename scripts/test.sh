@@ -27,7 +27,7 @@ if grep -rnE 'extern crate alloc|\balloc::' core/src; then
   exit 1
 fi
 cargo build -p drivelm-core --target thumbv7em-none-eabihf --release
-cargo build -p drivelm-core --target thumbv7em-none-eabihf --release --features defmt,serde
+cargo build -p drivelm-core --target thumbv7em-none-eabihf --release --features defmt,serde,link
 
 step "tests (host, QEMU)"
 cargo test --workspace

@@ -13,6 +13,8 @@
 //! - [`container`]: the model container, a quantized model as it sits in flash;
 //! - [`motion`]: the onboard motion stage: the transformer run from a container, greedy
 //!   decoding in the trajectory grammar, and the guard;
+//! - `link` (feature `link`): the host <-> module protocol, postcard messages in COBS frames
+//!   with a CRC, and a decoder that resynchronises on untrusted bytes;
 //! - `workload` (feature `workload`): seeded workloads and digests proving bit-identical
 //!   results on x86-64 and Cortex-M; test fixtures, so production builds leave it out.
 //!
@@ -64,6 +66,8 @@ mod bytes;
 pub mod collision;
 pub mod container;
 pub mod geom;
+#[cfg(feature = "link")]
+pub mod link;
 pub mod metrics;
 pub mod motion;
 pub mod quant;
