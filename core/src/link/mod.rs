@@ -27,6 +27,10 @@
 //! goes on with the next frame. Empty frames (two zeros in a row) are ignored, so a sender may
 //! send a zero first to flush a half-received frame.
 //!
+//! Unlike the rest of the core, the decoder is not yet covered by the panic audit: postcard's
+//! accumulator and COBS decoding keep bounds checks the optimiser cannot remove (they cannot
+//! fail, by those functions' own checks, but the audit image does not link with them).
+//!
 //! - [`message`]: the messages (hello / version, request, response, error);
 //! - [`frame`]: encoding and the resynchronising decoder.
 
