@@ -203,17 +203,20 @@ pub fn occupancy_boxes(
 ) -> OccupancyForecast<HORIZON> {
     let mut boxes = [None; HORIZON];
     for (slot, p) in boxes.iter_mut().zip(future) {
-        *slot = p.and_then(|p| {
-            OrientedBox::from_yaw(
-                drivelm_core::Vec2::new(p[0] as f32, p[1] as f32),
-                p[2] as f32,
-                length as f32,
-                width as f32,
-            )
-            .ok()
-        });
+        *slot = p.and_then(|p| pose_box(p, length, width));
     }
     OccupancyForecast { boxes }
+}
+
+/// The box of an agent of `length` x `width` at pose `[x, y, yaw]` (none if degenerate).
+fn pose_box(p: [f64; 3], length: f64, width: f64) -> Option<OrientedBox> {
+    OrientedBox::from_yaw(
+        drivelm_core::Vec2::new(p[0] as f32, p[1] as f32),
+        p[2] as f32,
+        length as f32,
+        width as f32,
+    )
+    .ok()
 }
 
 /// An agent's true future as boxes (steps it is absent repeat the last known box).
@@ -223,15 +226,7 @@ pub fn future_boxes(
     length: f64,
     width: f64,
 ) -> Option<AgentForecast<HORIZON>> {
-    let mk = |p: [f64; 3]| {
-        OrientedBox::from_yaw(
-            drivelm_core::Vec2::new(p[0] as f32, p[1] as f32),
-            p[2] as f32,
-            length as f32,
-            width as f32,
-        )
-        .ok()
-    };
+    let mk = |p: [f64; 3]| pose_box(p, length, width);
     let mut last = mk(current)?;
     let mut boxes = [last; HORIZON];
     for (slot, f) in boxes
