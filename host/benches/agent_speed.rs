@@ -52,7 +52,8 @@ fn main() {
     let frames = select::frames(&val, &Selection::All).expect("frames");
     let qas: usize = frames.iter().map(|f| f.qas.len()).sum();
     let container = std::fs::read(root.join("models/motion-q4_0.dlmc")).expect("container");
-    let stage = MotionStage::new(&container).expect("model");
+    let mut pack = Vec::new();
+    let stage = MotionStage::new(&container, &mut pack).expect("model");
     println!(
         "{} val key frames, {qas} QAs, chunks of {CHUNK}, {} threads, median of {rounds} rounds",
         frames.len(),

@@ -1,9 +1,10 @@
 //! Host speed of the motion stage, side by side in one run, on one core: trajectories per
 //! second of the core runtime on the shipped Q4_0 and Q8_0 containers (guard included),
-//! and of the float candle model (one request at a time, and batched).
-//! Run: `cargo bench -p drivelm --bench motion_speed`.
+//! one row per available x86 kernel, and of the float candle model (one request at a
+//! time, and batched). Run: `cargo bench -p drivelm --bench motion_speed`;
+//! `DRIVELM_KERNEL=avx2-fma` (or any kernel name) measures that kernel only.
 
-use drivelm::motion::checkpoint;
+use drivelm::motion::{checkpoint, runtime};
 use drivelm_core::container::Container;
 use drivelm_core::motion::prefix::prefix;
 use drivelm_core::motion::{Arena, MotionModel, MotionPlanner, MotionRequest};
@@ -23,9 +24,18 @@ fn requests() -> Vec<MotionRequest> {
         .collect()
 }
 
-fn core_rate(bytes: &[u8], reqs: &[MotionRequest]) -> f64 {
-    let c = Container::parse(bytes).expect("container");
-    let planner = MotionPlanner::new(MotionModel::from_container(&c).expect("model"));
+/// Trajectories per second of the core runtime with `kernel`, its matrices in the packed
+/// layout (as every host path loads them where the kernel prefers it) or read from the
+/// container's ggml rows in place (as the firmware does).
+fn core_rate(kernel: Kernel, packed: bool, bytes: &[u8], reqs: &[MotionRequest]) -> f64 {
+    let mut pack = Vec::new();
+    let planner = if packed {
+        runtime::planner(bytes, kernel, &mut pack).expect("model")
+    } else {
+        let c = Container::parse(bytes).expect("container");
+        let model = MotionModel::from_container(&c).expect("model");
+        MotionPlanner::new(model.with_kernel(kernel))
+    };
     let (fl, bl) = planner.model().arena_len();
     let mut f = vec![0.0f32; fl];
     let mut b = vec![0u8; bl];
@@ -56,13 +66,23 @@ fn main() {
     let ck =
         checkpoint::load(&models.join("motion.safetensors")).expect("models/motion.safetensors");
     let reqs = requests();
-    println!(
-        "motion stage on one core, {} requests, kernel `{}`",
-        reqs.len(),
-        Kernel::best().name()
-    );
-    let r4 = core_rate(&q4, &reqs);
-    let r8 = core_rate(&q8, &reqs);
+    let pin = std::env::var("DRIVELM_KERNEL").ok();
+    let kernels =
+        Kernel::selection(pin.as_deref()).unwrap_or_else(|e| panic!("DRIVELM_KERNEL: {e}"));
+    println!("motion stage on one core, {} requests", reqs.len());
+    // (kernel, packed, Q4_0 rate, Q8_0 rate); the packed rows only where the kernel has
+    // packed paths, the row-major ones always (the previous host path, and the firmware's).
+    let mut rates: Vec<(Kernel, bool, f64, f64)> = Vec::new();
+    for &k in &kernels {
+        for packed in [true, false] {
+            if packed && !k.prefers_packed() {
+                continue;
+            }
+            let r4 = core_rate(k, packed, &q4, &reqs);
+            let r8 = core_rate(k, packed, &q8, &reqs);
+            rates.push((k, packed, r4, r8));
+        }
+    }
     let cfg = *ck.net.config();
     let prefixes: Vec<Vec<u32>> = reqs
         .iter()
@@ -79,25 +99,28 @@ fn main() {
         black_box(ck.net.decode(chunk).unwrap());
     }
     let batched = prefixes.len() as f64 / t.elapsed().as_secs_f64();
-    println!("{:<44} {:>14}", "implementation", "trajectories/s");
+    println!("{:<60} {:>14}", "implementation", "trajectories/s");
+    for (k, packed, r4, r8) in &rates {
+        let layout = if *packed { "packed" } else { "row-major" };
+        for (dtype, r) in [("Q4_0", r4), ("Q8_0", r8)] {
+            let name = format!("core runtime, {dtype} (+ guard), {} {layout}", k.name());
+            println!("{name:<60} {r:>14.0}");
+        }
+    }
     println!(
-        "{:<44} {:>14.0}",
-        "core runtime, Q4_0 container (+ guard)", r4
-    );
-    println!(
-        "{:<44} {:>14.0}",
-        "core runtime, Q8_0 container (+ guard)", r8
-    );
-    println!(
-        "{:<44} {:>14.0}",
+        "{:<60} {:>14.0}",
         "float model, candle, one request at a time", single
     );
     println!(
-        "{:<44} {:>14.0}",
+        "{:<60} {:>14.0}",
         "float model, candle, batches of 256", batched
     );
-    println!(
-        "Q4_0 core runtime vs candle one at a time: {:.1}x",
-        r4 / single
-    );
+    for (k, packed, r4, _) in &rates {
+        let layout = if *packed { "packed" } else { "row-major" };
+        println!(
+            "Q4_0 core runtime ({} {layout}) vs candle one at a time: {:.1}x",
+            k.name(),
+            r4 / single
+        );
+    }
 }

@@ -6,8 +6,10 @@
 //! load on a shared machine affects all alike. candle chooses its kernel by CPU: on
 //! AVX-512 VNNI / AVX-VNNI CPUs its Q8_0 path repacks the weights and quantizes activations
 //! to 256-value blocks; elsewhere (and with `MISTRALRS_FORCE_AVX2=1`) it runs the
-//! ggml-standard AVX2 path. The second table re-runs the comparison in a child process with
-//! candle pinned to that standard path.
+//! ggml-standard AVX2 path. One table per available x86 kernel (packed and row-major
+//! layouts): AVX-512 VNNI against candle's defaults, AVX2 + FMA in a child process against
+//! candle pinned to that standard path. `DRIVELM_KERNEL=avx2-fma` (or `avx512-vnni`)
+//! measures one kernel only.
 
 use candle_core::quantized::{GgmlDType, QMatMul, QTensor};
 use candle_core::{Device, Module, Tensor};
@@ -146,42 +148,46 @@ fn table(title: &str, kernels: &[Ours]) {
     }
 }
 
+/// Our packed and row-major paths of one kernel.
+fn both(kernel: Kernel) -> [Ours; 2] {
+    [true, false].map(|packed| Ours { kernel, packed })
+}
+
 fn main() {
     // One thread for candle's quantized matmul.
     std::env::set_var("RAYON_NUM_THREADS", "1");
     std::env::set_var("CANDLE_NUM_THREADS", "1");
-    // The packed layout has its own fast path on AVX-512 VNNI only.
-    let mut fast: Vec<Ours> = Vec::new();
-    if Kernel::Avx512Vnni.is_available() {
-        fast.push(Ours {
-            kernel: Kernel::Avx512Vnni,
-            packed: true,
-        });
-    }
-    for kernel in [Kernel::Avx512Vnni, Kernel::Avx2Fma] {
-        if kernel.is_available() {
-            fast.push(Ours {
-                kernel,
-                packed: false,
-            });
-        }
-    }
     if std::env::var_os(CHILD).is_some() {
         table(
-            "candle pinned to its ggml-standard AVX2 path (MISTRALRS_FORCE_AVX2=1)",
-            &fast,
+            "kernel avx2-fma; candle pinned to its ggml-standard AVX2 path (MISTRALRS_FORCE_AVX2=1)",
+            &both(Kernel::Avx2Fma),
         );
         return;
     }
     std::env::remove_var("MISTRALRS_FORCE_AVX2");
     println!("matvec, one thread, activation quantization included; median of {ROUNDS} alternating rounds\n");
-    table("candle with its default kernels for this CPU", &fast);
-    println!();
-    let me = std::env::current_exe().expect("own path");
-    let status = std::process::Command::new(me)
-        .env(CHILD, "1")
-        .env("MISTRALRS_FORCE_AVX2", "1")
-        .status()
-        .expect("run the pinned comparison");
-    assert!(status.success());
+    let pin = std::env::var("DRIVELM_KERNEL").ok();
+    let kernels =
+        Kernel::selection(pin.as_deref()).unwrap_or_else(|e| panic!("DRIVELM_KERNEL: {e}"));
+    for kernel in kernels {
+        if kernel == Kernel::Avx2Fma {
+            // candle reads its pin once per process: the AVX2 table runs in a child.
+            let me = std::env::current_exe().expect("own path");
+            let status = std::process::Command::new(me)
+                .env(CHILD, "1")
+                .env("MISTRALRS_FORCE_AVX2", "1")
+                .status()
+                .expect("run the pinned comparison");
+            assert!(status.success());
+        } else {
+            table(
+                &format!(
+                    "kernel {}; candle with its default kernels for this CPU",
+                    kernel.name()
+                ),
+                &both(kernel),
+            );
+        }
+        println!();
+    }
 }

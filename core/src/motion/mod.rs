@@ -7,6 +7,7 @@
 //! - [`request`]: what the planner is asked (validated input);
 //! - [`prefix`]: the request as conditioning tokens (the trainer uses the same function);
 //! - [`model`]: weights as views into the container, and one transformer step;
+//! - `weights`: a weight matrix in the container's layout or repacked for wide SIMD;
 //! - [`arena`]: the caller-provided memory for the KV cache and activations;
 //! - [`decode`]: greedy decoding constrained to the trajectory grammar;
 //! - [`guard`]: behaviour consistency, collision check, fallback braking;
@@ -21,6 +22,7 @@ pub mod planner;
 pub mod prefix;
 pub mod request;
 pub mod vocab;
+mod weights;
 
 pub use arena::Arena;
 pub use config::{ConfigError, MotionConfig};

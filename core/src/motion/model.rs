@@ -8,6 +8,7 @@ use super::config::{
     POS_EMBEDDINGS, TOK_EMBEDDINGS,
 };
 use super::vocab;
+use super::weights::Weights;
 use crate::container::{Container, ContainerError, NameBuf};
 
 use crate::quant::{Kernel, MatrixView, QuantError, VectorView};
@@ -87,11 +88,31 @@ impl core::fmt::Display for ModelError {
 #[derive(Clone, Copy, Debug)]
 struct Layer<'a> {
     attn_norm: VectorView<'a>,
-    wqkv: MatrixView<'a>,
-    wo: MatrixView<'a>,
+    wqkv: Weights<'a>,
+    wo: Weights<'a>,
     mlp_norm: VectorView<'a>,
-    w1: MatrixView<'a>,
-    w2: MatrixView<'a>,
+    w1: Weights<'a>,
+    w2: Weights<'a>,
+}
+
+impl<'a> Layer<'a> {
+    fn matrices(&self) -> [&Weights<'a>; 4] {
+        [&self.wqkv, &self.wo, &self.w1, &self.w2]
+    }
+
+    fn pack<'b>(&self, buf: &mut &'b mut [u8]) -> Result<Layer<'b>, QuantError>
+    where
+        'a: 'b,
+    {
+        Ok(Layer {
+            attn_norm: self.attn_norm,
+            wqkv: self.wqkv.pack(buf)?,
+            wo: self.wo.pack(buf)?,
+            mlp_norm: self.mlp_norm,
+            w1: self.w1.pack(buf)?,
+            w2: self.w2.pack(buf)?,
+        })
+    }
 }
 
 /// A loaded motion model: configuration, tokenizer and weight views (nothing copied).
@@ -103,6 +124,9 @@ pub struct MotionModel<'a> {
     pos: MatrixView<'a>,
     layers: heapless::Vec<Layer<'a>, MAX_LAYERS>,
     final_norm: VectorView<'a>,
+    /// The tied output head of each axis: its bins' rows of `tok`.
+    head_x: Weights<'a>,
+    head_y: Weights<'a>,
     kernel: Kernel,
 }
 
@@ -121,6 +145,10 @@ fn matrix<'a>(
         });
     }
     Ok(m)
+}
+
+fn plain(m: MatrixView<'_>) -> Weights<'_> {
+    Weights::Plain(m)
 }
 
 fn vector<'a>(c: &Container<'a>, name: &str, len: usize) -> Result<VectorView<'a>, ModelError> {
@@ -144,6 +172,57 @@ fn rms_norm(x: &[f32], w: &VectorView<'_>, eps: f32, out: &mut [f32]) {
     for (i, (o, v)) in out.iter_mut().zip(x).enumerate() {
         *o = v / norm * w.get(i).unwrap_or(0.0);
     }
+}
+
+/// Positions whose attention scores are summed side by side.
+const SCORE_LANES: usize = 8;
+
+/// `out[j] = (q . k_j) x scale` for the keys `k_j = keys[j x stride ..][.. q.len()]`, each
+/// dot product summed in element order from 0 (the plain loop's bits), and their maximum.
+/// Several positions run at once: their additions are independent chains, which a core
+/// with pipelined or several FP adders overlaps, where one dot product is a chain of
+/// dependent additions.
+fn attention_scores(
+    q: &[f32],
+    keys: &[f32],
+    stride: usize,
+    scale: f32,
+    out: &mut [f32],
+) -> Result<f32, ModelError> {
+    let n = q.len();
+    let key = |j: usize| {
+        keys.get(j * stride..j * stride + n)
+            .ok_or(ModelError::OutOfRange)
+    };
+    let mut max = f32::NEG_INFINITY;
+    let mut chunks = out.chunks_exact_mut(SCORE_LANES);
+    let mut j0 = 0;
+    for chunk in &mut chunks {
+        let mut rows: [&[f32]; SCORE_LANES] = [&[]; SCORE_LANES];
+        for (t, r) in rows.iter_mut().enumerate() {
+            *r = key(j0 + t)?;
+        }
+        let mut acc = [0.0f32; SCORE_LANES];
+        for (i, a) in q.iter().enumerate() {
+            for (s, r) in acc.iter_mut().zip(&rows) {
+                *s += a * r.get(i).copied().unwrap_or(0.0);
+            }
+        }
+        for (o, s) in chunk.iter_mut().zip(acc) {
+            *o = s * scale;
+            max = max.max(*o);
+        }
+        j0 += SCORE_LANES;
+    }
+    for (t, o) in chunks.into_remainder().iter_mut().enumerate() {
+        let mut s = 0.0f32;
+        for (a, b) in q.iter().zip(key(j0 + t)?) {
+            s += a * b;
+        }
+        *o = s * scale;
+        max = max.max(*o);
+    }
+    Ok(max)
 }
 
 fn add_assign(x: &mut [f32], y: &[f32]) {
@@ -171,15 +250,41 @@ impl<'a> MotionModel<'a> {
             let n = |t| layer_tensor_name(l, t);
             let layer = Layer {
                 attn_norm: vector(c, &n(LayerTensor::AttnNorm), d)?,
-                wqkv: matrix(c, &n(LayerTensor::Wqkv), 3 * d, d, "3 d_model x d_model")?,
-                wo: matrix(c, &n(LayerTensor::Wo), d, d, "d_model x d_model")?,
+                wqkv: plain(matrix(
+                    c,
+                    &n(LayerTensor::Wqkv),
+                    3 * d,
+                    d,
+                    "3 d_model x d_model",
+                )?),
+                wo: plain(matrix(c, &n(LayerTensor::Wo), d, d, "d_model x d_model")?),
                 mlp_norm: vector(c, &n(LayerTensor::MlpNorm), d)?,
-                w1: matrix(c, &n(LayerTensor::W1), cfg.d_ff, d, "d_ff x d_model")?,
-                w2: matrix(c, &n(LayerTensor::W2), d, cfg.d_ff, "d_model x d_ff")?,
+                w1: plain(matrix(
+                    c,
+                    &n(LayerTensor::W1),
+                    cfg.d_ff,
+                    d,
+                    "d_ff x d_model",
+                )?),
+                w2: plain(matrix(
+                    c,
+                    &n(LayerTensor::W2),
+                    d,
+                    cfg.d_ff,
+                    "d_model x d_ff",
+                )?),
             };
             let _ = layers.push(layer);
         }
         let final_norm = vector(c, FINAL_NORM, d)?;
+        let layout = tokenizer.layout();
+        let bins = |first: u32, count: u16| {
+            tok.rows_view(first as usize, usize::from(count))
+                .map(Weights::Plain)
+                .ok_or(ModelError::OutOfRange)
+        };
+        let head_x = bins(layout.x_token(0), layout.x_bins)?;
+        let head_y = bins(layout.y_token(0), layout.y_bins)?;
         Ok(MotionModel {
             cfg,
             tokenizer,
@@ -187,7 +292,45 @@ impl<'a> MotionModel<'a> {
             pos,
             layers,
             final_norm,
+            head_x,
+            head_y,
             kernel: Kernel::best(),
+        })
+    }
+
+    /// Bytes [`MotionModel::pack_into`] needs: room for a packed copy of every quantized
+    /// matrix (0 when there is none).
+    pub fn packed_bytes(&self) -> usize {
+        let layers = self.layers.iter().flat_map(|l| l.matrices());
+        layers
+            .chain([&self.head_x, &self.head_y])
+            .map(Weights::packed_bytes)
+            .fold(0, usize::saturating_add)
+    }
+
+    /// This model with its quantized matrices repacked into `buf` (at least
+    /// [`MotionModel::packed_bytes`] long), for the kernels that read the packed layout
+    /// fastest (see [`Kernel::prefers_packed`]). Outputs are bit-identical; the embedding
+    /// rows are still read from the container.
+    pub fn pack_into<'b>(&self, buf: &'b mut [u8]) -> Result<MotionModel<'b>, ModelError>
+    where
+        'a: 'b,
+    {
+        let mut rest = buf;
+        let mut layers = heapless::Vec::new();
+        for l in &self.layers {
+            let _ = layers.push(l.pack(&mut rest)?);
+        }
+        Ok(MotionModel {
+            cfg: self.cfg,
+            tokenizer: self.tokenizer,
+            tok: self.tok,
+            pos: self.pos,
+            layers,
+            final_norm: self.final_norm,
+            head_x: self.head_x.pack(&mut rest)?,
+            head_y: self.head_y.pack(&mut rest)?,
+            kernel: self.kernel,
         })
     }
 
@@ -252,32 +395,22 @@ impl<'a> MotionModel<'a> {
                 p.v.get_mut(cache..cache + d)
                     .ok_or(ModelError::OutOfRange)?;
             vc.iter_mut().zip(v).for_each(|(a, b)| *a = *b);
+            let layer_keys = l * positions * d;
             for head in 0..self.cfg.n_heads {
                 let hs = head * dh;
                 let qh = q.get(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
-                let mut max = f32::NEG_INFINITY;
-                for j in 0..=pos {
-                    let at = (l * positions + j) * d + hs;
-                    let kh = p.k.get(at..at + dh).ok_or(ModelError::OutOfRange)?;
-                    let mut s = 0.0f32;
-                    for (a, b) in qh.iter().zip(kh) {
-                        s += a * b;
-                    }
-                    let s = s * scale;
-                    if let Some(slot) = p.scores.get_mut(j) {
-                        *slot = s;
-                    }
-                    max = max.max(s);
-                }
+                let keys = p.k.get(layer_keys + hs..).ok_or(ModelError::OutOfRange)?;
+                let scores = p.scores.get_mut(..=pos).ok_or(ModelError::OutOfRange)?;
+                let max = attention_scores(qh, keys, d, scale, scores)?;
                 let mut sum = 0.0f32;
-                for s in p.scores.iter_mut().take(pos + 1) {
+                for s in scores.iter_mut() {
                     *s = libm::expf(*s - max);
                     sum += *s;
                 }
                 let out = p.att.get_mut(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
                 out.fill(0.0);
-                for j in 0..=pos {
-                    let w = p.scores.get(j).copied().unwrap_or(0.0) / sum;
+                for (j, s) in scores.iter().enumerate() {
+                    let w = s / sum;
                     let at = (l * positions + j) * d + hs;
                     let vh = p.v.get(at..at + dh).ok_or(ModelError::OutOfRange)?;
                     for (o, vv) in out.iter_mut().zip(vh) {
@@ -303,14 +436,10 @@ impl<'a> MotionModel<'a> {
     pub(crate) fn head(&self, axis: Axis, p: &mut Parts<'_>) -> Result<usize, ModelError> {
         rms_norm(p.x, &self.final_norm, self.cfg.rms_eps, p.h);
         let layout = self.tokenizer.layout();
-        let (first, count) = match axis {
-            Axis::X => (layout.x_token(0), usize::from(layout.x_bins)),
-            Axis::Y => (layout.y_token(0), usize::from(layout.y_bins)),
+        let (rows, count) = match axis {
+            Axis::X => (&self.head_x, usize::from(layout.x_bins)),
+            Axis::Y => (&self.head_y, usize::from(layout.y_bins)),
         };
-        let rows = self
-            .tok
-            .rows_view(first as usize, count)
-            .ok_or(ModelError::OutOfRange)?;
         let logits = p.logits.get_mut(..count).ok_or(ModelError::OutOfRange)?;
         rows.matvec_with(self.kernel, p.h, p.scratch, logits)?;
         Ok(count)

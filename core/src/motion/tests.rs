@@ -117,14 +117,26 @@ fn agent(class: u8, x: f32, y: f32, vx: f32, vy: f32) -> RawAgent {
 }
 
 fn plan_with(bytes: &[u8], kernel: Kernel, req: &MotionRequest) -> MotionPlan {
+    plan_packed(bytes, kernel, req, false)
+}
+
+/// [`plan_with`], the model's matrices repacked first when `packed`.
+fn plan_packed(bytes: &[u8], kernel: Kernel, req: &MotionRequest, packed: bool) -> MotionPlan {
     let c = Container::parse(bytes).unwrap();
     let model = MotionModel::from_container(&c).unwrap().with_kernel(kernel);
     let (fl, bl) = model.arena_len();
     let mut f = vec![0.0f32; fl];
     let mut b = vec![0u8; bl];
-    MotionPlanner::new(model)
+    let mut buf = vec![0u8; model.packed_bytes()];
+    let model = if packed {
+        model.pack_into(&mut buf).unwrap()
+    } else {
+        model
+    };
+    let plan = MotionPlanner::new(model)
         .plan(req, &mut Arena::new(&mut f, &mut b))
-        .unwrap()
+        .unwrap();
+    plan
 }
 
 #[test]
@@ -138,6 +150,7 @@ fn plans_parse_and_are_kernel_independent() {
         let a = plan_with(&bytes, Kernel::Reference, &req);
         for k in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
             assert_eq!(plan_with(&bytes, k, &req), a, "{k:?}");
+            assert_eq!(plan_packed(&bytes, k, &req, true), a, "{k:?} packed");
         }
         let decoded = tokenizer().decode::<6>(&a.tokens).unwrap();
         assert_eq!(
@@ -145,6 +158,37 @@ fn plans_parse_and_are_kernel_independent() {
             "the tokens are a valid trajectory sequence"
         );
     }
+}
+
+#[test]
+fn packing_needs_its_room_and_keeps_float_matrices() {
+    let cfg = MotionConfig::DEFAULT;
+    let bytes = random_model(&cfg, DType::Q4_0, 3);
+    let c = Container::parse(&bytes).unwrap();
+    let model = MotionModel::from_container(&c).unwrap();
+    let need = model.packed_bytes();
+    assert!(need > 0);
+    let mut short = vec![0u8; need - 1];
+    assert!(matches!(
+        model.pack_into(&mut short),
+        Err(ModelError::Quant(crate::quant::QuantError::Length { .. }))
+    ));
+    let floats = random_model(&cfg, DType::F32, 3);
+    let c = Container::parse(&floats).unwrap();
+    let model = MotionModel::from_container(&c).unwrap();
+    // The head rows are the tied embeddings (Q8_0 in every container); the layers stay.
+    let req = MotionRequest::from_raw(Some((2, 2)), Some(4.0), 1, &[]).unwrap();
+    let mut buf = vec![0u8; model.packed_bytes()];
+    let packed = model.clone().pack_into(&mut buf).unwrap();
+    let (fl, bl) = model.arena_len();
+    let (mut f, mut b) = (vec![0.0f32; fl], vec![0u8; bl]);
+    let want = MotionPlanner::new(model)
+        .plan(&req, &mut Arena::new(&mut f, &mut b))
+        .unwrap();
+    let got = MotionPlanner::new(packed)
+        .plan(&req, &mut Arena::new(&mut f, &mut b))
+        .unwrap();
+    assert_eq!(got, want);
 }
 
 #[test]

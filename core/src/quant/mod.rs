@@ -27,7 +27,7 @@ pub use activation::{quantize_activation, QuantizedActivation};
 pub use block::{Block, BlockQ4_0, BlockQ8_0};
 pub use dtype::DType;
 pub use f16::{f16_bits_to_f32, f32_to_f16_bits};
-pub use kernels::Kernel;
+pub use kernels::{Kernel, KernelPinError};
 pub use matrix::{MatrixView, VectorView};
 pub use packed::PackedMatrix;
 

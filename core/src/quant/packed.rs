@@ -149,8 +149,8 @@ impl<'a> PackedMatrix<'a> {
     }
 
     /// [`PackedMatrix::matvec`] with a chosen kernel. Kernels without a packed fast path
-    /// (all but `Avx512Vnni`), and inputs wider than 2,048 columns, run the portable
-    /// packed loop; the bits are the same.
+    /// (all but `Avx512Vnni` and `Avx2Fma`), and inputs wider than 2,048 columns, run the
+    /// portable packed loop; the bits are the same.
     pub fn matvec_with(
         &self,
         kernel: Kernel,

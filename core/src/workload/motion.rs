@@ -118,6 +118,18 @@ pub fn run_motion_workload<C: Clock>(
     let c = Container::parse(container).map_err(MotionRunError::Container)?;
     let planner =
         MotionPlanner::new(MotionModel::from_container(&c).map_err(MotionRunError::Model)?);
+    Ok(run_planner_workload(&planner, seed, requests, arena, clock))
+}
+
+/// [`run_motion_workload`] through a planner already loaded (a host's repacked model, a
+/// pinned kernel): the same digest whenever the plans are the same.
+pub fn run_planner_workload<C: Clock>(
+    planner: &MotionPlanner<'_>,
+    seed: u64,
+    requests: u32,
+    arena: &mut Arena<'_>,
+    clock: &mut C,
+) -> MotionSummary {
     let mut rng = generator(seed);
     let mut d = CRC32.digest();
     let (mut interventions, mut mismatches, mut counts) = (0u32, 0u32, 0u64);
@@ -147,11 +159,11 @@ pub fn run_motion_workload<C: Clock>(
             Err(()) => d.update(&[0xEE]),
         }
     }
-    Ok(MotionSummary {
+    MotionSummary {
         requests,
         digest: d.finalize(),
         interventions,
         mismatches,
         counts,
-    })
+    }
 }

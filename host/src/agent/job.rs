@@ -86,9 +86,10 @@ impl Job<'_> {
     pub fn run(&self) -> Result<Outcome> {
         let config = self.config();
         let (mut dir, mut recorded) = RunDir::open(&self.out, &config)?;
+        let mut pack = Vec::new();
         let stage = match &self.container {
             Some((p, bytes)) => Some(
-                MotionStage::new(bytes)
+                MotionStage::new(bytes, &mut pack)
                     .with_context(|| format!("{}: motion container", p.display()))?,
             ),
             None => None,

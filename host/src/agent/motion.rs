@@ -7,8 +7,8 @@ use crate::motion::data::sample_of;
 use crate::motion::sample::MotionSample;
 use anyhow::{anyhow, Result};
 use drivelm_core::behavior::Behavior;
-use drivelm_core::container::Container;
-use drivelm_core::motion::{Arena, GuardFlags, MotionModel, MotionPlanner};
+use drivelm_core::motion::{Arena, GuardFlags, MotionPlanner};
+use drivelm_core::quant::Kernel;
 use drivelm_core::{Trajectory, HORIZON};
 use serde::{Deserialize, Serialize};
 
@@ -36,15 +36,12 @@ pub struct MotionStage<'a> {
 }
 
 impl<'a> MotionStage<'a> {
-    /// Loads the container (its parse and model checks are the runtime's own).
-    pub fn new(container: &'a [u8]) -> Result<MotionStage<'a>> {
-        let c = Container::parse(container).map_err(|e| anyhow!("{e}"))?;
-        let model = MotionModel::from_container(&c).map_err(|e| anyhow!("{e}"))?;
-        let arena = model.arena_len();
-        Ok(MotionStage {
-            planner: MotionPlanner::new(model),
-            arena,
-        })
+    /// Loads the container (its parse and model checks are the runtime's own); `pack`
+    /// holds the matrices repacked for this CPU's kernel (see `motion::runtime`).
+    pub fn new(container: &'a [u8], pack: &'a mut Vec<u8>) -> Result<MotionStage<'a>> {
+        let planner = crate::motion::runtime::planner(container, Kernel::best(), pack)?;
+        let arena = planner.model().arena_len();
+        Ok(MotionStage { planner, arena })
     }
 
     /// Scratch memory for one planning thread.

@@ -11,10 +11,10 @@ use drivelm_core::collision::check_collisions;
 use drivelm_core::collision::uniad::{
     rasterize_occupancy, uniad_collisions, BevOccupancy, UniadEgoBox,
 };
-use drivelm_core::container::Container;
 use drivelm_core::metrics::{Averaging, PlanningAccumulator, PlanningFrame, PlanningReport};
 use drivelm_core::motion::prefix::prefix;
-use drivelm_core::motion::{Arena, GuardFlags, MotionModel, MotionPlanner};
+use drivelm_core::motion::{Arena, GuardFlags};
+use drivelm_core::quant::Kernel;
 use drivelm_core::{Trajectory, HORIZON};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -189,10 +189,9 @@ pub fn container_plans(
     Vec<Trajectory<HORIZON>>,
     Vec<GuardFlags>,
 )> {
-    let c = Container::parse(bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let model = MotionModel::from_container(&c).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (fl, bl) = model.arena_len();
-    let planner = MotionPlanner::new(model);
+    let mut pack = Vec::new();
+    let planner = super::runtime::planner(bytes, Kernel::best(), &mut pack)?;
+    let (fl, bl) = planner.model().arena_len();
     let plans: Vec<_> = samples
         .par_iter()
         .map_init(

@@ -6,6 +6,7 @@ pub mod checkpoint;
 pub mod data;
 pub mod evaluate;
 pub mod net;
+pub mod runtime;
 pub mod sample;
 pub mod train;
 pub mod uniad_frames;

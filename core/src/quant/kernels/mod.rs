@@ -45,6 +45,12 @@ impl Kernel {
         }
     }
 
+    /// The kernel of a [`Kernel::name`] (how benches and the host's `DRIVELM_KERNEL`
+    /// pin one).
+    pub fn from_name(name: &str) -> Option<Kernel> {
+        Kernel::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     /// Whether this kernel runs on this target and CPU.
     pub fn is_available(self) -> bool {
         match self {
@@ -68,12 +74,63 @@ impl Kernel {
             .unwrap_or(Kernel::Reference)
     }
 
+    /// The kernels a measurement covers: the one `pin` names (which must run here), or
+    /// else every fast kernel available here (the reference when there is none).
+    pub fn selection(pin: Option<&str>) -> Result<heapless::Vec<Kernel, 4>, KernelPinError> {
+        let mut out = heapless::Vec::new();
+        if let Some(name) = pin {
+            let k = Kernel::from_name(name).ok_or(KernelPinError::Unknown)?;
+            if !k.is_available() {
+                return Err(KernelPinError::Unavailable(k));
+            }
+            let _ = out.push(k);
+            return Ok(out);
+        }
+        for k in [Kernel::CortexMDsp, Kernel::Avx512Vnni, Kernel::Avx2Fma] {
+            if k.is_available() {
+                let _ = out.push(k);
+            }
+        }
+        if out.is_empty() {
+            let _ = out.push(Kernel::Reference);
+        }
+        Ok(out)
+    }
+
+    /// Whether this kernel reads the packed layout (`quant::packed`) faster than the ggml
+    /// rows: the x86 kernels, which have packed paths.
+    pub const fn prefers_packed(self) -> bool {
+        matches!(self, Kernel::Avx2Fma | Kernel::Avx512Vnni)
+    }
+
     /// A kernel that can run here: `self`, or the reference when `self` is unavailable.
     pub(crate) fn usable(self) -> Kernel {
         if self.is_available() {
             self
         } else {
             Kernel::Reference
+        }
+    }
+}
+
+/// Why a pinned kernel cannot be used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KernelPinError {
+    /// No kernel has that name (see [`Kernel::name`]).
+    Unknown,
+    /// The kernel does not run on this target or CPU.
+    Unavailable(Kernel),
+}
+
+impl core::fmt::Display for KernelPinError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            KernelPinError::Unknown => {
+                f.write_str("no such kernel (reference, avx2-fma, avx512-vnni, cortex-m-dsp)")
+            }
+            KernelPinError::Unavailable(k) => {
+                write!(f, "kernel {} does not run on this CPU", k.name())
+            }
         }
     }
 }
@@ -168,8 +225,8 @@ pub(crate) fn matvec_unchecked(
 }
 
 /// The product of a packed matrix (see `packed`) with a quantized activation (lengths
-/// checked by the caller, kernel usable): the AVX-512 VNNI path where it runs, else the
-/// portable loop over the packed layout. Both give the reference's bits.
+/// checked by the caller, kernel usable): the AVX-512 VNNI or the AVX2 packed kernel where
+/// it runs, else the portable loop over the packed layout. All give the reference's bits.
 pub(crate) fn packed_matvec_unchecked(
     kernel: Kernel,
     dtype: DType,
@@ -180,7 +237,7 @@ pub(crate) fn packed_matvec_unchecked(
     out: &mut [f32],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if kernel == Kernel::Avx512Vnni
+    if matches!(kernel, Kernel::Avx2Fma | Kernel::Avx512Vnni)
         && (1..=x86::MAX_PREPARED_BLOCKS).contains(&blocks)
         && out.len() >= rows
         && w.len()
@@ -190,11 +247,15 @@ pub(crate) fn packed_matvec_unchecked(
         // SAFETY: `usable()` checked the CPU features; the lengths were checked above and
         // by the caller.
         unsafe {
-            x86::packed_matvec(dtype, w, rows, x, blocks, out)
+            if kernel == Kernel::Avx512Vnni {
+                x86::packed_matvec_avx512(dtype, w, rows, x, blocks, out)
+            } else {
+                x86::packed_matvec_avx2(dtype, w, rows, x, blocks, out)
+            }
         };
         return;
     }
-    // (Only x86-64 has a packed fast path; elsewhere the kernel choice changes nothing.)
+    // (x86-64 alone has packed fast paths; elsewhere the kernel choice changes nothing.)
     let _ = kernel;
     reference::packed_matvec(dtype, w, rows, x, blocks, out);
 }

@@ -12,10 +12,12 @@
 
 mod avx2;
 mod avx512;
-mod packed;
+mod packed_avx2;
+mod packed_avx512;
 mod quantize;
 
-pub(crate) use packed::packed_matvec;
+pub(crate) use packed_avx2::packed_matvec as packed_matvec_avx2;
+pub(crate) use packed_avx512::packed_matvec as packed_matvec_avx512;
 
 pub(crate) use quantize::quantize_q8_0;
 

@@ -1,0 +1,66 @@
+//! A weight matrix as the motion model reads it: the container's ggml bytes in place (the
+//! onboard way: nothing copied, flash read directly), or a copy repacked at load time into
+//! the layout wide SIMD reads in straight lines (hosts; see `quant::packed`). Both give the
+//! same bits, so a model's outputs do not depend on which one it holds.
+
+use crate::quant::{Kernel, MatrixView, PackedMatrix, QuantError};
+
+/// One weight matrix of the model.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Weights<'a> {
+    /// The container's bytes.
+    Plain(MatrixView<'a>),
+    /// Repacked into caller memory.
+    Packed(PackedMatrix<'a>),
+}
+
+impl<'a> Weights<'a> {
+    /// `out = self x x` (see [`MatrixView::matvec_with`]).
+    pub(crate) fn matvec_with(
+        &self,
+        kernel: Kernel,
+        x: &[f32],
+        scratch: &mut [u8],
+        out: &mut [f32],
+    ) -> Result<(), QuantError> {
+        match self {
+            Weights::Plain(m) => m.matvec_with(kernel, x, scratch, out),
+            Weights::Packed(m) => m.matvec_with(kernel, x, scratch, out),
+        }
+    }
+
+    /// The matrix as the container holds it, when this is still it.
+    fn plain(&self) -> Option<&MatrixView<'a>> {
+        match self {
+            Weights::Plain(m) => Some(m),
+            Weights::Packed(_) => None,
+        }
+    }
+
+    /// Bytes [`Weights::pack`] takes from the buffer (0: kept as it is: float matrices,
+    /// and matrices already packed).
+    pub(crate) fn packed_bytes(&self) -> usize {
+        self.plain().map_or(0, MatrixView::packed_bytes)
+    }
+
+    /// This matrix repacked into the front of `*buf` (which then holds the rest), or as it
+    /// is when it has no packed form.
+    pub(crate) fn pack<'b>(&self, buf: &mut &'b mut [u8]) -> Result<Weights<'b>, QuantError>
+    where
+        'a: 'b,
+    {
+        let Some(m) = self.plain() else {
+            return Ok(*self);
+        };
+        let n = m.packed_bytes();
+        if n == 0 {
+            return Ok(Weights::Plain(*m));
+        }
+        let found = buf.len();
+        let (mine, rest) = core::mem::take(buf)
+            .split_at_mut_checked(n)
+            .ok_or(QuantError::Length { expected: n, found })?;
+        *buf = rest;
+        Ok(Weights::Packed(m.pack_into(mine)?))
+    }
+}
