@@ -32,6 +32,7 @@ pub mod gvqa_gen;
 pub mod json;
 pub mod llm;
 pub mod motion;
+pub mod onboard;
 pub mod report;
 pub mod serve;
 pub mod sim;

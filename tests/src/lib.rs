@@ -161,3 +161,73 @@ pub fn report_fields(output: &str, prefix: &str) -> BTreeMap<String, String> {
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect()
 }
+
+/// Builds `bin` of the firmware crate for this host (the simulated target) and returns its
+/// path; like [`build_firmware`], in its own target directory.
+pub fn build_host_firmware(bin: &str) -> PathBuf {
+    let root = workspace_root();
+    let target_dir = root.join("target").join("qemu-tests");
+    let out = Command::new(env!("CARGO"))
+        .current_dir(&root)
+        .env("CARGO_TARGET_DIR", &target_dir)
+        .env_remove("RUSTFLAGS")
+        .args([
+            "build",
+            "--quiet",
+            "--release",
+            "-p",
+            "drivelm-firmware",
+            "--bin",
+            bin,
+        ])
+        .output()
+        .expect("run cargo");
+    assert!(
+        out.status.success(),
+        "building `{bin}` for the host failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    target_dir.join("release").join(bin)
+}
+
+/// QEMU running `image` with UART0 on a Unix socket at `socket` (QEMU listens there and
+/// starts the guest once a client connects): the runner's command with its `-serial none`
+/// replaced.
+pub fn spawn_qemu_serial(image: &Path, socket: &Path) -> std::process::Child {
+    let mut command = qemu_command();
+    let at = command
+        .windows(2)
+        .position(|w| w[0] == "-serial")
+        .expect("the runner names -serial");
+    command[at + 1] = format!("unix:{},server=on,wait=on", socket.display());
+    Command::new(&command[0])
+        .args(&command[1..])
+        .arg(image)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| {
+            panic!(
+                "cannot start qemu-system-arm ({e}): install it (Debian: apt-get install \
+                 qemu-system-arm), or run scripts/setup.sh"
+            )
+        })
+}
+
+/// Connects to a Unix socket that a just-started process is about to create.
+pub fn connect_when_ready(socket: &Path, timeout: Duration) -> std::os::unix::net::UnixStream {
+    let start = Instant::now();
+    loop {
+        match std::os::unix::net::UnixStream::connect(socket) {
+            Ok(s) => return s,
+            Err(e) if start.elapsed() > timeout => {
+                panic!(
+                    "{}: nobody listens within {timeout:?} ({e})",
+                    socket.display()
+                )
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(20)),
+        }
+    }
+}

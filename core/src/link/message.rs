@@ -1,6 +1,8 @@
 //! The messages of the link. The host opens with [`Message::Hello`], the module answers
-//! [`Message::Version`]; then each [`Message::Request`] gets a [`Message::Response`] or a
-//! [`Message::Error`] with the same sequence number.
+//! [`Message::Version`] (a module also sends it unasked when it starts, so a host sees a
+//! reset); then each [`Message::Request`] gets a [`Message::Response`] or a
+//! [`Message::Error`] with the same sequence number (0 when the request's frame could not
+//! be read), and a [`Message::StatusQuery`] gets the module's [`Message::Status`].
 
 use crate::motion::{GuardFlags, MotionPlan, MotionRequest, RawAgent, RequestError, MAX_AGENTS};
 use crate::trajectory::HORIZON;
@@ -25,6 +27,35 @@ pub enum Message {
     Response(LinkResponse),
     /// Module to host: a request that could not be planned.
     Error(ErrorReply),
+    /// Host to module: report your counters and memory use.
+    StatusQuery,
+    /// Module to host: the answer to a status query.
+    Status(ModuleStatus),
+}
+
+/// What a module has done since it started, and the memory it uses: the size report.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModuleStatus {
+    /// Requests received (well-formed frames carrying a request).
+    pub requests: u32,
+    /// Requests answered with a plan.
+    pub planned: u32,
+    /// Requests answered with an error (out of range, over budget, model fault).
+    pub errors: u32,
+    /// Frames that did not decode (CRC, COBS, length, version, tag).
+    pub bad_frames: u32,
+    /// Plans that took longer than the module's budget (answered with `OverBudget`).
+    pub over_budget: u32,
+    /// The most a plan has cost, in the unit of [`LinkResponse::cost`].
+    pub max_cost: u32,
+    /// The module's budget per request, same unit.
+    pub budget: u32,
+    /// Flash (or image) bytes, 0 where the target cannot tell.
+    pub flash: u32,
+    /// Static RAM bytes (data + bss), 0 where the target cannot tell.
+    pub ram_static: u32,
+    /// Deepest stack use so far, bytes, 0 where the target cannot tell.
+    pub stack_peak: u32,
 }
 
 /// What the module runs, as its answer to a hello.

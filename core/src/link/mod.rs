@@ -39,7 +39,7 @@ pub mod message;
 
 pub use frame::{encode, Decoder, LinkError, MAX_FRAME_LEN};
 pub use message::{
-    ErrorCode, ErrorReply, LightAhead, LinkRequest, LinkResponse, Message, ModuleInfo,
+    ErrorCode, ErrorReply, LightAhead, LinkRequest, LinkResponse, Message, ModuleInfo, ModuleStatus,
 };
 
 /// The protocol version this code speaks; frames of any other version are refused.

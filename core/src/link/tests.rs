@@ -96,6 +96,19 @@ fn every_message_round_trips() {
             seq: 9,
             code: ErrorCode::OverBudget,
         }),
+        Message::StatusQuery,
+        Message::Status(ModuleStatus {
+            requests: u32::MAX,
+            planned: 1_000,
+            errors: 2,
+            bad_frames: 3,
+            over_budget: 4,
+            max_cost: 9_218_960,
+            budget: 10_000_000,
+            flash: 186_440,
+            ram_static: 28_140,
+            stack_peak: 16_648,
+        }),
     ];
     for m in &messages {
         let f = frame(m);

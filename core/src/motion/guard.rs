@@ -275,6 +275,26 @@ fn capped(
     (t, clear)
 }
 
+/// Braking from `speed` (m/s) at `decel` (m/s^2) to a stop along `path` (straight ahead
+/// when there is none): what a host drives when the module's plan did not come in time
+/// (the last plan it had is the path to keep to).
+pub fn braking(path: Option<&Trajectory<HORIZON>>, speed: f32, decel: f32) -> Trajectory<HORIZON> {
+    let v0 = speed.max(0.0);
+    let a = decel.max(1e-3);
+    let stop = v0 / a;
+    let mut pts = [Vec2::ZERO; HORIZON];
+    for (i, p) in pts.iter_mut().enumerate() {
+        let t = ((i + 1) as f32 * STEP_SECONDS).min(stop);
+        let s = v0 * t - 0.5 * a * t * t;
+        *p = match path {
+            Some(path) => along(path, s),
+            None => Vec2::FORWARD * s,
+        };
+    }
+    // A speed too large for the coordinate range leaves the ego where it is.
+    Trajectory::new(pts).unwrap_or(Trajectory::from_valid_points([Vec2::ZERO; HORIZON]))
+}
+
 /// The speed the ego has now: the request's, else the model's first step.
 fn current_speed(req: &MotionRequest, model: &Trajectory<HORIZON>) -> f32 {
     req.ego_speed.unwrap_or_else(|| {

@@ -62,6 +62,24 @@ impl RawRequest {
     }
 }
 
+#[cfg(feature = "link")]
+impl RawRequest {
+    /// The request as the link carries it, numbered `seq` (no light ahead: the workload
+    /// has no map).
+    pub fn to_link(&self, seq: u32) -> crate::link::LinkRequest {
+        crate::link::LinkRequest {
+            seq,
+            behavior: self.behavior,
+            speed: self.speed,
+            acceleration: self.acceleration,
+            yaw_rate: self.yaw_rate,
+            command: self.command,
+            agents: self.agents.iter().copied().collect(),
+            light: None,
+        }
+    }
+}
+
 /// The next generated request.
 pub fn generate_request(rng: &mut Pcg32) -> RawRequest {
     let behavior = (below(rng, 5) != 0).then(|| (below(rng, 5) as u8, below(rng, 5) as u8));
