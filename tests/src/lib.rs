@@ -231,3 +231,13 @@ pub fn connect_when_ready(socket: &Path, timeout: Duration) -> std::os::unix::ne
         }
     }
 }
+
+/// A child process killed and reaped when this goes out of scope, however the scope ends.
+pub struct Reaped(pub std::process::Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}

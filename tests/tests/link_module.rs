@@ -13,6 +13,7 @@ use drivelm_core::workload::generator;
 use drivelm_core::workload::motion::generate_request;
 use drivelm_tests::{
     build_firmware, build_host_firmware, connect_when_ready, spawn_qemu_serial, workspace_root,
+    Reaped,
 };
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -94,34 +95,37 @@ fn a_thousand_requests_give_the_core_runtimes_plans_on_both_targets() {
     // The host-simulated target on stdin / stdout, its watchdog out of the way of a loaded
     // machine (the budget is the device's concern here).
     let sim = build_host_firmware("serve");
-    let mut child = Command::new(&sim)
-        .args(["--budget-ns", "60000000000"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start the simulated target");
-    let (input, output) = (child.stdin.take().unwrap(), child.stdout.take().unwrap());
+    let mut child = Reaped(
+        Command::new(&sim)
+            .args(["--budget-ns", "60000000000"])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("start the simulated target"),
+    );
+    let (input, output) = (
+        child.0.stdin.take().unwrap(),
+        child.0.stdout.take().unwrap(),
+    );
     let mut client = ModuleClient::new(output, input, TIMEOUT);
     let got = stream(&mut client, &reqs, "simulated target");
     let status = client.status().expect("simulated target status");
     assert_eq!(status.requests, REQUESTS);
     drop(client);
-    let _ = child.kill();
-    let _ = child.wait();
+    drop(child);
     assert_same("the simulated target", &got, &want);
 
     // The firmware under QEMU, UART0 on a Unix socket.
     let image = build_firmware("serve");
     let socket = std::env::temp_dir().join(format!("drivelm-link-{}.sock", std::process::id()));
     let _ = std::fs::remove_file(&socket);
-    let mut qemu = spawn_qemu_serial(&image, &socket);
+    let qemu = Reaped(spawn_qemu_serial(&image, &socket));
     let stream_ = connect_when_ready(&socket, Duration::from_secs(30));
     let mut client = ModuleClient::new(stream_.try_clone().unwrap(), stream_, TIMEOUT);
     let got = stream(&mut client, &reqs, "QEMU firmware");
     let status = client.status().expect("firmware status");
     drop(client);
-    let _ = qemu.kill();
-    let _ = qemu.wait();
+    drop(qemu);
     let _ = std::fs::remove_file(&socket);
     assert_same("the QEMU firmware", &got, &want);
     let planned = want.iter().filter(|r| r.is_some()).count() as u32;

@@ -9,7 +9,7 @@
 //! `qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none
 //! -semihosting-config enable=on,target=native -icount shift=0
 //! -serial unix:/tmp/module.sock,server=on,wait=on -kernel IMAGE`
-//! (`drivelm module --module qemu` does this).
+//! (`cargo run -p drivelm-tests --bin module-report` does this and prints the size report).
 //!
 //! Host (the simulated target): the same module on stdin / stdout, or on a Unix socket
 //! (`--unix PATH`, one connection at a time, the module's state kept across them); cost in
