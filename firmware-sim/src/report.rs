@@ -100,3 +100,21 @@ pub fn write_motion<W: Write>(w: &mut W, s: &MotionSummary) -> fmt::Result {
         s.requests, s.digest, s.interventions, s.mismatches
     )
 }
+
+/// The per-trajectory cost of each planning stage of a motion run, counts scaled by
+/// `scale` into `unit`: prefill, decode layers, heads, guard, and the rest (request
+/// validation, prefix and arena set-up).
+pub fn write_stages<W: Write>(w: &mut W, s: &MotionSummary, scale: u64, unit: &str) -> fmt::Result {
+    let n = u64::from(s.requests.max(1));
+    let per = |v: u64| v * scale / n;
+    let st = &s.stages;
+    writeln!(
+        w,
+        "motion.stages unit={unit} prefill={} decode={} head={} guard={} other={}",
+        per(st.prefill),
+        per(st.decode),
+        per(st.head),
+        per(st.guard),
+        per(s.counts.saturating_sub(st.total()))
+    )
+}

@@ -149,7 +149,7 @@ fn the_oracle_scores_everything_and_drives_like_the_true_behaviour() {
     let samples = read_split(&data().out, "val").unwrap();
     let bytes = std::fs::read(repo().join("models/motion-q4_0.dlmc")).unwrap();
     let (_, guarded, flags) =
-        container_plans(&bytes, &samples, BehaviorContext::GroundTruth).unwrap();
+        container_plans(&bytes, &samples, BehaviorContext::GroundTruth, false).unwrap();
     let (planning, consistency, interventions) = score(
         &samples,
         &guarded,

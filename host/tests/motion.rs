@@ -211,4 +211,11 @@ fn demo_runs_the_shipped_models_beside_the_baselines() {
     assert!(col(&guarded) <= col(&q4), "{guarded} vs {q4}");
     assert!(guarded["guard_interventions"].as_f64().unwrap() < 0.2);
     assert!(q4["behavior_consistency"].as_f64().unwrap() >= 0.9);
+    // Locked to the commanded behaviour, every plan has it.
+    let locked = row("motion-q4_0 (core runtime, locked)", "B*");
+    assert_eq!(
+        locked["behavior_consistency"].as_f64(),
+        Some(1.0),
+        "{locked}"
+    );
 }

@@ -2,7 +2,7 @@
 //! seeded requests with the same tokens and waypoints as the core runtime on this host (both
 //! print the digest line of `firmware-sim/snapshots/motion.txt`), within the onboard budget
 //! (10 million instructions per trajectory including the guard, 64 KiB of RAM, 256 KiB of
-//! flash).
+//! flash), with a per-stage breakdown that adds up.
 
 use drivelm_core::motion::{arena, Arena, MotionConfig};
 use drivelm_core::workload::motion::{run_motion_workload, MOTION_REQUESTS, MOTION_SEED};
@@ -65,4 +65,18 @@ fn device_plans_equal_host_plans_within_budget() {
         run.stdout
     );
     assert!(n("flash") >= n("model_bytes"), "the model is in flash");
+
+    // The per-stage breakdown adds up to the whole (to the rounding of five divisions).
+    let stages = report_fields(&run.stdout, "motion.stages");
+    assert_eq!(stages["unit"], "instructions");
+    let parts: u64 = ["prefill", "decode", "head", "guard", "other"]
+        .iter()
+        .map(|k| stages[*k].parse::<u64>().unwrap())
+        .sum();
+    assert!(
+        parts.abs_diff(n("per_trajectory")) <= 5,
+        "stages {parts} against {}:\n{}",
+        n("per_trajectory"),
+        run.stdout
+    );
 }

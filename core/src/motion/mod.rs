@@ -11,7 +11,8 @@
 //! - [`arena`]: the caller-provided memory for the KV cache and activations;
 //! - [`decode`]: greedy decoding constrained to the trajectory grammar;
 //! - [`guard`]: behaviour consistency, collision check, fallback braking;
-//! - [`planner`]: all of it for one request.
+//! - [`planner`]: all of it for one request;
+//! - [`stages`]: what each stage of a plan costs.
 
 pub mod arena;
 pub mod config;
@@ -21,6 +22,7 @@ pub mod model;
 pub mod planner;
 pub mod prefix;
 pub mod request;
+pub mod stages;
 pub mod vocab;
 mod weights;
 
@@ -32,6 +34,7 @@ pub use planner::{MotionError, MotionPlan, MotionPlanner};
 pub use request::{
     AgentClass, AgentState, MotionRequest, RawAgent, RequestError, RouteCommand, MAX_AGENTS,
 };
+pub use stages::{Clock, NoClock, StageCosts};
 
 #[cfg(test)]
 mod tests;

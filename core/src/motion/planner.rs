@@ -2,11 +2,12 @@
 //! detokenizer, then the guard.
 
 use super::arena::{Arena, Parts};
-use super::decode::{decode, TOKENS};
+use super::decode::{decode, BehaviorLock, TOKENS};
 use super::guard::{guard, GuardConfig, GuardFlags};
 use super::model::{ModelError, MotionModel};
 use super::prefix::prefix;
 use super::request::MotionRequest;
+use super::stages::{Clock, Meter, NoClock, StageCosts};
 use crate::behavior::Behavior;
 use crate::collision::Collision;
 use crate::trajectory::{Trajectory, HORIZON};
@@ -58,6 +59,7 @@ pub struct MotionPlan {
 pub struct MotionPlanner<'a> {
     model: MotionModel<'a>,
     guard: GuardConfig,
+    lock: bool,
 }
 
 impl<'a> MotionPlanner<'a> {
@@ -66,7 +68,16 @@ impl<'a> MotionPlanner<'a> {
         MotionPlanner {
             model,
             guard: GuardConfig::default(),
+            lock: false,
         }
+    }
+
+    /// Locks decoding to the commanded behaviour (off by default): when a request carries
+    /// one, the last waypoint's bins are restricted so that the plan's behaviour (its mean
+    /// step, in the guard's thresholds) is the commanded one (see `decode`).
+    pub fn with_behavior_lock(mut self, lock: bool) -> Self {
+        self.lock = lock;
+        self
     }
 
     /// Replaces the guard's parameters.
@@ -86,6 +97,18 @@ impl<'a> MotionPlanner<'a> {
         req: &MotionRequest,
         arena: &mut Arena<'_>,
     ) -> Result<MotionPlan, MotionError> {
+        self.plan_timed(req, arena, &mut NoClock).map(|(p, _)| p)
+    }
+
+    /// [`MotionPlanner::plan`], with what each stage cost on `clock` (the same plan: the
+    /// readings change nothing else).
+    pub fn plan_timed<C: Clock>(
+        &self,
+        req: &MotionRequest,
+        arena: &mut Arena<'_>,
+        clock: &mut C,
+    ) -> Result<(MotionPlan, StageCosts), MotionError> {
+        let mut meter = Meter::start(clock);
         let cfg = self.model.config();
         let (f, b) = self.model.arena_len();
         let mut parts =
@@ -94,16 +117,26 @@ impl<'a> MotionPlanner<'a> {
                 byte_len: b,
             })?;
         let pre = prefix(cfg, req);
-        let (tokens, bins) = decode(&self.model, &pre, &mut parts)?;
+        let lock = req
+            .behavior
+            .filter(|_| self.lock)
+            .map(|behavior| BehaviorLock {
+                behavior,
+                thresholds: self.guard.thresholds,
+            });
+        // (Building the prefix counts as prefill.)
+        let (tokens, bins) = decode(&self.model, &pre, &mut parts, lock.as_ref(), &mut meter)?;
         let model_trajectory = self.model.tokenizer().decode_bins(&bins);
         let outcome = guard(&self.guard, &cfg.footprint, req, &model_trajectory);
-        Ok(MotionPlan {
+        let plan = MotionPlan {
             tokens,
             model_trajectory,
             trajectory: outcome.trajectory,
             behavior: self.guard.thresholds.classify(&model_trajectory),
             flags: outcome.flags,
             collision: outcome.collision,
-        })
+        };
+        meter.charge(|c| &mut c.guard);
+        Ok((plan, meter.costs))
     }
 }

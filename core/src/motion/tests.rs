@@ -507,3 +507,73 @@ proptest! {
         }
     }
 }
+
+/// Whether some last-waypoint bin of each axis gives the commanded bins, judged by
+/// classifying whole trajectories (independently of the decoder's arithmetic).
+fn reachable(
+    tok: &TrajectoryTokenizer,
+    bins: &[[u16; 2]; 6],
+    want: crate::behavior::Behavior,
+) -> (bool, bool) {
+    let t = crate::behavior::BehaviorThresholds::DRIVELM;
+    let mut ok = (false, false);
+    for b in 0..256u16 {
+        let mut x = *bins;
+        x[5][0] = b;
+        ok.0 |= t.classify(&tok.decode_bins(&x)).steer == want.steer;
+        let mut y = *bins;
+        y[5][1] = b;
+        ok.1 |= t.classify(&tok.decode_bins(&y)).speed == want.speed;
+    }
+    ok
+}
+
+#[test]
+fn the_lock_gives_the_commanded_behaviour_whenever_the_bins_allow_it() {
+    let cfg = MotionConfig::DEFAULT;
+    let mut locked_ok = 0;
+    for (seed, dtype) in [(11, DType::Q8_0), (12, DType::Q4_0), (13, DType::Q4_0)] {
+        let bytes = random_model(&cfg, dtype, seed);
+        let c = Container::parse(&bytes).unwrap();
+        let model = MotionModel::from_container(&c).unwrap();
+        let tok = *model.tokenizer();
+        let (fl, bl) = model.arena_len();
+        let (mut f, mut b) = (vec![0.0f32; fl], vec![0u8; bl]);
+        let free = MotionPlanner::new(model.clone());
+        let locked = MotionPlanner::new(model).with_behavior_lock(true);
+        for speed in 0..5u8 {
+            for steer in 0..5u8 {
+                let req = MotionRequest::from_raw(
+                    Some((speed, steer)),
+                    Some(f32::from(speed) * 3.0),
+                    0,
+                    &[],
+                )
+                .unwrap();
+                let p = locked.plan(&req, &mut Arena::new(&mut f, &mut b)).unwrap();
+                let q = free.plan(&req, &mut Arena::new(&mut f, &mut b)).unwrap();
+                let want = req.behavior.unwrap();
+                // Only the last waypoint may differ from the free plan.
+                assert_eq!(p.tokens[..11], q.tokens[..11]);
+                let bins = core::array::from_fn(|i| {
+                    let w = p.model_trajectory.points()[i];
+                    [tok.x_axis().encode(w.x).bin, tok.y_axis().encode(w.y).bin]
+                });
+                let (steer_ok, speed_ok) = reachable(&tok, &bins, want);
+                assert!(
+                    !steer_ok || p.behavior.steer == want.steer,
+                    "{want:?} {:?}",
+                    p.behavior
+                );
+                assert!(
+                    !speed_ok || p.behavior.speed == want.speed,
+                    "{want:?} {:?}",
+                    p.behavior
+                );
+                locked_ok += u32::from(p.behavior == want);
+            }
+        }
+    }
+    // The random models' first waypoints leave most commands reachable.
+    assert!(locked_ok >= 60, "{locked_ok} of 75");
+}

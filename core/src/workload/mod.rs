@@ -24,21 +24,8 @@ use rand_pcg::Pcg32;
 /// The CRC of digests: the containers' (CRC-32/ISO-HDLC).
 pub use crate::container::CRC32;
 
-/// A monotonic counter (cycles on a device, nanoseconds on a host, or nothing).
-pub trait Clock {
-    /// Current count.
-    fn now(&mut self) -> u64;
-}
-
-/// A clock that does not count, for runs that only need the digest.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct NoClock;
-
-impl Clock for NoClock {
-    fn now(&mut self) -> u64 {
-        0
-    }
-}
+/// The counter of timings (see `motion::stages`).
+pub use crate::motion::stages::{Clock, NoClock};
 
 /// The generator of a seed.
 pub fn generator(seed: u64) -> Pcg32 {

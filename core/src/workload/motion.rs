@@ -27,6 +27,8 @@ pub struct MotionSummary {
     pub mismatches: u32,
     /// Clock counts over all plans (request validation included).
     pub counts: u64,
+    /// The plans' counts by stage (their sum is `counts` less validation and set-up).
+    pub stages: crate::motion::StageCosts,
 }
 
 /// Why a motion run could not start.
@@ -151,14 +153,19 @@ pub fn run_planner_workload<C: Clock>(
     let mut rng = generator(seed);
     let mut d = CRC32.digest();
     let (mut interventions, mut mismatches, mut counts) = (0u32, 0u32, 0u64);
+    let mut stages = crate::motion::StageCosts::default();
     for _ in 0..requests {
         let raw = generate_request(&mut rng);
         let t0 = clock.now();
         let plan = raw
             .validate()
             .map_err(|_| ())
-            .and_then(|req| planner.plan(&req, arena).map_err(|_| ()));
+            .and_then(|req| planner.plan_timed(&req, arena, clock).map_err(|_| ()));
         counts += clock.now().saturating_sub(t0);
+        let plan = plan.map(|(p, costs)| {
+            stages.add(&costs);
+            p
+        });
         match plan {
             Ok(p) => {
                 for t in p.tokens {
@@ -183,5 +190,6 @@ pub fn run_planner_workload<C: Clock>(
         interventions,
         mismatches,
         counts,
+        stages,
     }
 }

@@ -1,7 +1,8 @@
 //! The onboard motion module: the shipped Q4_0 motion model (in flash), a static arena, and
 //! 200 seeded planning requests through the planner and its guard. Prints the digest of
 //! every plan and the onboard budget: instructions per trajectory (guard included), static
-//! RAM, peak stack, flash. Built for the host it is the simulated target (same digest,
+//! RAM, peak stack, flash, and per trajectory what each stage costs (prefill, decode
+//! layers, heads, guard, and the rest: validation and set-up). Built for the host it is the simulated target (same digest,
 //! nanoseconds instead of instructions).
 //!
 //! Device: `cargo run -p drivelm-firmware --bin motion --profile firmware
@@ -11,7 +12,7 @@
 
 use drivelm_core::motion::Arena;
 use drivelm_core::workload::motion::{run_motion_workload, MOTION_REQUESTS, MOTION_SEED};
-use drivelm_firmware::report::write_motion;
+use drivelm_firmware::report::{write_motion, write_stages};
 use drivelm_firmware::shipped::{ARENA_BYTES, ARENA_F32, MODEL, MODEL_LEN};
 
 #[cfg(target_os = "none")]
@@ -70,6 +71,7 @@ mod device_main {
                     flash,
                     MODEL_LEN
                 );
+                let _ = write_stages(&mut out, &s, INSTRUCTIONS_PER_TICK, "instructions");
                 true
             }
             Err(_) => {
@@ -117,6 +119,9 @@ fn main() {
                 s.counts / u64::from(s.requests.max(1)),
                 MODEL_LEN
             );
+            let mut stages = String::new();
+            write_stages(&mut stages, &s, 1, "ns").expect("format report");
+            print!("{stages}");
         }
         Err(e) => {
             eprintln!("motion: the shipped container did not load: {e:?}");

@@ -86,7 +86,8 @@ fn baselines(
         behavior_consistency,
     }];
     if let Some(bytes) = container {
-        let (_, guarded, flags) = container_plans(bytes, &samples, BehaviorContext::GroundTruth)?;
+        let (_, guarded, flags) =
+            container_plans(bytes, &samples, BehaviorContext::GroundTruth, false)?;
         let (planning, behavior_consistency, _) =
             score(&samples, &guarded, Some(&flags), Averaging::Uniad);
         rows.push(AblationRow {

@@ -179,18 +179,20 @@ pub fn float_plans(
 }
 
 /// The core runtime's plans from a container: the model's trajectories and the guarded
-/// ones with their flags.
+/// ones with their flags; decoding locked to the commanded behaviour when `lock`.
 pub fn container_plans(
     bytes: &[u8],
     samples: &[MotionSample],
     ctx: BehaviorContext,
+    lock: bool,
 ) -> anyhow::Result<(
     Vec<Trajectory<HORIZON>>,
     Vec<Trajectory<HORIZON>>,
     Vec<GuardFlags>,
 )> {
     let mut pack = Vec::new();
-    let planner = super::runtime::planner(bytes, Kernel::best(), &mut pack)?;
+    let planner =
+        super::runtime::planner(bytes, Kernel::best(), &mut pack)?.with_behavior_lock(lock);
     let (fl, bl) = planner.model().arena_len();
     let plans: Vec<_> = samples
         .par_iter()
@@ -260,23 +262,32 @@ pub fn evaluate_split(
             averaging,
         ));
         for (label, bytes) in containers {
-            let (raw, guarded, flags) = container_plans(bytes, samples, ctx)?;
-            rows.push(row(
-                &format!("{label} (core runtime)"),
-                name,
-                samples,
-                &raw,
-                None,
-                averaging,
-            ));
-            rows.push(row(
-                &format!("{label} (core runtime) + guard"),
-                name,
-                samples,
-                &guarded,
-                Some(&flags),
-                averaging,
-            ));
+            // The behaviour lock acts only where a behaviour is commanded.
+            let locks: &[bool] = if ctx == BehaviorContext::None {
+                &[false]
+            } else {
+                &[false, true]
+            };
+            for &lock in locks {
+                let (raw, guarded, flags) = container_plans(bytes, samples, ctx, lock)?;
+                let locked = if lock { ", locked" } else { "" };
+                rows.push(row(
+                    &format!("{label} (core runtime{locked})"),
+                    name,
+                    samples,
+                    &raw,
+                    None,
+                    averaging,
+                ));
+                rows.push(row(
+                    &format!("{label} (core runtime{locked}) + guard"),
+                    name,
+                    samples,
+                    &guarded,
+                    Some(&flags),
+                    averaging,
+                ));
+            }
         }
     }
     Ok(SplitReport {
@@ -293,7 +304,7 @@ pub fn render(r: &SplitReport) -> String {
     let _ = writeln!(s, "{} ({} frames)", r.split, r.frames);
     let _ = writeln!(
         s,
-        "{:<34} {:<5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8} {:>8} {:>6}",
+        "{:<42} {:<5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8} {:>8} {:>6}",
         "method",
         "beh.",
         "L2 1s",
@@ -311,7 +322,7 @@ pub fn render(r: &SplitReport) -> String {
         let p = &row.planning;
         let _ = writeln!(
             s,
-            "{:<34} {:<5} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.2}% {:>7.2}% {:>7.1}% {:>6}",
+            "{:<42} {:<5} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.2}% {:>7.2}% {:>7.1}% {:>6}",
             row.method,
             row.context,
             p.l2[0],
