@@ -46,7 +46,15 @@ pub fn run(args: &SimEvalArgs) -> Result<()> {
             ""
         }
     );
-    println!("  collisions            {}", sum.collisions);
+    println!(
+        "  driving score         {:.2} % (CARLA leaderboard 2.0: completion x infraction penalty; mean penalty {:.3})",
+        100.0 * sum.driving_score,
+        sum.infraction_penalty
+    );
+    println!(
+        "  collisions            {} (vehicle {}, pedestrian {}, static {})",
+        sum.collisions, sum.vehicle_collisions, sum.pedestrian_collisions, sum.static_collisions
+    );
     println!(
         "  red-light violations  {} (of {} lights passed)",
         sum.red_light_violations, sum.lights_passed
@@ -67,6 +75,7 @@ pub fn run(args: &SimEvalArgs) -> Result<()> {
         sum.km_driven, sum.hours
     );
     println!("  max route deviation   {:.2} m", sum.max_route_deviation);
+    println!("  timeouts              {}", sum.timeouts);
     for r in &reports {
         let o = &r.outcome;
         if o.collisions > 0

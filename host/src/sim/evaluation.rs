@@ -1,5 +1,6 @@
 //! Driving quality of the expert over seeded routes (`drivelm sim-eval`).
 
+use super::driving_score::{score, RouteScore};
 use super::episode::{build_world, run, SceneKind};
 use super::referee::RouteOutcome;
 use super::seeds::{scene_seed, SeedSpace};
@@ -15,6 +16,8 @@ pub struct RouteReport {
     /// What the referee saw.
     #[serde(flatten)]
     pub outcome: RouteOutcome,
+    /// The route's leaderboard score.
+    pub score: RouteScore,
 }
 
 /// Totals over all routes.
@@ -24,6 +27,18 @@ pub struct DrivingSummary {
     pub routes: usize,
     /// Collisions (distinct actors touched), summed.
     pub collisions: u32,
+    /// Of those, with vehicles.
+    pub vehicle_collisions: u32,
+    /// Of those, with pedestrians.
+    pub pedestrian_collisions: u32,
+    /// Of those, with static objects.
+    pub static_collisions: u32,
+    /// Routes that timed out.
+    pub timeouts: usize,
+    /// Mean driving score (CARLA leaderboard 2.0), 0..1.
+    pub driving_score: f64,
+    /// Mean infraction penalty, 0..1.
+    pub infraction_penalty: f64,
     /// Red-light violations.
     pub red_light_violations: u32,
     /// Stop-sign violations.
@@ -68,6 +83,7 @@ pub fn evaluate(
             RouteReport {
                 index: i,
                 scene_seed: s,
+                score: score(&ep.outcome),
                 outcome: ep.outcome,
             }
         })
@@ -80,6 +96,12 @@ pub fn evaluate(
     for r in &reports {
         let o = &r.outcome;
         sum.collisions += o.collisions;
+        sum.vehicle_collisions += o.vehicle_collisions;
+        sum.pedestrian_collisions += o.pedestrian_collisions;
+        sum.static_collisions += o.static_collisions;
+        sum.timeouts += usize::from(o.timed_out);
+        sum.driving_score += r.score.driving_score;
+        sum.infraction_penalty += r.score.penalty;
         sum.red_light_violations += o.red_light_violations;
         sum.stop_sign_violations += o.stop_sign_violations;
         sum.lights_passed += o.lights_passed;
@@ -93,6 +115,8 @@ pub fn evaluate(
     }
     if !reports.is_empty() {
         sum.mean_completion /= reports.len() as f64;
+        sum.driving_score /= reports.len() as f64;
+        sum.infraction_penalty /= reports.len() as f64;
     } else {
         sum.min_completion = 0.0;
     }

@@ -8,9 +8,12 @@
 //! - [`route`]: the ego's dense route and navigation command;
 //! - [`forecast`], [`expert`]: PDM-Lite's forecasts, IDM targets, box check and controllers;
 //! - [`world`]: the 20 Hz simulation;
-//! - [`episode`], [`referee`]: a route driven and logged at 4 Hz, and the independent check.
+//! - [`episode`], [`referee`]: a route driven and logged at 4 Hz, and the independent check;
+//! - [`driving_score`], [`evaluation`]: the CARLA leaderboard's score of a route, and the
+//!   expert's over seeded routes.
 
 pub mod actor;
+pub mod driving_score;
 pub mod ego;
 pub mod episode;
 pub mod evaluation;

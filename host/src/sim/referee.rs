@@ -4,6 +4,7 @@
 //! stop lines against the actual light state, checks that it stood still before crossing
 //! a stop line with a stop sign, and measures route completion.
 
+use super::actor::ActorClass;
 use super::ego::{EGO_LENGTH, EGO_REAR_TO_CENTER};
 use super::network::{Control, LightState};
 use super::world::World;
@@ -25,6 +26,12 @@ pub struct RouteOutcome {
     pub collisions: u32,
     /// Ids of the actors touched.
     pub collided_with: Vec<u32>,
+    /// Of the collisions: with vehicles (moving or parked, bicycles and motorcycles too).
+    pub vehicle_collisions: u32,
+    /// Of the collisions: with pedestrians.
+    pub pedestrian_collisions: u32,
+    /// Of the collisions: with static props (cones, construction warnings).
+    pub static_collisions: u32,
     /// Stop lines crossed on red.
     pub red_light_violations: u32,
     /// Stop lines crossed at a stop sign without standing still.
@@ -78,6 +85,14 @@ impl Referee {
                     if eb.intersects(&ob) && self.touched.insert(a.id) {
                         self.out.collisions += 1;
                         self.out.collided_with.push(a.id);
+                        // CARLA's leaderboard classes: a parked car is a vehicle.
+                        match a.class {
+                            ActorClass::Pedestrian => self.out.pedestrian_collisions += 1,
+                            ActorClass::TrafficCone | ActorClass::ConstructionWarning => {
+                                self.out.static_collisions += 1
+                            }
+                            _ => self.out.vehicle_collisions += 1,
+                        }
                     }
                 }
             }
