@@ -51,36 +51,37 @@ pub fn workspace_root() -> PathBuf {
         .to_path_buf()
 }
 
-/// Builds `bin` of the firmware crate for the device and returns the image path.
-/// Panics with the build output when the build fails (a failed build is a failed test).
-pub fn build_firmware(bin: &str) -> PathBuf {
+/// Runs a nested `cargo build --quiet -p drivelm-firmware --bin BIN EXTRA...` into
+/// `target/qemu-tests`; panics with the build output (a failed build is a failed test).
+fn build_firmware_crate(bin: &str, extra: &[&str], hint: &str) -> PathBuf {
     let root = workspace_root();
     let target_dir = root.join("target").join("qemu-tests");
     let out = Command::new(env!("CARGO"))
         .current_dir(&root)
         .env("CARGO_TARGET_DIR", &target_dir)
         .env_remove("RUSTFLAGS")
-        .args([
-            "build",
-            "--quiet",
-            "-p",
-            "drivelm-firmware",
-            "--bin",
-            bin,
-            "--profile",
-            "firmware",
-            "--target",
-            DEVICE_TARGET,
-        ])
+        .args(["build", "--quiet", "-p", "drivelm-firmware", "--bin", bin])
+        .args(extra)
         .output()
         .expect("run cargo");
     assert!(
         out.status.success(),
-        "building firmware `{bin}` for {DEVICE_TARGET} failed (is the target installed? \
-         `rustup target add {DEVICE_TARGET}`):\n{}",
+        "building firmware `{bin}` {hint} failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    target_dir.join(DEVICE_TARGET).join("firmware").join(bin)
+    target_dir
+}
+
+/// Builds `bin` of the firmware crate for the device and returns the image path.
+pub fn build_firmware(bin: &str) -> PathBuf {
+    let hint = format!(
+        "for {DEVICE_TARGET} (is the target installed? `rustup target add {DEVICE_TARGET}`)"
+    );
+    let extra = ["--profile", "firmware", "--target", DEVICE_TARGET];
+    build_firmware_crate(bin, &extra, &hint)
+        .join(DEVICE_TARGET)
+        .join("firmware")
+        .join(bin)
 }
 
 /// What a QEMU run printed and how it ended.
@@ -165,29 +166,9 @@ pub fn report_fields(output: &str, prefix: &str) -> BTreeMap<String, String> {
 /// Builds `bin` of the firmware crate for this host (the simulated target) and returns its
 /// path; like [`build_firmware`], in its own target directory.
 pub fn build_host_firmware(bin: &str) -> PathBuf {
-    let root = workspace_root();
-    let target_dir = root.join("target").join("qemu-tests");
-    let out = Command::new(env!("CARGO"))
-        .current_dir(&root)
-        .env("CARGO_TARGET_DIR", &target_dir)
-        .env_remove("RUSTFLAGS")
-        .args([
-            "build",
-            "--quiet",
-            "--release",
-            "-p",
-            "drivelm-firmware",
-            "--bin",
-            bin,
-        ])
-        .output()
-        .expect("run cargo");
-    assert!(
-        out.status.success(),
-        "building `{bin}` for the host failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    target_dir.join("release").join(bin)
+    build_firmware_crate(bin, &["--release"], "for the host")
+        .join("release")
+        .join(bin)
 }
 
 /// QEMU running `image` with UART0 on a Unix socket at `socket` (QEMU listens there and
