@@ -2,7 +2,7 @@
 //! SOT, then exactly 12 bin tokens alternating x and y (the argmax over that axis's bins
 //! only), then EOT. The output therefore always parses.
 //!
-//! With a behaviour lock ([`BehaviorLock`]) the last waypoint's bins are also restricted to
+//! With a behaviour lock (`BehaviorLock`) the last waypoint's bins are also restricted to
 //! those that put the plan's mean step (last minus first waypoint over the 5 steps between
 //! them, as `Trajectory::mean_step` computes it) in the commanded speed and steering bins:
 //! steering reads the lateral step only, speed the forward one, so each axis's last bin is

@@ -4,7 +4,7 @@
 //! in flash and a static arena.
 //!
 //! Device: UART0 of QEMU's `mps2-an386`, polled; a plan's cost is counted in instructions
-//! (SysTick under `-icount shift=0`) and a plan over [`DEVICE_BUDGET`] is answered
+//! (SysTick under `-icount shift=0`) and a plan over `DEVICE_BUDGET` is answered
 //! `OverBudget`. Run it with UART0 on a socket, for example
 //! `qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none
 //! -semihosting-config enable=on,target=native -icount shift=0
