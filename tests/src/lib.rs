@@ -97,20 +97,7 @@ pub struct QemuRun {
 
 /// Runs an image under `qemu-system-arm` (which must be installed) with a timeout.
 pub fn run_qemu(image: &Path, timeout: Duration) -> QemuRun {
-    let command = qemu_command();
-    let mut child = Command::new(&command[0])
-        .args(&command[1..])
-        .arg(image)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| {
-            panic!(
-                "cannot start qemu-system-arm ({e}): install it (Debian: apt-get install \
-                 qemu-system-arm), or run scripts/setup.sh"
-            )
-        });
+    let mut child = start_qemu(&qemu_command(), image, Stdio::piped(), Stdio::piped());
     // Drain both pipes on their own threads so a chatty image can never block on a full pipe.
     let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
         std::thread::spawn(move || {
@@ -181,12 +168,24 @@ pub fn spawn_qemu_serial(image: &Path, socket: &Path) -> std::process::Child {
         .position(|w| w[0] == "-serial")
         .expect("the runner names -serial");
     command[at + 1] = format!("unix:{},server=on,wait=on", socket.display());
+    // QEMU's own messages go to the test's output: a pipe nobody reads could fill up.
+    start_qemu(&command, image, Stdio::null(), Stdio::inherit())
+}
+
+/// Starts `command` (QEMU's program and arguments up to `-kernel`) on `image`; panics with
+/// how to install QEMU when it cannot start.
+fn start_qemu(
+    command: &[String],
+    image: &Path,
+    stdout: Stdio,
+    stderr: Stdio,
+) -> std::process::Child {
     Command::new(&command[0])
         .args(&command[1..])
         .arg(image)
         .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
+        .stdout(stdout)
+        .stderr(stderr)
         .spawn()
         .unwrap_or_else(|e| {
             panic!(
