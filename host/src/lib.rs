@@ -27,6 +27,7 @@ pub mod atomic;
 pub mod commands;
 pub mod datacheck;
 pub mod dataset;
+pub mod drive;
 pub mod eval;
 pub mod gvqa_gen;
 pub mod json;

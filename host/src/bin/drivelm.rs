@@ -29,6 +29,9 @@ enum Command {
     Generate(commands::generate::GenerateArgs),
     /// Drive the expert over seeded routes and report its driving quality.
     SimEval(commands::sim_eval::SimEvalArgs),
+    /// Drive seeded routes with the stack (behaviour, motion module, controller) in the
+    /// simulator's loop, beside the expert.
+    Drive(commands::drive::DriveArgs),
     /// Train the motion model (trajectory tokens) on a generated data set.
     TrainMotion(commands::train_motion::TrainMotionArgs),
     /// Evaluate the motion stage (float and quantized) against the paper's baselines.
@@ -73,6 +76,7 @@ fn main() -> ExitCode {
         Command::Convert(args) => commands::convert::run(args),
         Command::Generate(args) => commands::generate::run(args),
         Command::SimEval(args) => commands::sim_eval::run(args),
+        Command::Drive(args) => commands::drive::run(args),
         Command::TrainMotion(args) => commands::train_motion::run(args),
         Command::EvalMotion(args) => commands::eval_motion::run(args),
         Command::Serve(args) => commands::serve::run(args),

@@ -8,6 +8,7 @@ pub mod backend;
 pub mod check_data;
 pub mod convert;
 pub mod demo;
+pub mod drive;
 pub mod eval;
 pub mod eval_motion;
 pub mod export_pairs;

@@ -27,6 +27,7 @@ pub struct WorldParams {
 }
 
 /// The simulated world.
+#[derive(Clone)]
 pub struct World {
     /// The town.
     pub net: Network,

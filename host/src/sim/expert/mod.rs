@@ -9,7 +9,7 @@
 //! cannot stop for at 5 m/s^2 is driven through; after a stop sign is cleared, the ego
 //! yields to conflicting traffic that is in the junction or arrived first.
 
-mod lateral;
+pub mod lateral;
 pub mod longitudinal;
 
 pub use lateral::{lookahead, LateralPid};

@@ -1,0 +1,102 @@
+//! The controller that drives a plan: pure pursuit on the plan's path for the steering, and
+//! for the speed the acceleration that best fits the plan's first three waypoints (a least-
+//! squares fit of s(t) = v t + a t^2 / 2 along the path), turned into pedals by the
+//! inverse of the ego's pedal model.
+
+use crate::sim::actor::{Controls, MAX_WHEEL_ANGLE};
+use crate::sim::ego::{Ego, COAST_DECEL, EGO_MAX_ACCEL, EGO_MAX_BRAKE, EGO_WHEELBASE};
+use crate::sim::expert::lateral::lookahead;
+use crate::sim::expert::longitudinal::BRAKE_DEADBAND;
+use drivelm_core::trajectory::STEP_SECONDS;
+use drivelm_core::{Trajectory, HORIZON};
+
+/// Waypoints the speed fit reads (0.5, 1.0, 1.5 s): far enough to average the bins'
+/// quantization, near enough to follow the plan's changes.
+const SPEED_FIT_WAYPOINTS: usize = 3;
+
+/// The plan's path from the rear axle (the origin) as points `[x right, y forward]`.
+fn path(plan: &Trajectory<HORIZON>) -> [[f64; 2]; HORIZON + 1] {
+    let mut out = [[0.0; 2]; HORIZON + 1];
+    for (o, p) in out.iter_mut().skip(1).zip(plan.points()) {
+        *o = [f64::from(p.x), f64::from(p.y)];
+    }
+    out
+}
+
+/// The point `d` metres along a polyline (its end beyond it), and the arc length of each
+/// vertex.
+fn along(pts: &[[f64; 2]], d: f64) -> [f64; 2] {
+    let mut left = d;
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        if left <= len && len > 1e-9 {
+            let t = left / len;
+            return [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        }
+        left -= len;
+    }
+    pts.last().copied().unwrap_or([0.0, 0.0])
+}
+
+/// Arc lengths of the plan's waypoints along its path.
+fn arcs(pts: &[[f64; 2]; HORIZON + 1]) -> [f64; HORIZON] {
+    let mut out = [0.0; HORIZON];
+    let mut s = 0.0;
+    for (o, w) in out.iter_mut().zip(pts.windows(2)) {
+        s += ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
+        *o = s;
+    }
+    out
+}
+
+/// `(throttle, brake)` that realise acceleration `a` at speed `v` (the inverse of
+/// `Ego::pedal_accel`), coasting in the expert's dead band.
+fn pedals_for(a: f64, v: f64) -> (f64, f64) {
+    if a >= 0.0 {
+        let power = EGO_MAX_ACCEL * (1.0 - v / 30.0).max(0.05);
+        (((a + COAST_DECEL) / power).clamp(0.0, 1.0), 0.0)
+    } else if a > -BRAKE_DEADBAND {
+        (0.0, 0.0)
+    } else {
+        (0.0, ((-a - COAST_DECEL) / EGO_MAX_BRAKE).clamp(0.0, 1.0))
+    }
+}
+
+/// The controls that drive `plan` from the ego's state.
+pub fn follow(plan: &Trajectory<HORIZON>, ego: &Ego) -> Controls {
+    let v = ego.speed;
+    let pts = path(plan);
+    let s = arcs(&pts);
+    // Least squares for a in s_k - v t_k = a t_k^2 / 2.
+    let (mut num, mut den) = (0.0, 0.0);
+    for (k, sk) in s.iter().enumerate().take(SPEED_FIT_WAYPOINTS) {
+        let t = (k + 1) as f64 * f64::from(STEP_SECONDS);
+        let h = 0.5 * t * t;
+        num += (sk - v * t) * h;
+        den += h * h;
+    }
+    let a = if den > 0.0 { num / den } else { 0.0 };
+    // A plan that stays within half a metre over 3 s is a stop: hold the brake.
+    let (throttle, brake) = if s[HORIZON - 1] < 0.5 {
+        (0.0, 1.0)
+    } else {
+        pedals_for(a, v)
+    };
+    let steer = if s[HORIZON - 1] < 0.5 {
+        0.0
+    } else {
+        let [x, y] = along(&pts, lookahead(v).min(s[HORIZON - 1]));
+        let ld = (x * x + y * y).sqrt().max(1e-3);
+        // Pure pursuit about the rear axle: curvature 2 sin(alpha) / ld, x to the right.
+        let alpha = x.atan2(y);
+        let wheel = (2.0 * EGO_WHEELBASE * alpha.sin() / ld).atan();
+        (wheel / MAX_WHEEL_ANGLE).clamp(-1.0, 1.0)
+    };
+    Controls {
+        steer,
+        throttle,
+        brake,
+        accel: Ego::pedal_accel(throttle, brake, v),
+    }
+}
