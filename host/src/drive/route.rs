@@ -74,11 +74,31 @@ pub fn drive_route(
         }
         // The expert watches the real world every step, so that its state (stop signs
         // cleared, lane changes) is the one its plan would start from.
-        let _ = expert.decide(&world);
+        let ed = expert.decide(&world);
+        if std::env::var_os("DRIVE_DEBUG").is_some() && world.tick % 200 == 0 {
+            eprintln!(
+                "route {index} t {:.1} s {:.1}/{:.1} v {:.2} beh {:?} expert target {:.2} by {:?}",
+                world.t,
+                world.ego_s,
+                world.route.length(),
+                world.ego.speed,
+                behaviour.map(|b| (b.speed.index(), b.steer.index())),
+                ed.target_speed,
+                ed.reduced_by
+            );
+        }
         let controls = match request(&world, &history, behaviour) {
             Ok(req) => match planner.plan(&req, &mut Arena::new(&mut f, &mut b)) {
                 Ok(p) => {
                     plans += 1;
+                    if std::env::var_os("DRIVE_DEBUG").is_some() && world.tick % 200 == 0 {
+                        eprintln!(
+                            "   plan end {:?} flags {:#x} agents {}",
+                            p.model_trajectory.points()[5],
+                            p.flags.0,
+                            req.agents.len()
+                        );
+                    }
                     interventions += u64::from(p.flags.intervened());
                     let t = if options.guard {
                         p.trajectory
