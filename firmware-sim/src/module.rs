@@ -127,14 +127,10 @@ impl<'m> Module<'m> {
         };
         match message {
             Message::Hello { .. } => Some(Message::Version(self.info)),
-            Message::StatusQuery => {
-                let (flash, ram_static, stack_peak) = board.memory();
-                Some(Message::Status(ModuleStatus {
-                    flash,
-                    ram_static,
-                    stack_peak,
-                    ..self.status
-                }))
+            Message::StatusQuery => Some(self.status_reply(board)),
+            Message::Configure(c) => {
+                self.planner.set_behavior_lock(c.behavior_lock);
+                Some(self.status_reply(board))
             }
             Message::Request(r) => {
                 self.status.requests += 1;
@@ -146,6 +142,17 @@ impl<'m> Module<'m> {
                 error(0, ErrorCode::BadFrame)
             }
         }
+    }
+
+    fn status_reply(&self, board: &mut impl Board) -> Message {
+        let (flash, ram_static, stack_peak) = board.memory();
+        Message::Status(ModuleStatus {
+            flash,
+            ram_static,
+            stack_peak,
+            behavior_lock: self.planner.behavior_lock(),
+            ..self.status
+        })
     }
 
     fn plan(&mut self, r: &link::LinkRequest, board: &mut impl Board) -> Message {

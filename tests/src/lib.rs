@@ -4,43 +4,18 @@
 //! Firmware is built by a nested `cargo` into its own target directory
 //! (`target/qemu-tests`), so that the outer `cargo test` holds no lock it needs.
 
+use drivelm::onboard::spawn;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// The Cortex-M target of the device images.
-pub const DEVICE_TARGET: &str = "thumbv7em-none-eabihf";
+pub use spawn::DEVICE_TARGET;
 
 /// The QEMU command line of device images (program and arguments, up to and including
-/// `-kernel`), read from the runner in `.cargo/config.toml`: the one place it is written,
-/// used by `cargo run --target thumbv7em-none-eabihf` and by these tests alike.
+/// `-kernel`), read from the runner in `.cargo/config.toml` (`drivelm::onboard::spawn`).
 pub fn qemu_command() -> Vec<String> {
-    let path = workspace_root().join(".cargo").join("config.toml");
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("{}: cannot read ({e})", path.display()));
-    let doc: toml_edit::DocumentMut = text
-        .parse()
-        .unwrap_or_else(|e| panic!("{}: not TOML: {e}", path.display()));
-    let runner = doc
-        .get("target")
-        .and_then(|t| t.get(DEVICE_TARGET))
-        .and_then(|t| t.get("runner"))
-        .and_then(|r| r.as_str())
-        .unwrap_or_else(|| {
-            panic!(
-                "{}: no string `target.{DEVICE_TARGET}.runner`",
-                path.display()
-            )
-        });
-    let words: Vec<String> = runner.split_whitespace().map(str::to_string).collect();
-    assert!(
-        words.first().is_some_and(|w| w == "qemu-system-arm")
-            && words.last().is_some_and(|w| w == "-kernel"),
-        "{}: the runner must be `qemu-system-arm ... -kernel`, found `{runner}`",
-        path.display()
-    );
-    words
+    spawn::qemu_command(&workspace_root()).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 /// The workspace root.
@@ -159,15 +134,9 @@ pub fn build_host_firmware(bin: &str) -> PathBuf {
 }
 
 /// QEMU running `image` with UART0 on a Unix socket at `socket` (QEMU listens there and
-/// starts the guest once a client connects): the runner's command with its `-serial none`
-/// replaced.
+/// starts the guest once a client connects).
 pub fn spawn_qemu_serial(image: &Path, socket: &Path) -> std::process::Child {
-    let mut command = qemu_command();
-    let at = command
-        .windows(2)
-        .position(|w| w[0] == "-serial")
-        .expect("the runner names -serial");
-    command[at + 1] = format!("unix:{},server=on,wait=on", socket.display());
+    let command = spawn::serial_command(qemu_command(), socket).unwrap_or_else(|e| panic!("{e:#}"));
     // QEMU's own messages go to the test's output: a pipe nobody reads could fill up.
     start_qemu(&command, image, Stdio::null(), Stdio::inherit())
 }
@@ -180,44 +149,12 @@ fn start_qemu(
     stdout: Stdio,
     stderr: Stdio,
 ) -> std::process::Child {
-    Command::new(&command[0])
-        .args(&command[1..])
-        .arg(image)
-        .stdin(Stdio::null())
-        .stdout(stdout)
-        .stderr(stderr)
-        .spawn()
-        .unwrap_or_else(|e| {
-            panic!(
-                "cannot start qemu-system-arm ({e}): install it (Debian: apt-get install \
-                 qemu-system-arm), or run scripts/setup.sh"
-            )
-        })
+    spawn::start_qemu(command, image, stdout, stderr).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 /// Connects to a Unix socket that a just-started process is about to create.
 pub fn connect_when_ready(socket: &Path, timeout: Duration) -> std::os::unix::net::UnixStream {
-    let start = Instant::now();
-    loop {
-        match std::os::unix::net::UnixStream::connect(socket) {
-            Ok(s) => return s,
-            Err(e) if start.elapsed() > timeout => {
-                panic!(
-                    "{}: nobody listens within {timeout:?} ({e})",
-                    socket.display()
-                )
-            }
-            Err(_) => std::thread::sleep(Duration::from_millis(20)),
-        }
-    }
+    spawn::connect_when_ready(socket, timeout).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
-/// A child process killed and reaped when this goes out of scope, however the scope ends.
-pub struct Reaped(pub std::process::Child);
-
-impl Drop for Reaped {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+pub use spawn::Reaped;

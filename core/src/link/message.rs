@@ -29,8 +29,17 @@ pub enum Message {
     Error(ErrorReply),
     /// Host to module: report your counters and memory use.
     StatusQuery,
-    /// Module to host: the answer to a status query.
+    /// Module to host: the answer to a status query or a configuration.
     Status(ModuleStatus),
+    /// Host to module: how to plan from now on (answered with `Status`).
+    Configure(ModuleConfig),
+}
+
+/// How a module plans, as the host sets it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModuleConfig {
+    /// Decode with the behaviour lock (`MotionPlanner::with_behavior_lock`).
+    pub behavior_lock: bool,
 }
 
 /// What a module has done since it started, and the memory it uses: the size report.
@@ -56,6 +65,8 @@ pub struct ModuleStatus {
     pub ram_static: u32,
     /// Deepest stack use so far, bytes, 0 where the target cannot tell.
     pub stack_peak: u32,
+    /// Whether plans are decoded with the behaviour lock.
+    pub behavior_lock: bool,
 }
 
 /// What the module runs, as its answer to a hello.

@@ -1,7 +1,7 @@
 //! The link between the host and the onboard motion module: the messages they exchange and
 //! how a message travels as bytes over a serial line (feature `link`).
 //!
-//! # Wire format (protocol version 1)
+//! # Wire format (protocol version 2)
 //!
 //! Each message travels as one frame, built from the inside out:
 //!
@@ -31,7 +31,9 @@
 //! accumulator and COBS decoding keep bounds checks the optimiser cannot remove (they cannot
 //! fail, by those functions' own checks, but the audit image does not link with them).
 //!
-//! - [`message`]: the messages (hello / version, request, response, error);
+//! - [`message`]: the messages (hello / version, request, response, error, status, configure);
+//!
+//! Version 2 added `Configure` (and the lock flag of `ModuleStatus`).
 //! - [`frame`]: encoding and the resynchronising decoder.
 
 pub mod frame;
@@ -39,11 +41,12 @@ pub mod message;
 
 pub use frame::{encode, Decoder, LinkError, MAX_FRAME_LEN};
 pub use message::{
-    ErrorCode, ErrorReply, LightAhead, LinkRequest, LinkResponse, Message, ModuleInfo, ModuleStatus,
+    ErrorCode, ErrorReply, LightAhead, LinkRequest, LinkResponse, Message, ModuleConfig,
+    ModuleInfo, ModuleStatus,
 };
 
 /// The protocol version this code speaks; frames of any other version are refused.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 #[cfg(test)]
 mod tests;

@@ -108,6 +108,10 @@ fn every_message_round_trips() {
             flash: 186_440,
             ram_static: 28_140,
             stack_peak: 16_648,
+            behavior_lock: true,
+        }),
+        Message::Configure(ModuleConfig {
+            behavior_lock: true,
         }),
     ];
     for m in &messages {
@@ -120,12 +124,13 @@ fn every_message_round_trips() {
 
 #[test]
 fn golden_bytes_of_a_hello() {
-    // body = version 1, variant 0, version 1; CRC-32 of [01 00 01] little-endian; the
-    // byte string's length 7 in front; COBS; the delimiter.
-    let crc = crate::container::CRC32.checksum(&[1, 0, 1]).to_le_bytes();
-    let mut block = vec![7u8, 1, 0, 1];
+    // body = protocol version 2, variant 0, version 2; CRC-32 of [02 00 02] little-endian;
+    // the byte string's length 7 in front; COBS; the delimiter.
+    assert_eq!(PROTOCOL_VERSION, 2);
+    let crc = crate::container::CRC32.checksum(&[2, 0, 2]).to_le_bytes();
+    let mut block = vec![7u8, 2, 0, 2];
     block.extend_from_slice(&crc);
-    let f = frame(&Message::Hello { version: 1 });
+    let f = frame(&Message::Hello { version: 2 });
     let mut decoded = f[..f.len() - 1].to_vec();
     let n = cobs_decode(&mut decoded);
     assert_eq!(&decoded[..n], &block[..]);
@@ -181,9 +186,12 @@ fn corruptions_have_their_errors() {
         );
     }
     // A wrong CRC on an intact body.
-    let mut inner = postcard::to_slice(&(1u16, &Message::Hello { version: 1 }), &mut [0u8; 64])
-        .unwrap()
-        .to_vec();
+    let mut inner = postcard::to_slice(
+        &(PROTOCOL_VERSION, &Message::Hello { version: 1 }),
+        &mut [0u8; 64],
+    )
+    .unwrap()
+    .to_vec();
     let crc = crate::container::CRC32.checksum(&inner);
     inner.extend_from_slice(&(crc ^ 1).to_le_bytes());
     let mut out = [0u8; 64];
@@ -202,17 +210,22 @@ fn corruptions_have_their_errors() {
     cut.extend_from_slice(&good[30..]);
     assert_eq!(decode_all(&cut, 7), vec![Err(LinkError::BadFrame)]);
     // Another protocol version, correctly framed.
-    let mut inner = postcard::to_slice(&(2u16, &Message::Hello { version: 2 }), &mut [0u8; 64])
-        .unwrap()
-        .to_vec();
+    let other = PROTOCOL_VERSION + 1;
+    let mut inner =
+        postcard::to_slice(&(other, &Message::Hello { version: other }), &mut [0u8; 64])
+            .unwrap()
+            .to_vec();
     let crc = crate::container::CRC32.checksum(&inner);
     inner.extend_from_slice(&crc.to_le_bytes());
     let f = postcard::to_slice_cobs(&inner[..], &mut out)
         .unwrap()
         .to_vec();
-    assert_eq!(decode_all(&f, 3), vec![Err(LinkError::UnknownVersion(2))]);
+    assert_eq!(
+        decode_all(&f, 3),
+        vec![Err(LinkError::UnknownVersion(other))]
+    );
     // An unknown message tag.
-    let mut inner = vec![1u8, 9];
+    let mut inner = vec![PROTOCOL_VERSION as u8, 9];
     let crc = crate::container::CRC32.checksum(&inner);
     inner.extend_from_slice(&crc.to_le_bytes());
     let f = postcard::to_slice_cobs(&inner[..], &mut out)
@@ -220,9 +233,12 @@ fn corruptions_have_their_errors() {
         .to_vec();
     assert_eq!(decode_all(&f, 3), vec![Err(LinkError::UnknownTag)]);
     // Trailing bytes after the message.
-    let mut inner = postcard::to_slice(&(1u16, &Message::Hello { version: 1 }), &mut [0u8; 64])
-        .unwrap()
-        .to_vec();
+    let mut inner = postcard::to_slice(
+        &(PROTOCOL_VERSION, &Message::Hello { version: 1 }),
+        &mut [0u8; 64],
+    )
+    .unwrap()
+    .to_vec();
     inner.push(5);
     let crc = crate::container::CRC32.checksum(&inner);
     inner.extend_from_slice(&crc.to_le_bytes());

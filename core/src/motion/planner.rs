@@ -76,8 +76,18 @@ impl<'a> MotionPlanner<'a> {
     /// one, the last waypoint's bins are restricted so that the plan's behaviour (its mean
     /// step, in the guard's thresholds) is the commanded one (see `decode`).
     pub fn with_behavior_lock(mut self, lock: bool) -> Self {
-        self.lock = lock;
+        self.set_behavior_lock(lock);
         self
+    }
+
+    /// Turns the behaviour lock on or off (see [`Self::with_behavior_lock`]).
+    pub fn set_behavior_lock(&mut self, lock: bool) {
+        self.lock = lock;
+    }
+
+    /// Whether the behaviour lock is on.
+    pub fn behavior_lock(&self) -> bool {
+        self.lock
     }
 
     /// Replaces the guard's parameters.

@@ -1,10 +1,14 @@
 //! `drivelm drive`: the stack in the simulator's loop over seeded routes, beside the expert.
 
-use crate::drive::route::{drive_routes, totals, DriveOptions, DriveTotals};
+use crate::drive::module::Module;
+use crate::drive::route::{drive_routes, totals, DriveOptions, DriveTotals, Steering};
+use crate::onboard::spawn::{qemu_command, Target};
 use crate::sim::evaluation::evaluate;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use drivelm_core::quant::Kernel;
+use std::path::Path;
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// Drives seeded routes (those of `sim-eval`) with the stack: the expert's behaviour every
 /// 0.5 s, the motion module (the core runtime in process) every 50 ms, a controller that
@@ -27,6 +31,33 @@ pub struct DriveArgs {
     /// Drive the model's own plans, not the guard's.
     #[arg(long)]
     pub no_guard: bool,
+    /// Where the steering comes from: lane keeping along the route, or the plan's path.
+    #[arg(long, value_enum, default_value = "route")]
+    pub steering: Steering,
+    /// Decode with the behaviour lock (the plan's last waypoint lands in the commanded
+    /// speed and steering bins).
+    #[arg(long)]
+    pub lock: bool,
+    /// The motion module: the core runtime in this process, the simulated target (the
+    /// firmware crate's `serve` built for this host) or the Cortex-M firmware under QEMU,
+    /// one per route, over the link protocol.
+    #[arg(long, value_enum, default_value = "inline")]
+    pub module: ModuleKind,
+    /// The simulated target's program (`--module sim`).
+    #[arg(long, default_value = "target/release/serve")]
+    pub serve: PathBuf,
+    /// The firmware image (`--module qemu`); QEMU's command line is the runner of
+    /// `.cargo/config.toml` in the current folder.
+    #[arg(long, default_value = "target/thumbv7em-none-eabihf/firmware/serve")]
+    pub firmware: PathBuf,
+    /// How long the host waits for a served module's answer before it brakes, ms (the
+    /// simulated world waits too, so a slow QEMU does not change the plans).
+    #[arg(long, default_value_t = 10_000)]
+    pub timeout_ms: u64,
+    /// End each route after this many simulated seconds (a quick look; the scores then
+    /// count the unfinished part as not completed).
+    #[arg(long)]
+    pub max_seconds: Option<f64>,
     /// Write the totals and every route as JSON to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -34,7 +65,7 @@ pub struct DriveArgs {
 
 fn line(name: &str, t: &DriveTotals) -> String {
     format!(
-        "{name:<14} {:>6.2} % {:>6.2} % {:>4}/{:<4} {:>4} {:>4} {:>4} {:>4}/{:<4} {:>4}/{:<4} {:>4} {:>6.2} %",
+        "{name:<14} {:>6.2} % {:>6.2} % {:>4}/{:<4} {:>4} {:>4} {:>4} {:>4}/{:<4} {:>4}/{:<4} {:>4} {:>6.2} % {:>9}",
         100.0 * t.driving_score,
         100.0 * t.completion,
         t.completed,
@@ -47,8 +78,20 @@ fn line(name: &str, t: &DriveTotals) -> String {
         t.stop_signs,
         t.stop_signs_passed,
         t.timeouts,
-        100.0 * t.guard_rate
+        100.0 * t.guard_rate,
+        t.fallbacks
     )
+}
+
+/// Where the motion module runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModuleKind {
+    /// The core runtime in this process.
+    Inline,
+    /// The simulated target over a pipe.
+    Sim,
+    /// The Cortex-M4 firmware under QEMU over UART0.
+    Qemu,
 }
 
 /// Runs `drivelm drive`.
@@ -57,7 +100,8 @@ pub fn run(a: &DriveArgs) -> Result<()> {
         .with_context(|| format!("{}: cannot read", a.container.display()))?;
     let mut pack = Vec::new();
     let planner = crate::motion::runtime::planner(&bytes, Kernel::best(), &mut pack)
-        .with_context(|| format!("{}: motion container", a.container.display()))?;
+        .with_context(|| format!("{}: motion container", a.container.display()))?
+        .with_behavior_lock(a.lock);
     let bar = indicatif::ProgressBar::new(2 * a.routes);
     bar.set_style(indicatif::ProgressStyle::with_template(
         "{bar:40} {pos}/{len} routes {elapsed_precise} (eta {eta})",
@@ -65,20 +109,55 @@ pub fn run(a: &DriveArgs) -> Result<()> {
     let options = DriveOptions {
         guard: !a.no_guard,
         pedestrians: a.pedestrians,
+        steering: a.steering,
+        max_seconds: a.max_seconds,
+        lock: a.lock,
+    };
+    if a.no_guard && a.module != ModuleKind::Inline {
+        bail!("--no-guard needs --module inline (a served module answers with the guard's plan)");
+    }
+    let sockets = tempfile::tempdir().context("a folder for the module sockets")?;
+    let target = match a.module {
+        ModuleKind::Inline => None,
+        ModuleKind::Sim => Some(Target::Sim {
+            program: a.serve.clone(),
+        }),
+        ModuleKind::Qemu => {
+            if !a.firmware.is_file() {
+                bail!(
+                    "{}: no firmware image (build it with `cargo build --profile firmware \
+                     --target thumbv7em-none-eabihf -p drivelm-firmware --bin serve`)",
+                    a.firmware.display()
+                );
+            }
+            Some(Target::Qemu {
+                command: qemu_command(Path::new("."))?,
+                image: a.firmware.clone(),
+                dir: sockets.path().to_path_buf(),
+            })
+        }
+    };
+    let module = match &target {
+        None => Module::Inline(&planner),
+        Some(t) => Module::Served(t, Duration::from_millis(a.timeout_ms)),
     };
     let started = std::time::Instant::now();
-    let stack = drive_routes(&planner, a.seed, a.routes, options, || bar.inc(1));
+    let stack = drive_routes(module, a.seed, a.routes, options, || bar.inc(1))?;
     let wall = started.elapsed().as_secs_f64();
     let (_, expert) = evaluate(a.seed, a.routes, a.pedestrians, || bar.inc(1));
+    // A capped run compares with the expert's whole routes: say so rather than hide it.
+    let capped = a
+        .max_seconds
+        .map_or(String::new(), |s| format!(", routes cut at {s} s"));
     bar.finish_and_clear();
     let stack_totals = totals(
         stack
             .iter()
-            .map(|r| (&r.outcome, r.score, r.guard_interventions, r.plans)),
+            .map(|r| (&r.outcome, r.score, Some((r.guard_interventions, r.link)))),
     );
-    let expert_totals = totals(expert.iter().map(|r| (&r.outcome, r.score, 0, 0)));
+    let expert_totals = totals(expert.iter().map(|r| (&r.outcome, r.score, None)));
     println!(
-        "closed loop over {} routes (seed {}{}), behaviour: expert, module: inline, guard {}",
+        "closed loop over {} routes (seed {}{}{capped}), behaviour: expert at 2 Hz, module: {:?} at 20 Hz, guard {}, lock {}, steering: {:?}",
         a.routes,
         a.seed,
         if a.pedestrians {
@@ -86,11 +165,25 @@ pub fn run(a: &DriveArgs) -> Result<()> {
         } else {
             ""
         },
-        if a.no_guard { "off" } else { "on" }
+        a.module,
+        if a.no_guard { "off" } else { "on" },
+        if a.lock { "on" } else { "off" },
+        a.steering
     );
     println!(
-        "{:<14} {:>8} {:>8} {:>9} {:>4} {:>4} {:>4} {:>9} {:>9} {:>4} {:>8}",
-        "driver", "DS", "RC", "complete", "veh", "ped", "stat", "red", "stop", "t/o", "guard"
+        "{:<14} {:>8} {:>8} {:>9} {:>4} {:>4} {:>4} {:>9} {:>9} {:>4} {:>8} {:>9}",
+        "driver",
+        "DS",
+        "RC",
+        "complete",
+        "veh",
+        "ped",
+        "stat",
+        "red",
+        "stop",
+        "t/o",
+        "guard",
+        "fallbacks"
     );
     println!("{}", line("stack", &stack_totals));
     println!("{}", line("expert", &expert_totals));

@@ -1,7 +1,7 @@
 //! The controller that drives a plan: pure pursuit on the plan's path for the steering, and
-//! for the speed the acceleration that best fits the plan's first three waypoints (a least-
-//! squares fit of s(t) = v t + a t^2 / 2 along the path), turned into pedals by the
-//! inverse of the ego's pedal model.
+//! for the speed the acceleration that best fits the plan's six waypoints (a least-squares
+//! fit of s(t) = v t + a t^2 / 2 along the path, the current speed v given), turned into
+//! pedals by the inverse of the ego's pedal model.
 
 use crate::sim::actor::{Controls, MAX_WHEEL_ANGLE};
 use crate::sim::ego::{Ego, COAST_DECEL, EGO_MAX_ACCEL, EGO_MAX_BRAKE, EGO_WHEELBASE};
@@ -10,9 +10,14 @@ use crate::sim::expert::longitudinal::BRAKE_DEADBAND;
 use drivelm_core::trajectory::STEP_SECONDS;
 use drivelm_core::{Trajectory, HORIZON};
 
-/// Waypoints the speed fit reads (0.5, 1.0, 1.5 s): far enough to average the bins'
-/// quantization, near enough to follow the plan's changes.
-const SPEED_FIT_WAYPOINTS: usize = 3;
+/// Waypoints the speed fit reads: all six (0.5 to 3 s). Measured over 8 routes with the
+/// behaviour lock, fitting the first three instead left the ego crawling from standstill
+/// (driving score 58 % against 79 %): the lock sets the last waypoint to the commanded
+/// speed, while the model's first waypoints from standstill stay near the start.
+const SPEED_FIT_WAYPOINTS: usize = HORIZON;
+
+/// A plan that moves less than this along its path over the horizon is a stop, metres.
+const STOP_PLAN_METRES: f64 = 0.5;
 
 /// The plan's path from the rear axle (the origin) as points `[x right, y forward]`.
 fn path(plan: &Trajectory<HORIZON>) -> [[f64; 2]; HORIZON + 1] {
@@ -78,12 +83,9 @@ pub fn follow(plan: &Trajectory<HORIZON>, ego: &Ego) -> Controls {
     }
     let a = if den > 0.0 { num / den } else { 0.0 };
     // A plan that stays within half a metre over 3 s is a stop: hold the brake.
-    let (throttle, brake) = if s[HORIZON - 1] < 0.5 {
-        (0.0, 1.0)
-    } else {
-        pedals_for(a, v)
-    };
-    let steer = if s[HORIZON - 1] < 0.5 {
+    let stop = s[HORIZON - 1] < STOP_PLAN_METRES;
+    let (throttle, brake) = if stop { (0.0, 1.0) } else { pedals_for(a, v) };
+    let steer = if stop {
         0.0
     } else {
         let [x, y] = along(&pts, lookahead(v).min(s[HORIZON - 1]));
@@ -98,5 +100,49 @@ pub fn follow(plan: &Trajectory<HORIZON>, ego: &Ego) -> Controls {
         throttle,
         brake,
         accel: Ego::pedal_accel(throttle, brake, v),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use drivelm_core::geom::Vec2;
+
+    fn plan(f: impl Fn(f32) -> (f32, f32)) -> Trajectory<HORIZON> {
+        let mut pts = [Vec2::ZERO; HORIZON];
+        for (k, p) in pts.iter_mut().enumerate() {
+            let (x, y) = f((k + 1) as f32 * STEP_SECONDS);
+            *p = Vec2::new(x, y);
+        }
+        Trajectory::new(pts).unwrap()
+    }
+
+    fn ego(speed: f64) -> Ego {
+        let mut e = Ego::new(crate::sim::geometry::Pose::default());
+        e.speed = speed;
+        e
+    }
+
+    #[test]
+    fn a_plan_at_the_current_speed_neither_accelerates_nor_steers() {
+        let c = follow(&plan(|t| (0.0, 8.0 * t)), &ego(8.0));
+        assert!(c.accel.abs() < 0.5, "{c:?}");
+        assert_eq!(c.steer, 0.0);
+    }
+
+    #[test]
+    fn a_faster_plan_accelerates_and_a_stop_brakes() {
+        let go = follow(&plan(|t| (0.0, t * t)), &ego(0.0));
+        assert!(go.throttle > 0.5 && go.brake == 0.0, "{go:?}");
+        let stop = follow(&plan(|_| (0.0, 0.1)), &ego(3.0));
+        assert_eq!((stop.throttle, stop.brake), (0.0, 1.0));
+    }
+
+    #[test]
+    fn a_plan_bending_right_steers_right() {
+        let c = follow(&plan(|t| (0.3 * t * t, 6.0 * t)), &ego(6.0));
+        assert!(c.steer > 0.05, "{c:?}");
+        let c = follow(&plan(|t| (-0.3 * t * t, 6.0 * t)), &ego(6.0));
+        assert!(c.steer < -0.05, "{c:?}");
     }
 }

@@ -7,9 +7,11 @@
 //! - [`observe`]: the planning request from the live world, as the data generator builds it;
 //! - [`behaviour`]: the behaviour sources;
 //! - [`follow`]: the controller that drives a plan;
+//! - [`module`]: the motion module asked every step (in process, or served over the link);
 //! - [`route`]: one route driven, and many in parallel with their totals.
 
 pub mod behaviour;
 pub mod follow;
+pub mod module;
 pub mod observe;
 pub mod route;

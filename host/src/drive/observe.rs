@@ -5,11 +5,14 @@
 
 use crate::gvqa_gen::view::{class_name, round, AGENT_RADIUS};
 use crate::motion::sample::raw_agent;
+use crate::sim::ego::EGO_LENGTH;
 use crate::sim::ego::EGO_REAR_TO_CENTER;
 use crate::sim::geometry::EgoFrame;
+use crate::sim::network::{Control, LightState};
 use crate::sim::world::World;
 use drivelm_core::behavior::Behavior;
-use drivelm_core::motion::{MotionRequest, RequestError, RouteCommand, MAX_AGENTS};
+use drivelm_core::link::{LightAhead, LinkRequest};
+use drivelm_core::motion::RouteCommand;
 use std::collections::{HashMap, VecDeque};
 
 /// Steps between the two states an agent's acceleration is differenced over: the 4 Hz of
@@ -43,12 +46,38 @@ impl SpeedHistory {
     }
 }
 
-/// The request for the world's current state, told `behavior`.
-pub fn request(
-    world: &World,
-    history: &SpeedHistory,
-    behavior: Option<Behavior>,
-) -> Result<MotionRequest, RequestError> {
+/// How far ahead a light or stop line is reported, metres (the expert's stop-sign range
+/// is shorter; lights are seen from further away).
+const LIGHT_RANGE: f64 = 60.0;
+
+/// The light or stop line of the next junction of the route within [`LIGHT_RANGE`] of the
+/// front bumper.
+fn light_ahead(world: &World) -> Option<LightAhead> {
+    let front = world.ego_s + EGO_REAR_TO_CENTER + 0.5 * EGO_LENGTH;
+    let rj = world
+        .route
+        .junctions
+        .iter()
+        .find(|rj| rj.stop_s >= front && rj.stop_s - front < LIGHT_RANGE)?;
+    // The link's codes: 0 green, 1 yellow, 2 red, 3 stop sign.
+    let state = match world.net.junctions[rj.junction].control {
+        Control::Stop => 3,
+        Control::Lights(_) => match world.net.light_for(rj.from_lane, world.t)? {
+            LightState::Green => 0,
+            LightState::Yellow => 1,
+            LightState::Red => 2,
+        },
+    };
+    Some(LightAhead {
+        state,
+        distance: round(rj.stop_s - front, 2) as f32,
+    })
+}
+
+/// The request for the world's current state, told `behavior`, as the link carries it
+/// (`LinkRequest::motion_request` gives the planner's form: the inline module and a served
+/// one read the same fields). Its `seq` is 0: a link client numbers it.
+pub fn request(world: &World, history: &SpeedHistory, behavior: Option<Behavior>) -> LinkRequest {
     let ego = &world.ego;
     let frame = EgoFrame::new(ego.rear);
     let c = ego.center();
@@ -58,40 +87,42 @@ pub fn request(
         .filter(|(d, _)| *d < AGENT_RADIUS)
         .collect();
     near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.id.cmp(&b.1.id)));
-    let agents: Vec<_> = near
-        .into_iter()
-        .filter_map(|(_, a)| {
-            let p = frame.point(a.pose.pos);
-            let v = frame.vector(a.velocity());
-            raw_agent(
-                class_name(a.class),
-                [
-                    round(p[0], 3),
-                    round(p[1], 3),
-                    round(frame.yaw(a.pose.yaw), 3),
-                ],
-                [round(v[0], 3), round(v[1], 3)],
-                Some(round(history.acceleration(a.id, a.speed), 3)),
-                round(a.length, 3),
-                round(a.width, 3),
-            )
-        })
-        .take(MAX_AGENTS)
-        .collect();
     let command = world
         .route
         .point_at(world.ego_s + EGO_REAR_TO_CENTER)
         .command;
     let command = RouteCommand::from_name(command.name()).unwrap_or(RouteCommand::Follow);
-    let behavior = behavior.map(|b| (b.speed.index() as u8, b.steer.index() as u8));
-    MotionRequest::from_raw(
-        behavior,
-        Some(round(ego.speed, 3).clamp(0.0, 69.0) as f32),
-        command as u8,
-        &agents,
-    )?
-    .with_dynamics(
-        Some(round(ego.acceleration, 3).clamp(-19.0, 19.0) as f32),
-        Some(round(ego.yaw_rate, 4).clamp(-2.9, 2.9) as f32),
-    )
+    let mut out = LinkRequest {
+        seq: 0,
+        behavior: behavior.map(|b| (b.speed.index() as u8, b.steer.index() as u8)),
+        speed: Some(round(ego.speed, 3).clamp(0.0, 69.0) as f32),
+        acceleration: Some(round(ego.acceleration, 3).clamp(-19.0, 19.0) as f32),
+        yaw_rate: Some(round(ego.yaw_rate, 4).clamp(-2.9, 2.9) as f32),
+        command: command as u8,
+        agents: Default::default(),
+        light: light_ahead(world),
+    };
+    for (_, a) in near {
+        let p = frame.point(a.pose.pos);
+        let v = frame.vector(a.velocity());
+        let raw = raw_agent(
+            class_name(a.class),
+            [
+                round(p[0], 3),
+                round(p[1], 3),
+                round(frame.yaw(a.pose.yaw), 3),
+            ],
+            [round(v[0], 3), round(v[1], 3)],
+            Some(round(history.acceleration(a.id, a.speed), 3)),
+            round(a.length, 3),
+            round(a.width, 3),
+        );
+        // The nearest MAX_AGENTS, as the generator keeps them.
+        if let Some(raw) = raw {
+            if out.agents.push(raw).is_err() {
+                break;
+            }
+        }
+    }
+    out
 }

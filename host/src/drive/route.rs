@@ -3,19 +3,35 @@
 
 use super::behaviour::expert_behaviour;
 use super::follow::follow;
+use super::module::{Module, Session};
 use super::observe::{request, SpeedHistory};
+use crate::onboard::client::LinkCounts;
 use crate::sim::driving_score::{score, RouteScore};
-use crate::sim::episode::{build_world, SceneKind};
+use crate::sim::episode::{build_world, time_limit, SceneKind};
+use crate::sim::expert::lateral::LateralPid;
 use crate::sim::expert::Expert;
 use crate::sim::referee::{Referee, RouteOutcome};
 use crate::sim::seeds::{scene_seed, SeedSpace};
+use anyhow::Result;
 use drivelm_core::behavior::Behavior;
-use drivelm_core::motion::{Arena, MotionPlanner};
+use drivelm_core::{Trajectory, HORIZON};
 use rayon::prelude::*;
 use serde::Serialize;
 
 /// Simulation steps between behaviour updates (2 Hz at 20 Hz).
 pub const BEHAVIOUR_EVERY: u64 = 10;
+
+/// Where the steering comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Steering {
+    /// Lane keeping along the route (the expert's lateral controller); the plan sets the
+    /// speed. The default: the module's request holds no map, so its paths cannot know
+    /// where the road bends.
+    Route,
+    /// Pure pursuit on the plan's own path.
+    Plan,
+}
 
 /// How the stack drives.
 #[derive(Clone, Copy, Debug)]
@@ -24,6 +40,13 @@ pub struct DriveOptions {
     pub guard: bool,
     /// Routes with pedestrians crossing ahead.
     pub pedestrians: bool,
+    /// Where the steering comes from.
+    pub steering: Steering,
+    /// Stop a route after this many simulated seconds (before its own time limit).
+    pub max_seconds: Option<f64>,
+    /// The behaviour lock (a served module is told; the inline planner must be built with
+    /// the same setting).
+    pub lock: bool,
 }
 
 /// What the stack did on one route.
@@ -37,90 +60,76 @@ pub struct DrivenRoute {
     pub outcome: RouteOutcome,
     /// The leaderboard score.
     pub score: RouteScore,
-    /// Plans the guard changed.
+    /// Plans the guard replaced by its braking fallback.
     pub guard_interventions: u64,
-    /// Plans made.
-    pub plans: u64,
-    /// Requests the planner refused (out of range): the ego then braked.
-    pub refused: u64,
+    /// Requests, plans and fallbacks of the module (the host then braked).
+    pub link: LinkCounts,
+    /// FNV-1a over the bits of every trajectory driven, in order: two modules that drove
+    /// the same plans have the same digest.
+    pub plans_digest: u64,
 }
 
-/// Drives the route of scene `scene_seed` with `planner`.
+/// FNV-1a, 64 bits (offset basis and prime of the FNV specification).
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+/// See [`FNV_OFFSET`].
+const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
+
+fn fnv(mut h: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
+        h = (h ^ u64::from(b)).wrapping_mul(FNV_PRIME);
+    }
+    h
+}
+
+/// Drives the route of scene `scene_seed` with `module`.
 pub fn drive_route(
-    planner: &MotionPlanner<'_>,
+    module: Module<'_>,
     index: u64,
     scene_seed: u64,
     options: DriveOptions,
-) -> DrivenRoute {
+) -> Result<DrivenRoute> {
     let mut world = build_world(
         scene_seed,
         SceneKind {
             crossing_pedestrians: options.pedestrians,
         },
     );
+    let mut session = Session::open(
+        module,
+        &format!("route-{index}"),
+        options.guard,
+        options.lock,
+    )?;
     let mut referee = Referee::new(&world);
     let mut expert = Expert::new();
     let mut history = SpeedHistory::default();
-    let mut lateral = crate::sim::expert::lateral::LateralPid::default();
-    let (fl, bl) = planner.model().arena_len();
-    let (mut f, mut b) = (vec![0.0f32; fl], vec![0u8; bl]);
-    // The same time limit as the expert's episodes.
-    let limit = 90.0 + world.route.length() / 2.0;
+    let mut lateral = LateralPid::default();
+    let limit = time_limit(&world).min(options.max_seconds.unwrap_or(f64::INFINITY));
     let mut behaviour: Option<Behavior> = None;
-    let (mut plans, mut interventions, mut refused) = (0u64, 0u64, 0u64);
+    let mut interventions = 0u64;
+    let mut last: Option<Trajectory<HORIZON>> = None;
+    let mut digest = FNV_OFFSET;
     loop {
         if world.tick.is_multiple_of(BEHAVIOUR_EVERY) {
             behaviour = expert_behaviour(&world, &expert);
         }
         // The expert watches the real world every step, so that its state (stop signs
         // cleared, lane changes) is the one its plan would start from.
-        let ed = expert.decide(&world);
-        if std::env::var_os("DRIVE_DEBUG").is_some() && world.tick % 200 == 0 {
-            eprintln!(
-                "route {index} t {:.1} s {:.1}/{:.1} v {:.2} beh {:?} expert target {:.2} by {:?}",
-                world.t,
-                world.ego_s,
-                world.route.length(),
-                world.ego.speed,
-                behaviour.map(|b| (b.speed.index(), b.steer.index())),
-                ed.target_speed,
-                ed.reduced_by
-            );
+        expert.decide(&world);
+        let step = session.plan(&request(&world, &history, behaviour), last.as_ref());
+        interventions += u64::from(step.flags.intervened());
+        for p in step.drive.points() {
+            digest = fnv(digest, &p.x.to_bits().to_le_bytes());
+            digest = fnv(digest, &p.y.to_bits().to_le_bytes());
         }
-        let controls = match request(&world, &history, behaviour) {
-            Ok(req) => match planner.plan(&req, &mut Arena::new(&mut f, &mut b)) {
-                Ok(p) => {
-                    plans += 1;
-                    if std::env::var_os("DRIVE_DEBUG").is_some() && world.tick % 200 == 0 {
-                        eprintln!(
-                            "   plan end {:?} flags {:#x} agents {}",
-                            p.model_trajectory.points()[5],
-                            p.flags.0,
-                            req.agents.len()
-                        );
-                    }
-                    interventions += u64::from(p.flags.intervened());
-                    let t = if options.guard {
-                        p.trajectory
-                    } else {
-                        p.model_trajectory
-                    };
-                    follow(&t, &world.ego)
-                }
-                Err(_) => {
-                    refused += 1;
-                    brake()
-                }
-            },
-            Err(_) => {
-                refused += 1;
-                brake()
-            }
-        };
-        let mut controls = controls;
-        if std::env::var_os("DRIVE_ROUTE_STEER").is_some() {
-            controls.steer =
-                lateral.step(&world.route, world.ego.rear, world.ego_s, world.ego.speed);
+        let mut controls = follow(&step.drive, &world.ego);
+        // The route controller keeps its state every step, whatever steers.
+        let route_steer = lateral.step(&world.route, world.ego.rear, world.ego_s, world.ego.speed);
+        if options.steering == Steering::Route {
+            controls.steer = route_steer;
+        }
+        if !step.fallback {
+            last = Some(step.drive);
         }
         world.step(controls);
         history.record(&world);
@@ -130,24 +139,15 @@ pub fn drive_route(
         }
     }
     let outcome = referee.outcome(&world);
-    DrivenRoute {
+    Ok(DrivenRoute {
         index,
         scene_seed,
         score: score(&outcome),
         outcome,
         guard_interventions: interventions,
-        plans,
-        refused,
-    }
-}
-
-fn brake() -> crate::sim::actor::Controls {
-    crate::sim::actor::Controls {
-        steer: 0.0,
-        throttle: 0.0,
-        brake: 1.0,
-        accel: 0.0,
-    }
+        link: session.counts(),
+        plans_digest: digest,
+    })
 }
 
 /// Totals over routes.
@@ -179,17 +179,20 @@ pub struct DriveTotals {
     pub timeouts: usize,
     /// Guard interventions per plan.
     pub guard_rate: f64,
+    /// Steps without a plan from the module (the host braked).
+    pub fallbacks: u64,
     /// Simulated seconds.
     pub simulated_seconds: f64,
 }
 
-/// Sums routes' outcomes (`interventions` and `plans` where the stack drove).
+/// Sums routes' outcomes, with the guard's interventions and the link's counts where the
+/// stack drove.
 pub fn totals<'a>(
-    routes: impl Iterator<Item = (&'a RouteOutcome, RouteScore, u64, u64)>,
+    routes: impl Iterator<Item = (&'a RouteOutcome, RouteScore, Option<(u64, LinkCounts)>)>,
 ) -> DriveTotals {
     let mut t = DriveTotals::default();
     let (mut interventions, mut plans) = (0u64, 0u64);
-    for (o, s, i, p) in routes {
+    for (o, s, stack) in routes {
         t.routes += 1;
         t.completed += usize::from(o.completion >= 1.0);
         t.completion += o.completion;
@@ -203,8 +206,11 @@ pub fn totals<'a>(
         t.stop_signs_passed += o.stop_signs_passed;
         t.timeouts += usize::from(o.timed_out);
         t.simulated_seconds += o.seconds;
-        interventions += i;
-        plans += p;
+        if let Some((i, link)) = stack {
+            interventions += i;
+            plans += link.planned;
+            t.fallbacks += link.fallbacks();
+        }
     }
     if t.routes > 0 {
         t.completion /= t.routes as f64;
@@ -216,20 +222,58 @@ pub fn totals<'a>(
     t
 }
 
-/// Drives `routes` seeded routes (the seeds of `sim-eval`) with `planner`, in parallel.
+/// Drives `routes` seeded routes (the seeds of `sim-eval`) with `module`, in parallel.
 pub fn drive_routes(
-    planner: &MotionPlanner<'_>,
+    module: Module<'_>,
     seed: u64,
     routes: u64,
     options: DriveOptions,
     progress: impl Fn() + Sync,
-) -> Vec<DrivenRoute> {
+) -> Result<Vec<DrivenRoute>> {
     (0..routes)
         .into_par_iter()
         .map(|i| {
-            let r = drive_route(planner, i, scene_seed(SeedSpace::Eval, seed, i), options);
+            let r = drive_route(module, i, scene_seed(SeedSpace::Eval, seed, i), options);
             progress();
             r
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use drivelm_core::quant::Kernel;
+
+    /// Simulated seconds of the smoke drive: long enough to start from standstill and
+    /// follow the lane, short enough for a debug build.
+    const SMOKE_SECONDS: f64 = 15.0;
+
+    #[test]
+    fn the_stack_starts_from_standstill_and_keeps_its_lane() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/motion-q4_0.dlmc");
+        let bytes = std::fs::read(path).expect("the shipped container");
+        let mut pack = Vec::new();
+        let planner = crate::motion::runtime::planner(&bytes, Kernel::best(), &mut pack)
+            .expect("planner")
+            .with_behavior_lock(true);
+        let options = DriveOptions {
+            guard: true,
+            pedestrians: false,
+            steering: Steering::Route,
+            max_seconds: Some(SMOKE_SECONDS),
+            lock: true,
+        };
+        let module = Module::Inline(&planner);
+        let r = drive_route(module, 0, scene_seed(SeedSpace::Eval, 0, 0), options).unwrap();
+        let steps = (SMOKE_SECONDS / crate::sim::world::DT).round() as u64;
+        assert!(r.link.requests >= steps, "{r:?}");
+        assert_eq!(r.link.planned, r.link.requests, "{r:?}");
+        assert_eq!(r.outcome.collisions, 0, "{r:?}");
+        // Expert-like progress from standstill (about 105 m on this route; a stack that
+        // crawls, as the model does at standstill without the lock, makes a few metres).
+        let progress = r.outcome.completion * r.outcome.route_length;
+        assert!(progress > 50.0, "moved {progress:.1} m: {r:?}");
+        assert!(r.outcome.max_route_deviation < 1.0, "{r:?}");
+    }
 }

@@ -6,8 +6,8 @@
 //! number and dropped.
 
 use drivelm_core::link::{
-    encode, Decoder, ErrorCode, LinkError, LinkRequest, LinkResponse, Message, ModuleInfo,
-    ModuleStatus, MAX_FRAME_LEN, PROTOCOL_VERSION,
+    encode, Decoder, ErrorCode, LinkError, LinkRequest, LinkResponse, Message, ModuleConfig,
+    ModuleInfo, ModuleStatus, MAX_FRAME_LEN, PROTOCOL_VERSION,
 };
 use drivelm_core::motion::guard::braking;
 use drivelm_core::{Trajectory, HORIZON};
@@ -186,6 +186,14 @@ impl ModuleClient {
             Err(f) => self.count(f),
         }
         outcome
+    }
+
+    /// Sets how the module plans; returns its status after the change.
+    pub fn configure(&mut self, config: ModuleConfig) -> Result<ModuleStatus, Fallback> {
+        self.exchange(&Message::Configure(config), |m| match m {
+            Message::Status(s) => Some(Ok(s)),
+            _ => None,
+        })
     }
 
     /// The module's counters and memory use.

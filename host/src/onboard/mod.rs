@@ -3,8 +3,10 @@
 //! `drivelm_core::link`), with a time budget per request and a braking fallback when the
 //! module does not deliver.
 //!
-//! - [`client`]: the client, its fallbacks and their counts.
+//! - [`client`]: the client, its fallbacks and their counts;
+//! - [`spawn`]: starting a module (the simulated target, or the firmware under QEMU).
 
 pub mod client;
+pub mod spawn;
 
 pub use client::{fallback_trajectory, Fallback, LinkCounts, ModuleClient};

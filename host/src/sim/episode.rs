@@ -152,12 +152,18 @@ fn place_crossings(world: &mut World, rng: &mut Pcg64) {
     }
 }
 
+/// A route's time limit, seconds: 90 s plus half a second per metre (every driver of a
+/// route, the expert or the stack, gets this long).
+pub fn time_limit(world: &World) -> f64 {
+    90.0 + world.route.length() / 2.0
+}
+
 /// Drives the route of `world` with the expert until it ends, times out or gets stuck.
 pub fn run(mut world: World) -> Episode {
     let mut expert = Expert::new();
     let mut referee = Referee::new(&world);
     let mut frames = Vec::new();
-    let limit = 90.0 + world.route.length() / 2.0;
+    let limit = time_limit(&world);
     loop {
         let decision = expert.decide(&world);
         if world.tick.is_multiple_of(LOG_EVERY) {
