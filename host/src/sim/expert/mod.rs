@@ -15,6 +15,7 @@ pub mod longitudinal;
 pub use lateral::{lookahead, LateralPid};
 
 use super::actor::{ActorClass, ActorState, Controls};
+use super::referee::{STOP_SPEED, STOP_ZONE};
 use super::ego::{Ego, EGO_LENGTH, EGO_REAR_TO_CENTER, EGO_WIDTH};
 use super::forecast::{forecast_vehicle, forecast_walker, FORECAST_HZ, FORECAST_STEPS};
 use super::geometry::{wrap_angle, WorldBox};
@@ -446,11 +447,14 @@ impl Expert {
     }
 
     /// Counts the steps the ego stands at stop sign `jk`; after 25 (1.25 s) it is cleared.
+    /// Standing counts where the referee counts a stop (its speed and zone): a driver that
+    /// stopped legally but a little short of where the expert itself stops (the stack in
+    /// closed loop) is not asked to stop again.
     fn count_stop_ticks(&mut self, jk: usize, trigger: f64, v: f64, dist_line: f64) {
         if trigger > 10.0 && self.stop_cleared_for != Some(jk) {
             self.stop_ticks = 0;
         } else if self.stop_cleared_for != Some(jk) {
-            if v < 0.1 && dist_line < 3.0 {
+            if v < STOP_SPEED && dist_line < STOP_ZONE {
                 self.stop_ticks += 1;
                 if self.stop_ticks > 25 {
                     self.stop_cleared_for = Some(jk);
