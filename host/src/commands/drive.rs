@@ -83,6 +83,9 @@ fn line(name: &str, t: &DriveTotals) -> String {
     )
 }
 
+/// The simulated target's watchdog in closed loop: a minute, out of the way.
+const SIM_BUDGET_NS: u64 = 60_000_000_000;
+
 /// Where the motion module runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ModuleKind {
@@ -121,6 +124,9 @@ pub fn run(a: &DriveArgs) -> Result<()> {
         ModuleKind::Inline => None,
         ModuleKind::Sim => Some(Target::Sim {
             program: a.serve.clone(),
+            // The simulated world waits for its module, so a wall-clock watchdog would only
+            // make a loaded machine's plans differ from QEMU's (which counts instructions).
+            budget_ns: Some(SIM_BUDGET_NS),
         }),
         ModuleKind::Qemu => {
             if !a.firmware.is_file() {

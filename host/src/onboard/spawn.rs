@@ -113,6 +113,9 @@ pub enum Target {
     Sim {
         /// The program.
         program: PathBuf,
+        /// Its watchdog per request, nanoseconds of wall time (`--budget-ns`); `None` keeps
+        /// the program's default.
+        budget_ns: Option<u64>,
     },
     /// The Cortex-M image under QEMU, UART0 on a Unix socket in `dir`.
     Qemu {
@@ -137,8 +140,12 @@ impl Target {
     /// running modules', and every request waits at most `timeout`.
     pub fn start(&self, name: &str, timeout: Duration, config: ModuleConfig) -> Result<Served> {
         let (process, mut client) = match self {
-            Target::Sim { program } => {
-                let mut child = Command::new(program)
+            Target::Sim { program, budget_ns } => {
+                let mut command = Command::new(program);
+                if let Some(ns) = budget_ns {
+                    command.args(["--budget-ns", &ns.to_string()]);
+                }
+                let mut child = command
                     .stdin(Stdio::piped())
                     .stdout(Stdio::piped())
                     .stderr(Stdio::inherit())

@@ -15,12 +15,12 @@ pub mod longitudinal;
 pub use lateral::{lookahead, LateralPid};
 
 use super::actor::{ActorClass, ActorState, Controls};
-use super::referee::{STOP_SPEED, STOP_ZONE};
 use super::ego::{Ego, EGO_LENGTH, EGO_REAR_TO_CENTER, EGO_WIDTH};
 use super::forecast::{forecast_vehicle, forecast_walker, FORECAST_HZ, FORECAST_STEPS};
 use super::geometry::{wrap_angle, WorldBox};
 use super::idm::{idm_target_speed, IdmParams};
 use super::network::{Control, LightState};
+use super::referee::{STOP_SPEED, STOP_ZONE};
 use super::route::{Route, RouteJunction};
 use super::world::{World, DT};
 
