@@ -5,7 +5,7 @@
 //! routes the same way.
 
 use drivelm::drive::module::Module;
-use drivelm::drive::route::{drive_route, DriveOptions, DrivenRoute, Steering};
+use drivelm::drive::route::{drive_route, DriveOptions, DrivenRoute, Source, Steering};
 use drivelm::onboard::spawn::{qemu_command, Target};
 use drivelm::sim::seeds::{scene_seed, SeedSpace};
 use drivelm_core::quant::Kernel;
@@ -32,6 +32,7 @@ fn options(seconds: f64) -> DriveOptions {
 fn drive(module: Module<'_>, seconds: f64) -> DrivenRoute {
     drive_route(
         module,
+        Source::Expert,
         0,
         scene_seed(SeedSpace::Eval, 0, 0),
         options(seconds),

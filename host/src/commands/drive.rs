@@ -1,7 +1,9 @@
 //! `drivelm drive`: the stack in the simulator's loop over seeded routes, beside the expert.
 
+use super::backend::BackendArgs;
+use crate::agent::prompt::ContextMode;
 use crate::drive::module::Module;
-use crate::drive::route::{drive_routes, totals, DriveOptions, DriveTotals, Steering};
+use crate::drive::route::{drive_routes, totals, DriveOptions, DriveTotals, Source, Steering};
 use crate::onboard::spawn::{qemu_command, Target};
 use crate::sim::evaluation::evaluate;
 use anyhow::{bail, Context, Result};
@@ -28,6 +30,16 @@ pub struct DriveArgs {
     /// The motion container.
     #[arg(long, default_value = "models/motion-q4_0.dlmc")]
     pub container: PathBuf,
+    /// The behaviour source, every 0.5 s: the bins of the expert's own plan, or an agent
+    /// backend (`--backend`) answering the live frame's question graph.
+    #[arg(long, value_enum, default_value = "expert")]
+    pub behaviour: BehaviourKind,
+    /// The agent's backend (with `--behaviour agent`).
+    #[command(flatten)]
+    pub backend: BackendArgs,
+    /// The agent's context mode.
+    #[arg(long, value_enum, default_value = "graph")]
+    pub context: ContextMode,
     /// Drive the model's own plans, not the guard's.
     #[arg(long)]
     pub no_guard: bool,
@@ -85,6 +97,15 @@ fn line(name: &str, t: &DriveTotals) -> String {
 
 /// The simulated target's watchdog in closed loop: a minute, out of the way.
 const SIM_BUDGET_NS: u64 = 60_000_000_000;
+
+/// Where the behaviour comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BehaviourKind {
+    /// The expert's own plan.
+    Expert,
+    /// An agent backend.
+    Agent,
+}
 
 /// Where the motion module runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -147,8 +168,21 @@ pub fn run(a: &DriveArgs) -> Result<()> {
         None => Module::Inline(&planner),
         Some(t) => Module::Served(t, Duration::from_millis(a.timeout_ms)),
     };
+    let backend = match a.behaviour {
+        BehaviourKind::Expert => None,
+        BehaviourKind::Agent => Some(a.backend.build()?),
+    };
+    let images = tempfile::tempdir().context("a folder for the agent's images")?;
+    let source = match &backend {
+        None => Source::Expert,
+        Some(b) => Source::Agent {
+            backend: b.as_ref(),
+            context: a.context,
+            images: images.path(),
+        },
+    };
     let started = std::time::Instant::now();
-    let stack = drive_routes(module, a.seed, a.routes, options, || bar.inc(1))?;
+    let stack = drive_routes(module, source, a.seed, a.routes, options, || bar.inc(1))?;
     let wall = started.elapsed().as_secs_f64();
     let (_, expert) = evaluate(a.seed, a.routes, a.pedestrians, || bar.inc(1));
     // A capped run compares with the expert's whole routes: say so rather than hide it.
@@ -163,7 +197,7 @@ pub fn run(a: &DriveArgs) -> Result<()> {
     );
     let expert_totals = totals(expert.iter().map(|r| (&r.outcome, r.score, None)));
     println!(
-        "closed loop over {} routes (seed {}{}{capped}), behaviour: expert at 2 Hz, module: {:?} at 20 Hz, guard {}, lock {}, steering: {:?}",
+        "closed loop over {} routes (seed {}{}{capped}), behaviour: {} at 2 Hz, module: {:?} at 20 Hz, guard {}, lock {}, steering: {:?}",
         a.routes,
         a.seed,
         if a.pedestrians {
@@ -171,6 +205,7 @@ pub fn run(a: &DriveArgs) -> Result<()> {
         } else {
             ""
         },
+        backend.as_ref().map_or("expert".to_string(), |b| format!("agent {} ({} context)", b.name(), a.context.name())),
         a.module,
         if a.no_guard { "off" } else { "on" },
         if a.lock { "on" } else { "off" },

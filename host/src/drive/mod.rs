@@ -5,11 +5,13 @@
 //! the route.
 //!
 //! - [`observe`]: the planning request from the live world, as the data generator builds it;
-//! - [`behaviour`]: the behaviour sources;
+//! - [`behaviour`]: the expert's behaviour (and its rollout's log);
+//! - [`agent`]: an agent backend as the behaviour source;
 //! - [`follow`]: the controller that drives a plan;
 //! - [`module`]: the motion module asked every step (in process, or served over the link);
 //! - [`route`]: one route driven, and many in parallel with their totals.
 
+pub mod agent;
 pub mod behaviour;
 pub mod follow;
 pub mod module;

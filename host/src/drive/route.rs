@@ -1,10 +1,13 @@
 //! One route driven by the stack, and a set of seeded routes driven in parallel with their
 //! totals, beside the expert on the same routes.
 
+use super::agent::{AgentCounts, AgentSource};
 use super::behaviour::expert_behaviour;
 use super::follow::follow;
 use super::module::{Module, Session};
 use super::observe::{request, SpeedHistory};
+use crate::agent::backend::Backend;
+use crate::agent::prompt::ContextMode;
 use crate::onboard::client::LinkCounts;
 use crate::sim::driving_score::{score, RouteScore};
 use crate::sim::episode::{build_world, time_limit, SceneKind};
@@ -17,6 +20,7 @@ use drivelm_core::behavior::Behavior;
 use drivelm_core::{Trajectory, HORIZON};
 use rayon::prelude::*;
 use serde::Serialize;
+use std::path::Path;
 
 /// Simulation steps between behaviour updates (2 Hz at 20 Hz).
 pub const BEHAVIOUR_EVERY: u64 = 10;
@@ -31,6 +35,22 @@ pub enum Steering {
     Route,
     /// Pure pursuit on the plan's own path.
     Plan,
+}
+
+/// Where the behaviour comes from, every 0.5 s.
+#[derive(Clone, Copy)]
+pub enum Source<'a> {
+    /// The bins of the expert's own plan (the privileged upper bound).
+    Expert,
+    /// An agent backend answering the live frame's graph.
+    Agent {
+        /// The backend.
+        backend: &'a dyn Backend,
+        /// Its context mode.
+        context: ContextMode,
+        /// Where rendered images go (for backends that look at them).
+        images: &'a Path,
+    },
 }
 
 /// How the stack drives.
@@ -64,6 +84,9 @@ pub struct DrivenRoute {
     pub guard_interventions: u64,
     /// Requests, plans and fallbacks of the module (the host then braked).
     pub link: LinkCounts,
+    /// What the agent source did (with `--behaviour agent`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub agent: Option<AgentCounts>,
     /// FNV-1a over the bits of every trajectory driven, in order: two modules that drove
     /// the same plans have the same digest.
     pub plans_digest: u64,
@@ -81,9 +104,10 @@ fn fnv(mut h: u64, bytes: &[u8]) -> u64 {
     h
 }
 
-/// Drives the route of scene `scene_seed` with `module`.
+/// Drives the route of scene `scene_seed` with `module`, told the behaviour of `source`.
 pub fn drive_route(
     module: Module<'_>,
+    source: Source<'_>,
     index: u64,
     scene_seed: u64,
     options: DriveOptions,
@@ -109,9 +133,26 @@ pub fn drive_route(
     let mut interventions = 0u64;
     let mut last: Option<Trajectory<HORIZON>> = None;
     let mut digest = FNV_OFFSET;
+    let mut agent = match source {
+        Source::Expert => None,
+        Source::Agent {
+            backend,
+            context,
+            images,
+        } => Some(AgentSource::new(backend, context, images.to_path_buf())),
+    };
     loop {
+        if let Some(a) = agent.as_mut() {
+            a.observe(&world, &expert);
+        }
         if world.tick.is_multiple_of(BEHAVIOUR_EVERY) {
-            behaviour = expert_behaviour(&world, &expert);
+            behaviour = match agent.as_mut() {
+                None => expert_behaviour(&world, &expert),
+                Some(a) => {
+                    let name = format!("route{index}-{}", world.tick);
+                    a.behaviour(&world, &expert, behaviour, &name)?
+                }
+            };
         }
         // The expert watches the real world every step, so that its state (stop signs
         // cleared, lane changes) is the one its plan would start from.
@@ -146,6 +187,7 @@ pub fn drive_route(
         outcome,
         guard_interventions: interventions,
         link: session.counts(),
+        agent: agent.map(|a| a.counts),
         plans_digest: digest,
     })
 }
@@ -222,9 +264,11 @@ pub fn totals<'a>(
     t
 }
 
-/// Drives `routes` seeded routes (the seeds of `sim-eval`) with `module`, in parallel.
+/// Drives `routes` seeded routes (the seeds of `sim-eval`) with `module` and `source`, in
+/// parallel.
 pub fn drive_routes(
     module: Module<'_>,
+    source: Source<'_>,
     seed: u64,
     routes: u64,
     options: DriveOptions,
@@ -233,7 +277,13 @@ pub fn drive_routes(
     (0..routes)
         .into_par_iter()
         .map(|i| {
-            let r = drive_route(module, i, scene_seed(SeedSpace::Eval, seed, i), options);
+            let r = drive_route(
+                module,
+                source,
+                i,
+                scene_seed(SeedSpace::Eval, seed, i),
+                options,
+            );
             progress();
             r
         })
@@ -244,6 +294,9 @@ pub fn drive_routes(
 mod tests {
     use super::*;
     use drivelm_core::quant::Kernel;
+
+    /// Simulated seconds of the oracle's drive: ten behaviour answers.
+    const ORACLE_SECONDS: f64 = 5.0;
 
     /// Simulated seconds of the smoke drive: long enough to start from standstill and
     /// follow the lane, short enough for a debug build.
@@ -265,7 +318,8 @@ mod tests {
             lock: true,
         };
         let module = Module::Inline(&planner);
-        let r = drive_route(module, 0, scene_seed(SeedSpace::Eval, 0, 0), options).unwrap();
+        let seed = scene_seed(SeedSpace::Eval, 0, 0);
+        let r = drive_route(module, Source::Expert, 0, seed, options).unwrap();
         let steps = (SMOKE_SECONDS / crate::sim::world::DT).round() as u64;
         assert!(r.link.requests >= steps, "{r:?}");
         assert_eq!(r.link.planned, r.link.requests, "{r:?}");
@@ -275,5 +329,41 @@ mod tests {
         let progress = r.outcome.completion * r.outcome.route_length;
         assert!(progress > 50.0, "moved {progress:.1} m: {r:?}");
         assert!(r.outcome.max_route_deviation < 1.0, "{r:?}");
+    }
+
+    #[test]
+    fn the_oracle_answering_the_live_graph_drives_as_the_expert_does() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/motion-q4_0.dlmc");
+        let bytes = std::fs::read(path).expect("the shipped container");
+        let mut pack = Vec::new();
+        let planner = crate::motion::runtime::planner(&bytes, Kernel::best(), &mut pack)
+            .expect("planner")
+            .with_behavior_lock(true);
+        let options = DriveOptions {
+            guard: true,
+            pedestrians: false,
+            steering: Steering::Route,
+            max_seconds: Some(ORACLE_SECONDS),
+            lock: true,
+        };
+        let seed = scene_seed(SeedSpace::Eval, 0, 1);
+        let module = Module::Inline(&planner);
+        let expert = drive_route(module, Source::Expert, 1, seed, options).unwrap();
+        let images = tempfile::tempdir().unwrap();
+        let oracle = crate::agent::backend::oracle::Oracle;
+        let source = Source::Agent {
+            backend: &oracle,
+            context: ContextMode::Graph,
+            images: images.path(),
+        };
+        let agent = drive_route(module, source, 1, seed, options).unwrap();
+        let counts = agent.agent.expect("agent counts");
+        assert_eq!(
+            counts.frames,
+            (ORACLE_SECONDS * 2.0) as u64 + 1,
+            "{counts:?}"
+        );
+        assert_eq!((counts.unread, counts.off_expert), (0, 0), "{counts:?}");
+        assert_eq!(agent.plans_digest, expert.plans_digest);
     }
 }

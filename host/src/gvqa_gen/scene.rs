@@ -109,64 +109,10 @@ pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutp
             dropped += 1;
             continue;
         }
-        let objects = important_objects(&v);
-        let mut qa = QaSet::default();
-        for (stage, q) in link(&nodes(&v, &objects)) {
-            qa.stage_mut(stage).push(q);
-        }
-        // The status says what (4,2) says: one standing speed for every answer.
-        let infos: IndexMap<String, ObjectInfo> = objects
-            .iter()
-            .map(|o| {
-                let (category, status) = match o.actor() {
-                    Some(a) if a.class == ActorClass::Pedestrian => (
-                        "Pedestrian",
-                        Some(if a.speed >= STANDING_SPEED {
-                            "Moving"
-                        } else {
-                            "Stationary"
-                        }),
-                    ),
-                    Some(a) if a.class.is_vehicle() => (
-                        "Vehicle",
-                        Some(if a.speed >= STANDING_SPEED {
-                            "Moving"
-                        } else {
-                            "Stationary"
-                        }),
-                    ),
-                    _ => ("Traffic element", None),
-                };
-                (
-                    o.tag.clone(),
-                    ObjectInfo {
-                        category: category.to_string(),
-                        status: status.map(str::to_string),
-                        visual_description: o.description.clone(),
-                        bbox_2d: o.bbox.to_vec(),
-                        extra: Map::new(),
-                    },
-                )
-            })
-            .collect();
         let frame_token = token(scene_seed, 1 + i as u64);
         let path = format!("{}/{scene_token}/{frame_token}.png", split.name());
-        let mut cams = IndexMap::new();
-        for (k, c) in CAMERAS.iter().enumerate() {
-            cams.insert(c.to_string(), (k == 0).then(|| path.clone()));
-        }
-        let mut extra = Map::new();
-        extra.insert(MOTION_KEY.to_string(), serde_json::to_value(v.motion())?);
-        images.push((path, encode_png(&render(&v))?));
-        key_frames.insert(
-            frame_token,
-            KeyFrame {
-                key_object_infos: Some(infos),
-                qa,
-                image_paths: Some(cams),
-                extra,
-            },
-        );
+        images.push((path.clone(), encode_png(&render(&v))?));
+        key_frames.insert(frame_token, key_frame(&v, Some(&path))?);
     }
     let _ = Stage::ALL;
     let description = describe(&ep);
@@ -185,6 +131,66 @@ pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutp
         images,
         dropped_behaviours: dropped,
         outcome: ep.outcome,
+    })
+}
+
+/// The DriveLM key frame of a view: its important objects, the QA graph, the camera paths
+/// (`image` as `CAM_FRONT`, the others empty) and the motion extension.
+pub fn key_frame(v: &FrameView, image: Option<&str>) -> anyhow::Result<KeyFrame> {
+    let objects = important_objects(v);
+    let mut qa = QaSet::default();
+    for (stage, q) in link(&nodes(v, &objects)) {
+        qa.stage_mut(stage).push(q);
+    }
+    // The status says what (4,2) says: one standing speed for every answer.
+    let infos: IndexMap<String, ObjectInfo> = objects
+        .iter()
+        .map(|o| {
+            let (category, status) = match o.actor() {
+                Some(a) if a.class == ActorClass::Pedestrian => (
+                    "Pedestrian",
+                    Some(if a.speed >= STANDING_SPEED {
+                        "Moving"
+                    } else {
+                        "Stationary"
+                    }),
+                ),
+                Some(a) if a.class.is_vehicle() => (
+                    "Vehicle",
+                    Some(if a.speed >= STANDING_SPEED {
+                        "Moving"
+                    } else {
+                        "Stationary"
+                    }),
+                ),
+                _ => ("Traffic element", None),
+            };
+            (
+                o.tag.clone(),
+                ObjectInfo {
+                    category: category.to_string(),
+                    status: status.map(str::to_string),
+                    visual_description: o.description.clone(),
+                    bbox_2d: o.bbox.to_vec(),
+                    extra: Map::new(),
+                },
+            )
+        })
+        .collect();
+    let mut cams = IndexMap::new();
+    for (k, c) in CAMERAS.iter().enumerate() {
+        cams.insert(
+            c.to_string(),
+            (k == 0).then(|| image.map(str::to_string)).flatten(),
+        );
+    }
+    let mut extra = Map::new();
+    extra.insert(MOTION_KEY.to_string(), serde_json::to_value(v.motion())?);
+    Ok(KeyFrame {
+        key_object_infos: Some(infos),
+        qa,
+        image_paths: Some(cams),
+        extra,
     })
 }
 

@@ -183,7 +183,8 @@ pub fn run(mut world: World) -> Episode {
     }
 }
 
-fn log_frame(world: &World, decision: &Decision) -> FrameLog {
+/// The 4 Hz log's frame of the world's current state and the expert's decision there.
+pub fn log_frame(world: &World, decision: &Decision) -> FrameLog {
     let c = world.ego.center();
     let actors: Vec<ActorState> = world
         .others()
