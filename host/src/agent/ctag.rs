@@ -78,10 +78,12 @@ pub fn find(text: &str) -> Result<Vec<CTag<'_>>, MalformedCTag> {
     let bytes = text.as_bytes();
     let mut out = Vec::new();
     let mut from = 0;
-    while let Some(k) = memchr::memmem::find(&bytes[from..], b"<c") {
+    // A byte search for `<`, then a look at what follows: most questions hold no `<` at
+    // all, and a substring finder costs more to set up than such a short text takes to scan.
+    while let Some(k) = memchr::memchr(b'<', &bytes[from..]) {
         let at = from + k;
-        if !bytes.get(at + 2).is_some_and(u8::is_ascii_digit) {
-            from = at + 2;
+        if bytes.get(at + 1) != Some(&b'c') || !bytes.get(at + 2).is_some_and(u8::is_ascii_digit) {
+            from = at + 1;
             continue;
         }
         match tag_len(&bytes[at..]) {
