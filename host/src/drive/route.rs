@@ -175,7 +175,9 @@ pub fn drive_route(
         world.step(controls);
         history.record(&world);
         referee.observe(&world);
-        if referee.finished(&world) || world.t > limit {
+        // Complete once the end is reached, as the leaderboard counts it: past the route's
+        // end the stack has no route to follow.
+        if referee.reached_end(&world) || world.t > limit {
             break;
         }
     }

@@ -14,6 +14,9 @@ use std::collections::BTreeSet;
 pub const STOP_SPEED: f64 = 0.1;
 /// Length of the zone before a stop line where the ego must stand still, metres.
 pub const STOP_ZONE: f64 = 4.0;
+/// How close to its route's end the ego's centre must come for the route to count as
+/// complete, metres.
+pub const END_ZONE: f64 = 6.0;
 
 /// Infractions and progress of one route.
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -131,22 +134,29 @@ impl Referee {
         self.out.max_route_deviation = self.out.max_route_deviation.max(dev);
     }
 
-    /// The ego reached the end of its route (and stopped there).
+    /// The ego reached the end of its route (and stopped there): where the expert's
+    /// episodes end, so that the data's last frames show it stopping.
     pub fn finished(&self, world: &World) -> bool {
-        world.ego_s + EGO_REAR_TO_CENTER >= world.route.length() - 6.0 && world.ego.speed < 0.2
+        world.ego_s + EGO_REAR_TO_CENTER >= world.route.length() - END_ZONE && world.ego.speed < 0.2
+    }
+
+    /// The ego's centre has come within `END_ZONE` of the route's end: the route is complete
+    /// (CARLA's `RouteCompletionTest` asks no more; a driver need not stop there).
+    pub fn reached_end(&self, world: &World) -> bool {
+        self.progress + EGO_REAR_TO_CENTER >= world.route.length() - END_ZONE
     }
 
     /// The outcome so far.
     pub fn outcome(&self, world: &World) -> RouteOutcome {
         let mut out = self.out.clone();
-        let reached = (self.progress + EGO_REAR_TO_CENTER + 6.0).min(out.route_length);
+        let reached = (self.progress + EGO_REAR_TO_CENTER + END_ZONE).min(out.route_length);
         out.completion = if self.finished(world) {
             1.0
         } else {
             reached / out.route_length
         };
         out.seconds = world.t;
-        out.timed_out = !self.finished(world);
+        out.timed_out = !self.reached_end(world);
         out
     }
 }
