@@ -7,7 +7,7 @@
 //! the rayon pool, default all cores).
 
 use drivelm::drive::module::Module;
-use drivelm::drive::route::{drive_routes, DriveOptions, Source, Steering};
+use drivelm::drive::route::{drive_routes, shipped_planner, DriveOptions, Source};
 use drivelm::sim::evaluation::evaluate;
 use drivelm_core::quant::Kernel;
 use std::path::PathBuf;
@@ -25,18 +25,9 @@ fn main() {
             .expect("rayon pool");
     }
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let bytes = std::fs::read(root.join("models/motion-q4_0.dlmc")).expect("container");
-    let mut pack = Vec::new();
-    let planner = drivelm::motion::runtime::planner(&bytes, Kernel::best(), &mut pack)
-        .expect("planner")
-        .with_behavior_lock(true);
-    let options = DriveOptions {
-        guard: true,
-        pedestrians: false,
-        steering: Steering::Route,
-        max_seconds: None,
-        lock: true,
-    };
+    let (mut bytes, mut pack) = (Vec::new(), Vec::new());
+    let planner = shipped_planner(&root, &mut bytes, &mut pack).expect("planner");
+    let options = DriveOptions::locked(None);
     let started = Instant::now();
     let stack = drive_routes(
         Module::Inline(&planner),

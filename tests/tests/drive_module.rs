@@ -5,10 +5,9 @@
 //! routes the same way.
 
 use drivelm::drive::module::Module;
-use drivelm::drive::route::{drive_route, DriveOptions, DrivenRoute, Source, Steering};
+use drivelm::drive::route::{drive_route, shipped_planner, DriveOptions, DrivenRoute, Source};
 use drivelm::onboard::spawn::{qemu_command, Target};
 use drivelm::sim::seeds::{scene_seed, SeedSpace};
-use drivelm_core::quant::Kernel;
 use drivelm_tests::{build_firmware, build_host_firmware, workspace_root};
 use std::time::Duration;
 
@@ -19,23 +18,13 @@ const SECONDS_QEMU: f64 = 4.0;
 /// Per request (QEMU emulates a few hundred million instructions a second).
 const TIMEOUT: Duration = Duration::from_secs(30);
 
-fn options(seconds: f64) -> DriveOptions {
-    DriveOptions {
-        guard: true,
-        pedestrians: false,
-        steering: Steering::Route,
-        max_seconds: Some(seconds),
-        lock: true,
-    }
-}
-
 fn drive(module: Module<'_>, seconds: f64) -> DrivenRoute {
     drive_route(
         module,
         Source::Expert,
         0,
         scene_seed(SeedSpace::Eval, 0, 0),
-        options(seconds),
+        DriveOptions::locked(Some(seconds)),
     )
     .expect("the module starts")
 }
@@ -54,11 +43,8 @@ fn same(a: &DrivenRoute, b: &DrivenRoute, what: &str) {
 #[test]
 fn inline_simulated_target_and_qemu_drive_the_same_plans() {
     let root = workspace_root();
-    let bytes = std::fs::read(root.join("models/motion-q4_0.dlmc")).unwrap();
-    let mut pack = Vec::new();
-    let planner = drivelm::motion::runtime::planner(&bytes, Kernel::best(), &mut pack)
-        .unwrap()
-        .with_behavior_lock(true);
+    let (mut bytes, mut pack) = (Vec::new(), Vec::new());
+    let planner = shipped_planner(&root, &mut bytes, &mut pack).unwrap();
 
     let inline = drive(Module::Inline(&planner), SECONDS_INLINE_AND_SIM);
     assert!(inline.link.planned >= 200, "{:?}", inline.link);

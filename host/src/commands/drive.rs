@@ -1,6 +1,7 @@
 //! `drivelm drive`: the stack in the simulator's loop over seeded routes, beside the expert.
 
 use super::backend::BackendArgs;
+use super::sim_eval::RouteSetArgs;
 use crate::agent::prompt::ContextMode;
 use crate::drive::module::Module;
 use crate::drive::route::{drive_routes, totals, DriveOptions, DriveTotals, Source, Steering};
@@ -18,15 +19,9 @@ use std::time::Duration;
 /// driving score beside the expert's on the same routes.
 #[derive(Debug, clap::Args)]
 pub struct DriveArgs {
-    /// Number of routes.
-    #[arg(long, default_value_t = 200)]
-    pub routes: u64,
-    /// Seed of the route set.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Add pedestrians that cross in front of the ego (as in the `ped` split).
-    #[arg(long)]
-    pub pedestrians: bool,
+    /// The routes.
+    #[command(flatten)]
+    pub set: RouteSetArgs,
     /// The motion container.
     #[arg(long, default_value = "models/motion-q4_0.dlmc")]
     pub container: PathBuf,
@@ -126,13 +121,13 @@ pub fn run(a: &DriveArgs) -> Result<()> {
     let planner = crate::motion::runtime::planner(&bytes, Kernel::best(), &mut pack)
         .with_context(|| format!("{}: motion container", a.container.display()))?
         .with_behavior_lock(a.lock);
-    let bar = indicatif::ProgressBar::new(2 * a.routes);
+    let bar = indicatif::ProgressBar::new(2 * a.set.routes);
     bar.set_style(indicatif::ProgressStyle::with_template(
         "{bar:40} {pos}/{len} routes {elapsed_precise} (eta {eta})",
     )?);
     let options = DriveOptions {
         guard: !a.no_guard,
-        pedestrians: a.pedestrians,
+        pedestrians: a.set.pedestrians,
         steering: a.steering,
         max_seconds: a.max_seconds,
         lock: a.lock,
@@ -182,9 +177,11 @@ pub fn run(a: &DriveArgs) -> Result<()> {
         },
     };
     let started = std::time::Instant::now();
-    let stack = drive_routes(module, source, a.seed, a.routes, options, || bar.inc(1))?;
+    let stack = drive_routes(module, source, a.set.seed, a.set.routes, options, || {
+        bar.inc(1)
+    })?;
     let wall = started.elapsed().as_secs_f64();
-    let (_, expert) = evaluate(a.seed, a.routes, a.pedestrians, || bar.inc(1));
+    let (_, expert) = evaluate(a.set.seed, a.set.routes, a.set.pedestrians, || bar.inc(1));
     // A capped run compares with the expert's whole routes: say so rather than hide it.
     let capped = a
         .max_seconds
@@ -198,9 +195,9 @@ pub fn run(a: &DriveArgs) -> Result<()> {
     let expert_totals = totals(expert.iter().map(|r| (&r.outcome, r.score, None)));
     println!(
         "closed loop over {} routes (seed {}{}{capped}), behaviour: {} at 2 Hz, module: {:?} at 20 Hz, guard {}, lock {}, steering: {:?}",
-        a.routes,
-        a.seed,
-        if a.pedestrians {
+        a.set.routes,
+        a.set.seed,
+        if a.set.pedestrians {
             ", crossing pedestrians"
         } else {
             ""

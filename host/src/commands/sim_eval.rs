@@ -3,10 +3,9 @@
 use crate::sim::evaluation::evaluate;
 use anyhow::Result;
 
-/// Drives the expert over seeded routes of the built-in simulator and reports collisions,
-/// red-light and stop-sign violations and route completion.
-#[derive(Debug, clap::Args)]
-pub struct SimEvalArgs {
+/// A set of seeded routes (those `sim-eval` and `drive` score).
+#[derive(Debug, Clone, clap::Args)]
+pub struct RouteSetArgs {
     /// Number of routes.
     #[arg(long, default_value_t = 200)]
     pub routes: u64,
@@ -16,6 +15,15 @@ pub struct SimEvalArgs {
     /// Add pedestrians that cross in front of the ego (as in the `ped` split).
     #[arg(long)]
     pub pedestrians: bool,
+}
+
+/// Drives the expert over seeded routes of the built-in simulator and reports collisions,
+/// red-light and stop-sign violations and route completion.
+#[derive(Debug, clap::Args)]
+pub struct SimEvalArgs {
+    /// The routes.
+    #[command(flatten)]
+    pub set: RouteSetArgs,
     /// Print JSON (summary and every route) instead of text.
     #[arg(long)]
     pub json: bool,
@@ -23,11 +31,13 @@ pub struct SimEvalArgs {
 
 /// Runs `drivelm sim-eval`.
 pub fn run(args: &SimEvalArgs) -> Result<()> {
-    let bar = indicatif::ProgressBar::new(args.routes);
+    let bar = indicatif::ProgressBar::new(args.set.routes);
     bar.set_style(indicatif::ProgressStyle::with_template(
         "{bar:40} {pos}/{len} routes {elapsed_precise} (eta {eta})",
     )?);
-    let (sum, reports) = evaluate(args.seed, args.routes, args.pedestrians, || bar.inc(1));
+    let (sum, reports) = evaluate(args.set.seed, args.set.routes, args.set.pedestrians, || {
+        bar.inc(1)
+    });
     bar.finish_and_clear();
     if args.json {
         println!(
@@ -39,8 +49,8 @@ pub fn run(args: &SimEvalArgs) -> Result<()> {
     println!(
         "expert driving over {} seeded routes (seed {}{})",
         sum.routes,
-        args.seed,
-        if args.pedestrians {
+        args.set.seed,
+        if args.set.pedestrians {
             ", crossing pedestrians"
         } else {
             ""

@@ -4,9 +4,9 @@
 //! pedals by the inverse of the ego's pedal model.
 
 use crate::sim::actor::{Controls, MAX_WHEEL_ANGLE};
-use crate::sim::ego::{Ego, COAST_DECEL, EGO_MAX_ACCEL, EGO_MAX_BRAKE, EGO_WHEELBASE};
+use crate::sim::ego::{Ego, EGO_WHEELBASE};
 use crate::sim::expert::lateral::lookahead;
-use crate::sim::expert::longitudinal::BRAKE_DEADBAND;
+use crate::sim::expert::longitudinal::pedals_for_accel;
 use drivelm_core::trajectory::STEP_SECONDS;
 use drivelm_core::{Trajectory, HORIZON};
 
@@ -55,19 +55,6 @@ fn arcs(pts: &[[f64; 2]; HORIZON + 1]) -> [f64; HORIZON] {
     out
 }
 
-/// `(throttle, brake)` that realise acceleration `a` at speed `v` (the inverse of
-/// `Ego::pedal_accel`), coasting in the expert's dead band.
-fn pedals_for(a: f64, v: f64) -> (f64, f64) {
-    if a >= 0.0 {
-        let power = EGO_MAX_ACCEL * (1.0 - v / 30.0).max(0.05);
-        (((a + COAST_DECEL) / power).clamp(0.0, 1.0), 0.0)
-    } else if a > -BRAKE_DEADBAND {
-        (0.0, 0.0)
-    } else {
-        (0.0, ((-a - COAST_DECEL) / EGO_MAX_BRAKE).clamp(0.0, 1.0))
-    }
-}
-
 /// The controls that drive `plan` from the ego's state.
 pub fn follow(plan: &Trajectory<HORIZON>, ego: &Ego) -> Controls {
     let v = ego.speed;
@@ -84,7 +71,11 @@ pub fn follow(plan: &Trajectory<HORIZON>, ego: &Ego) -> Controls {
     let a = if den > 0.0 { num / den } else { 0.0 };
     // A plan that stays within half a metre over 3 s is a stop: hold the brake.
     let stop = s[HORIZON - 1] < STOP_PLAN_METRES;
-    let (throttle, brake) = if stop { (0.0, 1.0) } else { pedals_for(a, v) };
+    let (throttle, brake) = if stop {
+        (0.0, 1.0)
+    } else {
+        pedals_for_accel(a, v)
+    };
     let steer = if stop {
         0.0
     } else {

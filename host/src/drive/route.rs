@@ -15,8 +15,10 @@ use crate::sim::expert::lateral::LateralPid;
 use crate::sim::expert::Expert;
 use crate::sim::referee::{Referee, RouteOutcome};
 use crate::sim::seeds::{scene_seed, SeedSpace};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use drivelm_core::behavior::Behavior;
+use drivelm_core::motion::MotionPlanner;
+use drivelm_core::quant::Kernel;
 use drivelm_core::{Trajectory, HORIZON};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -67,6 +69,32 @@ pub struct DriveOptions {
     /// The behaviour lock (a served module is told; the inline planner must be built with
     /// the same setting).
     pub lock: bool,
+}
+
+impl DriveOptions {
+    /// The stack as `drivelm drive --lock` runs it: guard and lock on, steering along the
+    /// route, no pedestrians, routes ended at `max_seconds` if given.
+    pub fn locked(max_seconds: Option<f64>) -> DriveOptions {
+        DriveOptions {
+            guard: true,
+            pedestrians: false,
+            steering: Steering::Route,
+            max_seconds,
+            lock: true,
+        }
+    }
+}
+
+/// The planner of the shipped Q4_0 container (`models/motion-q4_0.dlmc` under `root`) on
+/// the host's fastest kernel, with the behaviour lock; `pack` holds its repacked weights.
+pub fn shipped_planner<'p>(
+    root: &Path,
+    bytes: &'p mut Vec<u8>,
+    pack: &'p mut Vec<u8>,
+) -> Result<MotionPlanner<'p>> {
+    let path = root.join("models/motion-q4_0.dlmc");
+    *bytes = std::fs::read(&path).with_context(|| format!("{}: cannot read", path.display()))?;
+    Ok(crate::motion::runtime::planner(bytes, Kernel::best(), pack)?.with_behavior_lock(true))
 }
 
 /// What the stack did on one route.
@@ -295,7 +323,10 @@ pub fn drive_routes(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use drivelm_core::quant::Kernel;
+
+    fn root() -> &'static Path {
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+    }
 
     /// Simulated seconds of the oracle's drive: ten behaviour answers.
     const ORACLE_SECONDS: f64 = 5.0;
@@ -306,19 +337,9 @@ mod tests {
 
     #[test]
     fn the_stack_starts_from_standstill_and_keeps_its_lane() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/motion-q4_0.dlmc");
-        let bytes = std::fs::read(path).expect("the shipped container");
-        let mut pack = Vec::new();
-        let planner = crate::motion::runtime::planner(&bytes, Kernel::best(), &mut pack)
-            .expect("planner")
-            .with_behavior_lock(true);
-        let options = DriveOptions {
-            guard: true,
-            pedestrians: false,
-            steering: Steering::Route,
-            max_seconds: Some(SMOKE_SECONDS),
-            lock: true,
-        };
+        let (mut bytes, mut pack) = (Vec::new(), Vec::new());
+        let planner = shipped_planner(root(), &mut bytes, &mut pack).expect("planner");
+        let options = DriveOptions::locked(Some(SMOKE_SECONDS));
         let module = Module::Inline(&planner);
         let seed = scene_seed(SeedSpace::Eval, 0, 0);
         let r = drive_route(module, Source::Expert, 0, seed, options).unwrap();
@@ -335,19 +356,9 @@ mod tests {
 
     #[test]
     fn the_oracle_answering_the_live_graph_drives_as_the_expert_does() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/motion-q4_0.dlmc");
-        let bytes = std::fs::read(path).expect("the shipped container");
-        let mut pack = Vec::new();
-        let planner = crate::motion::runtime::planner(&bytes, Kernel::best(), &mut pack)
-            .expect("planner")
-            .with_behavior_lock(true);
-        let options = DriveOptions {
-            guard: true,
-            pedestrians: false,
-            steering: Steering::Route,
-            max_seconds: Some(ORACLE_SECONDS),
-            lock: true,
-        };
+        let (mut bytes, mut pack) = (Vec::new(), Vec::new());
+        let planner = shipped_planner(root(), &mut bytes, &mut pack).expect("planner");
+        let options = DriveOptions::locked(Some(ORACLE_SECONDS));
         let seed = scene_seed(SeedSpace::Eval, 0, 1);
         let module = Module::Inline(&planner);
         let expert = drive_route(module, Source::Expert, 1, seed, options).unwrap();

@@ -13,16 +13,18 @@ pub fn pedals(v: f64, target: f64, hazard: bool) -> (f64, f64) {
     if hazard || target < 1e-5 || (v < 0.05 && target < 0.5) {
         return (0.0, 1.0);
     }
-    let a_des = (target - v) / DT;
-    if a_des >= 0.0 {
+    pedals_for_accel((target - v) / DT, v)
+}
+
+/// `(throttle, brake)` that realise acceleration `a` at speed `v` (the inverse of the ego's
+/// pedal model), coasting in the dead band.
+pub fn pedals_for_accel(a: f64, v: f64) -> (f64, f64) {
+    if a >= 0.0 {
         let power = EGO_MAX_ACCEL * (1.0 - v / 30.0).max(0.05);
-        (((a_des + COAST_DECEL) / power).clamp(0.0, 1.0), 0.0)
-    } else if a_des > -BRAKE_DEADBAND {
+        (((a + COAST_DECEL) / power).clamp(0.0, 1.0), 0.0)
+    } else if a > -BRAKE_DEADBAND {
         (0.0, 0.0)
     } else {
-        (
-            0.0,
-            ((-a_des - COAST_DECEL) / EGO_MAX_BRAKE).clamp(0.0, 1.0),
-        )
+        (0.0, ((-a - COAST_DECEL) / EGO_MAX_BRAKE).clamp(0.0, 1.0))
     }
 }
