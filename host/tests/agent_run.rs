@@ -65,7 +65,7 @@ fn the_graph_reproduces_every_generated_link_and_orders_parents_first() {
         let g = QaGraph::build(f);
         assert!(g.issues.is_empty(), "{:?}", g.issues);
         assert!(g.is_acyclic());
-        for (c, q) in f.qas.iter().enumerate() {
+        for c in 0..f.qas.len() {
             let down: BTreeSet<(u8, u8)> = g
                 .edges
                 .iter()
@@ -80,13 +80,13 @@ fn the_graph_reproduces_every_generated_link_and_orders_parents_first() {
                 .collect();
             assert_eq!(
                 down,
-                q.con_down.iter().copied().collect(),
+                f.con_down(c).iter().copied().collect(),
                 "{} con_down",
                 f.qa_id(c)
             );
             assert_eq!(
                 up,
-                q.con_up.iter().copied().collect(),
+                f.con_up(c).iter().copied().collect(),
                 "{} con_up",
                 f.qa_id(c)
             );

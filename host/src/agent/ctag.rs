@@ -75,42 +75,74 @@ const SNIPPET_BYTES: usize = 40;
 
 /// Every c-tag of `text` in order, or the first malformed one.
 pub fn find(text: &str) -> Result<Vec<CTag<'_>>, MalformedCTag> {
-    let bytes = text.as_bytes();
-    let mut out = Vec::new();
-    let mut from = 0;
-    // A byte search for `<`, then a look at what follows: most questions hold no `<` at
-    // all, and a substring finder costs more to set up than such a short text takes to scan.
-    while let Some(k) = memchr::memchr(b'<', &bytes[from..]) {
-        let at = from + k;
-        if bytes.get(at + 1) != Some(&b'c') || !bytes.get(at + 2).is_some_and(u8::is_ascii_digit) {
-            from = at + 1;
-            continue;
-        }
-        match tag_len(&bytes[at..]) {
-            Some(len) => {
-                out.push(CTag {
-                    text: &text[at..at + len],
-                    offset: at,
-                });
-                from = at + len;
+    scan(text).collect()
+}
+
+/// The c-tags of `text` in order, without collecting them (the graph reads every
+/// question's tags, and a list per question was a good part of its time); after a
+/// malformed tag the scan ends with its error.
+pub fn scan(text: &str) -> Tags<'_> {
+    Tags { text, from: 0 }
+}
+
+/// The iterator of [`scan`].
+#[derive(Debug, Clone)]
+pub struct Tags<'a> {
+    text: &'a str,
+    /// Where the search goes on; past the end once an error was given.
+    from: usize,
+}
+
+impl<'a> Iterator for Tags<'a> {
+    type Item = Result<CTag<'a>, MalformedCTag>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let text = self.text;
+        let bytes = text.as_bytes();
+        // A byte search for `<`, then a look at what follows: most questions hold no `<`
+        // at all, and a substring finder costs more to set up than such a short text
+        // takes to scan.
+        while let Some(k) = memchr::memchr(b'<', bytes.get(self.from..)?) {
+            let at = self.from + k;
+            if bytes.get(at + 1) != Some(&b'c')
+                || !bytes.get(at + 2).is_some_and(u8::is_ascii_digit)
+            {
+                self.from = at + 1;
+                continue;
             }
-            None => {
-                let rest = &text[at..];
-                let mut end = rest
-                    .find('>')
-                    .map_or(rest.len(), |e| e + 1)
-                    .min(SNIPPET_BYTES);
-                while !rest.is_char_boundary(end) {
-                    end -= 1;
+            return Some(match tag_len(&bytes[at..]) {
+                Some(len) => {
+                    self.from = at + len;
+                    Ok(CTag {
+                        text: &text[at..at + len],
+                        offset: at,
+                    })
                 }
-                return Err(MalformedCTag {
-                    offset: at,
-                    snippet: rest[..end].to_string(),
-                });
-            }
+                None => {
+                    self.from = usize::MAX;
+                    Err(malformed(text, at))
+                }
+            });
         }
+        self.from = usize::MAX;
+        None
     }
-    Ok(out)
+}
+
+/// The error for the bad tag at byte `at` of `text`.
+fn malformed(text: &str, at: usize) -> MalformedCTag {
+    let rest = &text[at..];
+    let mut end = rest
+        .find('>')
+        .map_or(rest.len(), |e| e + 1)
+        .min(SNIPPET_BYTES);
+    while !rest.is_char_boundary(end) {
+        end -= 1;
+    }
+    MalformedCTag {
+        offset: at,
+        snippet: rest[..end].to_string(),
+    }
 }
 
 /// The distinct c-tags of `text` in order of first appearance, or the first malformed one.

@@ -28,12 +28,32 @@ pub struct AgentQa {
     pub tags: Option<Arc<[u8]>>,
     /// The node id, when the data has one.
     pub node: Option<NodeId>,
-    /// Nodes this QA depends on (`con_down`), when the data has them.
-    pub con_down: Vec<NodeId>,
-    /// Nodes that consume this QA (`con_up`), when the data has them.
-    pub con_up: Vec<NodeId>,
-    /// The objects the QA is about (`object_tags` of generated data), if given.
-    pub object_tags: Option<Vec<String>>,
+    /// Nodes this QA depends on (`con_down`): [`AgentFrame::con_down`] reads them.
+    pub con_down: Span,
+    /// Nodes that consume this QA (`con_up`): [`AgentFrame::con_up`] reads them.
+    pub con_up: Span,
+    /// The objects the QA is about (`object_tags` of generated data), if given: an index
+    /// of [`AgentFrame::object_sets`], the same for QAs about the same objects.
+    pub object_set: Option<u32>,
+}
+
+/// A run of [`AgentFrame::links`]. The graph metadata of a frame's QAs lives in the
+/// frame's arenas rather than in a heap block per QA: the graph reads it for every QA of
+/// every frame, and a pointer per QA to follow was most of the graph's time (a cache miss
+/// each, measured with the `agent_speed` bench).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Span {
+    /// First entry.
+    pub start: u32,
+    /// Entries.
+    pub len: u32,
+}
+
+impl Span {
+    fn range(self) -> std::ops::Range<usize> {
+        let start = self.start as usize;
+        start..start + self.len as usize
+    }
 }
 
 /// One key frame to answer.
@@ -53,9 +73,33 @@ pub struct AgentFrame {
     pub motion: Option<MotionFrame>,
     /// Problems found while reading the frame (its motion record), reported in the run.
     pub input_errors: Vec<String>,
+    /// Every QA's `con_down` then `con_up` nodes, in QA order ([`AgentQa::con_down`]).
+    pub links: Vec<NodeId>,
+    /// The distinct `object_tags` sets of the QAs ([`AgentQa::object_set`]).
+    pub object_sets: Vec<Vec<String>>,
 }
 
 impl AgentFrame {
+    /// The nodes QA `qa` (a position) depends on.
+    pub fn con_down(&self, qa: usize) -> &[NodeId] {
+        self.span(self.qas[qa].con_down)
+    }
+
+    /// The nodes that consume QA `qa`.
+    pub fn con_up(&self, qa: usize) -> &[NodeId] {
+        self.span(self.qas[qa].con_up)
+    }
+
+    /// The objects QA `qa` is about, when the data says.
+    pub fn object_tags(&self, qa: usize) -> Option<&[String]> {
+        let set = self.qas[qa].object_set?;
+        self.object_sets.get(set as usize).map(Vec::as_slice)
+    }
+
+    fn span(&self, s: Span) -> &[NodeId] {
+        self.links.get(s.range()).unwrap_or_default()
+    }
+
     /// The id of QA `index`: `scene_frame_index`, as the challenge numbers them.
     pub fn qa_id(&self, index: usize) -> String {
         qa_id(&self.scene, &self.frame, index)
@@ -83,21 +127,50 @@ fn node_id(v: &Value) -> Option<NodeId> {
     }
 }
 
-/// `[[chain, layer], ...]` or `-1` / null as node ids (entries of another shape are
-/// ignored: DriveLM-nuScenes leaves the links null).
-fn links(v: &Value) -> Vec<NodeId> {
-    v.as_array()
-        .map(|a| a.iter().filter_map(node_id).collect())
-        .unwrap_or_default()
+/// Appends `[[chain, layer], ...]` (or `-1` / null: none) as node ids to `arena`; entries of
+/// another shape are ignored (DriveLM-nuScenes leaves the links null).
+fn push_links(v: &Value, arena: &mut Vec<NodeId>) -> Span {
+    let start = arena.len();
+    if let Some(a) = v.as_array() {
+        arena.extend(a.iter().filter_map(node_id));
+    }
+    span(start, arena.len())
+}
+
+fn span(start: usize, end: usize) -> Span {
+    // A frame holds at most a few thousand links: u32 is far from its limit.
+    Span {
+        start: start as u32,
+        len: (end - start) as u32,
+    }
+}
+
+/// The index of `tags` in `sets`, added when new.
+fn intern(sets: &mut Vec<Vec<String>>, tags: Vec<String>) -> u32 {
+    let at = sets.iter().position(|s| *s == tags).unwrap_or_else(|| {
+        sets.push(tags);
+        sets.len() - 1
+    });
+    at as u32
 }
 
 fn small(v: &Value) -> Option<u8> {
     v.as_u64().and_then(|n| u8::try_from(n).ok())
 }
 
+/// The arenas a frame's QAs are read into.
+#[derive(Debug, Default)]
+pub struct Arenas {
+    /// [`AgentFrame::links`].
+    pub links: Vec<NodeId>,
+    /// [`AgentFrame::object_sets`].
+    pub object_sets: Vec<Vec<String>>,
+}
+
 impl AgentQa {
-    /// The agent's view of a data set QA at `index` of `stage`, with challenge id `id`.
-    pub fn of(id: String, index: usize, stage: Stage, qa: &Qa) -> AgentQa {
+    /// The agent's view of a data set QA at `index` of `stage`, with challenge id `id`;
+    /// its links and objects go to the frame's `arenas`.
+    pub fn of(id: String, index: usize, stage: Stage, qa: &Qa, arenas: &mut Arenas) -> AgentQa {
         let node = match (small(&qa.cluster), small(&qa.layer)) {
             (Some(c), Some(l)) => Some((c, l)),
             _ => None,
@@ -117,9 +190,9 @@ impl AgentQa {
             truth: qa.a.as_str().into(),
             tags: qa.tag.as_deref().map(Arc::from),
             node,
-            con_down: links(&qa.con_down),
-            con_up: links(&qa.con_up),
-            object_tags,
+            con_down: push_links(&qa.con_down, &mut arenas.links),
+            con_up: push_links(&qa.con_up, &mut arenas.links),
+            object_set: object_tags.map(|t| intern(&mut arenas.object_sets, t)),
         }
     }
 }
@@ -128,9 +201,10 @@ impl AgentFrame {
     /// A frame whose QAs are `qas` (already selected, possibly converted), with the images,
     /// objects and motion record of `source`.
     pub fn new(scene: &str, frame: &str, qas: &crate::dataset::QaSet, source: &KeyFrame) -> Self {
+        let mut arenas = Arenas::default();
         let qas = qas
             .in_order()
-            .map(|(i, stage, qa)| AgentQa::of(qa_id(scene, frame, i), i, stage, qa))
+            .map(|(i, stage, qa)| AgentQa::of(qa_id(scene, frame, i), i, stage, qa, &mut arenas))
             .collect();
         let images = source
             .image_paths
@@ -163,6 +237,8 @@ impl AgentFrame {
             objects,
             motion,
             input_errors,
+            links: arenas.links,
+            object_sets: arenas.object_sets,
         }
     }
 }

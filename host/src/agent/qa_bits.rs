@@ -22,6 +22,45 @@ impl QaBits {
         }
     }
 
+    /// Words per row.
+    pub(crate) fn words(&self) -> usize {
+        self.words
+    }
+
+    /// How many rows.
+    pub(crate) fn rows(&self) -> usize {
+        self.data.len().checked_div(self.words).unwrap_or(0)
+    }
+
+    /// The transpose of a square set of rows: row `i` of the result holds `r` where row
+    /// `r` of this holds `i` (parents to children).
+    pub(crate) fn transpose(&self) -> QaBits {
+        let n = self.rows();
+        let mut t = QaBits::new(n, n);
+        for r in 0..n {
+            for i in members(self.row(r)) {
+                t.insert(i, r);
+            }
+        }
+        t
+    }
+
+    /// Whether the row slice `row` holds `i`.
+    pub(crate) fn holds(row: &[u64], i: usize) -> bool {
+        row.get(i / WORD)
+            .is_some_and(|w| w & (1 << (i % WORD)) != 0)
+    }
+
+    /// Adds `i` to the row slice `row`.
+    pub(crate) fn add_to(row: &mut [u64], i: usize) {
+        row[i / WORD] |= 1 << (i % WORD);
+    }
+
+    /// Takes `i` out of the row slice `row`.
+    pub(crate) fn remove_from(row: &mut [u64], i: usize) {
+        row[i / WORD] &= !(1 << (i % WORD));
+    }
+
     /// Row `r`.
     pub(crate) fn row(&self, r: usize) -> &[u64] {
         &self.data[r * self.words..(r + 1) * self.words]

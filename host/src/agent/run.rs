@@ -192,14 +192,10 @@ impl<'a> Runner<'a> {
     }
 
     fn prepare<'f>(&self, frame: &'f AgentFrame) -> Work<'f> {
-        let mut graph = QaGraph::build(frame);
+        let graph = QaGraph::build(frame);
         let mode = self.options.context;
         let acyclic = graph.is_acyclic();
-        let context = match mode {
-            // The graph's own parents, moved rather than copied.
-            ContextMode::Graph | ContextMode::Gt => std::mem::take(&mut graph.parents),
-            _ => graph.context(frame, mode),
-        };
+        let context = graph.context(frame, mode);
         let waves = graph.waves(&context, mode);
         let mut issues: Vec<String> = frame.input_errors.clone();
         issues.extend(graph.issues.into_iter().map(|i| i.message));
