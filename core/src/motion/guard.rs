@@ -2,9 +2,11 @@
 //! with the agents' forecasts, and if it does, a safe replacement: comfortable braking
 //! along the planned path (then harder braking if that still collides).
 
-use super::request::{MotionRequest, MAX_AGENTS};
+use super::request::{AgentClass, MotionRequest, MAX_AGENTS};
 use crate::behavior::{Behavior, BehaviorThresholds};
-use crate::collision::{check_collisions, first_collision, AgentForecast, Collision, EgoFootprint};
+use crate::collision::{
+    check_collisions, first_collision, AgentForecast, Collision, EgoFootprint, OrientedBox,
+};
 use crate::geom::Vec2;
 use crate::trajectory::{Trajectory, HORIZON, STEP_SECONDS};
 
@@ -57,6 +59,10 @@ pub struct GuardConfig {
     /// Agents behind the ego within this lateral distance are followers, m: braking cannot
     /// avoid them, so they never trigger the fallback.
     pub follower_lateral: f32,
+    /// Clearance the guard keeps to pedestrians and cyclists on every side, metres: their
+    /// forecast boxes are grown by it (and along their motion by the distance one step
+    /// covers, so that a walker cannot slip between two checked instants).
+    pub vru_margin: f32,
     /// Behaviour bin thresholds.
     pub thresholds: BehaviorThresholds,
 }
@@ -74,6 +80,10 @@ impl Default for GuardConfig {
             lead_decel: 0.0,
             // About a lane and a half: the own lane and its markings.
             follower_lateral: 3.0,
+            // A metre: about a walking step, so that the fallback stops short of a crossing
+            // pedestrian rather than at its box (closed loop on the `ped` routes, the
+            // gentlest braking that merely missed each checked instant ran into walkers).
+            vru_margin: 1.0,
             thresholds: BehaviorThresholds::DRIVELM,
         }
     }
@@ -318,10 +328,15 @@ fn forecasts(cfg: &GuardConfig, req: &MotionRequest) -> Forecasts {
         if c.y < 0.0 && c.x.abs() < cfg.follower_lateral {
             continue;
         }
-        if let Ok(f) = a.forecast() {
-            out.push(f, index);
-        }
         let speed = a.velocity.length();
+        if let Ok(f) = a.forecast() {
+            let vulnerable = matches!(a.class, AgentClass::Pedestrian | AgentClass::Cyclist);
+            if vulnerable && cfg.vru_margin > 0.0 {
+                out.push(kept_clear(&f, cfg.vru_margin, speed * STEP_SECONDS), index);
+            } else {
+                out.push(f, index);
+            }
+        }
         let leader = cfg.lead_decel > 0.0
             && c.y > 0.0
             && c.x.abs() < cfg.follower_lateral
@@ -342,6 +357,20 @@ fn forecasts(cfg: &GuardConfig, req: &MotionRequest) -> Forecasts {
         }
     }
     out
+}
+
+/// A forecast with every box grown by `margin` on each side and by `swept` along its
+/// length (the box stays centred where the forecast puts it).
+fn kept_clear(f: &AgentForecast<HORIZON>, margin: f32, swept: f32) -> AgentForecast<HORIZON> {
+    let mut boxes = f.boxes;
+    for b in boxes.iter_mut() {
+        let length = 2.0 * (b.half_length() + margin) + swept;
+        let width = 2.0 * (b.half_width() + margin);
+        if let Ok(grown) = OrientedBox::new(b.center(), b.heading(), length, width) {
+            *b = grown;
+        }
+    }
+    AgentForecast { boxes }
 }
 
 /// Runs the guard on a model trajectory: flags a behaviour that differs from the commanded

@@ -460,6 +460,52 @@ fn guard_brakes_for_a_predicted_collision() {
     assert!(out.trajectory.points()[5].y < cruise.points()[5].y);
 }
 
+#[test]
+fn guard_keeps_a_metre_from_pedestrians_and_cyclists() {
+    use crate::collision::EgoFootprint;
+    use crate::geom::Vec2;
+    let fp = EgoFootprint::NUSCENES;
+    let cruise = crate::trajectory::Trajectory::<6>::new(core::array::from_fn(|i| {
+        Vec2::new(0.0, 5.0 * (i as f32 + 1.0))
+    }))
+    .unwrap();
+    // A walker at the kerb 16 m ahead: its box (0.6 m wide) ends 0.58 m beside the ego's
+    // (half width 0.925 m), clear without a margin, too close with one.
+    let walker = RawAgent {
+        length: 0.5,
+        width: 0.6,
+        ..agent(2, 1.8, 16.0, 0.0, 0.0)
+    };
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[walker]).unwrap();
+    let bare = GuardConfig {
+        vru_margin: 0.0,
+        ..GuardConfig::default()
+    };
+    assert!(!guard::guard(&bare, &fp, &req, &cruise).flags.intervened());
+    let out = guard::guard(&GuardConfig::default(), &fp, &req, &cruise);
+    assert!(
+        out.flags.has(GuardFlags::COLLISION_PREDICTED),
+        "{:?}",
+        out.flags
+    );
+    assert!(!out.flags.has(GuardFlags::FALLBACK_COLLIDES));
+    // The fallback stops with the ego's front (2.042 m + 0.5 m ahead of the waypoint) a
+    // metre short of the walker's box (its near edge at 16 - 0.25 m).
+    let last = out.trajectory.points()[5].y;
+    assert!(last + 0.5 + 2.042 <= 16.0 - 0.25 - 1.0 + 1e-2, "{last}");
+    // The same for a cyclist; a car there is no reason to brake.
+    let cyclist = RawAgent { class: 1, ..walker };
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[cyclist]).unwrap();
+    assert!(guard::guard(&GuardConfig::default(), &fp, &req, &cruise)
+        .flags
+        .intervened());
+    let car = RawAgent { class: 0, ..walker };
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[car]).unwrap();
+    assert!(!guard::guard(&GuardConfig::default(), &fp, &req, &cruise)
+        .flags
+        .intervened());
+}
+
 fn raw_agent() -> impl Strategy<Value = RawAgent> {
     let num = prop_oneof![8 => -60.0f32..60.0, 1 => any::<u32>().prop_map(f32::from_bits)];
     (

@@ -55,20 +55,39 @@ fn arcs(pts: &[[f64; 2]; HORIZON + 1]) -> [f64; HORIZON] {
     out
 }
 
+/// How the speed follows the plan's waypoints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tracking {
+    /// The acceleration that best fits all six (the model's plans: their trend).
+    Fit,
+    /// That, but never so much that the ego would pass any waypoint before its time (the
+    /// guard's fallback: each waypoint is where the ego must have stopped short of a
+    /// forecast, and a fit through a plan that stops first and moves on later kept the
+    /// speed that ran into the walker it was braking for).
+    Bound,
+}
+
 /// The controls that drive `plan` from the ego's state.
-pub fn follow(plan: &Trajectory<HORIZON>, ego: &Ego) -> Controls {
+pub fn follow(plan: &Trajectory<HORIZON>, ego: &Ego, tracking: Tracking) -> Controls {
     let v = ego.speed;
     let pts = path(plan);
     let s = arcs(&pts);
     // Least squares for a in s_k - v t_k = a t_k^2 / 2.
     let (mut num, mut den) = (0.0, 0.0);
+    let mut bound = f64::INFINITY;
     for (k, sk) in s.iter().enumerate().take(SPEED_FIT_WAYPOINTS) {
         let t = (k + 1) as f64 * f64::from(STEP_SECONDS);
         let h = 0.5 * t * t;
         num += (sk - v * t) * h;
         den += h * h;
+        // At constant a the ego is at v t + a t^2 / 2 at t: at most s_k.
+        bound = bound.min((sk - v * t) / h);
     }
-    let a = if den > 0.0 { num / den } else { 0.0 };
+    let fit = if den > 0.0 { num / den } else { 0.0 };
+    let a = match tracking {
+        Tracking::Fit => fit,
+        Tracking::Bound => fit.min(bound),
+    };
     // A plan that stays within half a metre over 3 s is a stop: hold the brake.
     let stop = s[HORIZON - 1] < STOP_PLAN_METRES;
     let (throttle, brake) = if stop {
@@ -116,24 +135,34 @@ mod tests {
 
     #[test]
     fn a_plan_at_the_current_speed_neither_accelerates_nor_steers() {
-        let c = follow(&plan(|t| (0.0, 8.0 * t)), &ego(8.0));
+        let c = follow(&plan(|t| (0.0, 8.0 * t)), &ego(8.0), Tracking::Fit);
         assert!(c.accel.abs() < 0.5, "{c:?}");
         assert_eq!(c.steer, 0.0);
     }
 
     #[test]
     fn a_faster_plan_accelerates_and_a_stop_brakes() {
-        let go = follow(&plan(|t| (0.0, t * t)), &ego(0.0));
+        let go = follow(&plan(|t| (0.0, t * t)), &ego(0.0), Tracking::Fit);
         assert!(go.throttle > 0.5 && go.brake == 0.0, "{go:?}");
-        let stop = follow(&plan(|_| (0.0, 0.1)), &ego(3.0));
+        let stop = follow(&plan(|_| (0.0, 0.1)), &ego(3.0), Tracking::Fit);
         assert_eq!((stop.throttle, stop.brake), (0.0, 1.0));
     }
 
     #[test]
+    fn a_bounded_plan_that_stops_first_brakes_where_a_fit_would_not() {
+        // Held near 0.3 m for a second, then on to 5.7 m: the fallback's shape.
+        let plan = plan(|t| (0.0, if t < 1.2 { 0.3 } else { 0.3 + 3.0 * (t - 1.0) }));
+        let fit = follow(&plan, &ego(2.2), Tracking::Fit);
+        let bound = follow(&plan, &ego(2.2), Tracking::Bound);
+        assert!(bound.accel < -3.0, "{bound:?}");
+        assert!(bound.accel < fit.accel - 2.0, "{fit:?} {bound:?}");
+    }
+
+    #[test]
     fn a_plan_bending_right_steers_right() {
-        let c = follow(&plan(|t| (0.3 * t * t, 6.0 * t)), &ego(6.0));
+        let c = follow(&plan(|t| (0.3 * t * t, 6.0 * t)), &ego(6.0), Tracking::Fit);
         assert!(c.steer > 0.05, "{c:?}");
-        let c = follow(&plan(|t| (-0.3 * t * t, 6.0 * t)), &ego(6.0));
+        let c = follow(&plan(|t| (-0.3 * t * t, 6.0 * t)), &ego(6.0), Tracking::Fit);
         assert!(c.steer < -0.05, "{c:?}");
     }
 }

@@ -3,7 +3,7 @@
 
 use super::agent::{AgentCounts, AgentSource};
 use super::behaviour::expert_behaviour;
-use super::follow::follow;
+use super::follow::{follow, Tracking};
 use super::module::{Module, Session};
 use super::observe::{request, SpeedHistory};
 use crate::agent::backend::Backend;
@@ -17,7 +17,7 @@ use crate::sim::referee::{Referee, RouteOutcome};
 use crate::sim::seeds::{scene_seed, SeedSpace};
 use anyhow::{Context, Result};
 use drivelm_core::behavior::Behavior;
-use drivelm_core::motion::MotionPlanner;
+use drivelm_core::motion::{GuardFlags, MotionPlanner};
 use drivelm_core::quant::Kernel;
 use drivelm_core::{Trajectory, HORIZON};
 use rayon::prelude::*;
@@ -191,7 +191,15 @@ pub fn drive_route(
             digest = fnv(digest, &p.x.to_bits().to_le_bytes());
             digest = fnv(digest, &p.y.to_bits().to_le_bytes());
         }
-        let mut controls = follow(&step.drive, &world.ego);
+        // A braking plan (the guard's, or the host's when no plan came) is followed as a
+        // bound, the model's own plans by their trend.
+        let braking = step.fallback || (options.guard && step.flags.has(GuardFlags::FALLBACK));
+        let tracking = if braking {
+            Tracking::Bound
+        } else {
+            Tracking::Fit
+        };
+        let mut controls = follow(&step.drive, &world.ego, tracking);
         // The route controller keeps its state every step, whatever steers.
         let route_steer = lateral.step(&world.route, world.ego.rear, world.ego_s, world.ego.speed);
         if options.steering == Steering::Route {
