@@ -58,13 +58,31 @@ fn arcs(pts: &[[f64; 2]; HORIZON + 1]) -> [f64; HORIZON] {
 /// How the speed follows the plan's waypoints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tracking {
-    /// The acceleration that best fits all six (the model's plans: their trend).
+    /// The acceleration that best fits all six (the model's plans: their trend), except
+    /// that a plan that comes to a stop is followed as [`Tracking::Bound`].
     Fit,
-    /// That, but never so much that the ego would pass any waypoint before its time (the
-    /// guard's fallback: each waypoint is where the ego must have stopped short of a
-    /// forecast, and a fit through a plan that stops first and moves on later kept the
-    /// speed that ran into the walker it was braking for).
+    /// Never so fast that the ego would pass any waypoint before its time (the guard's
+    /// fallback: each waypoint is where the ego must have stopped short of a forecast, and
+    /// a fit through a plan that stops first and moves on later kept the speed that ran
+    /// into the walker it was braking for).
     Bound,
+}
+
+/// A plan whose last step moves less than this has come to a stop, metres: its waypoints
+/// are where to stand, and a fit through them brakes too late (at stop signs the ego
+/// crawled over the line at 2 m/s instead of standing).
+const STOPPED_STEP_METRES: f64 = 0.05;
+
+/// The greatest constant acceleration from speed `v` that is at most `s` metres along at
+/// `t` seconds (standing still once the speed reaches 0).
+fn bound_at(v: f64, s: f64, t: f64) -> f64 {
+    let moving = 2.0 * (s - v * t) / (t * t);
+    if moving >= -v / t {
+        moving
+    } else {
+        // The ego must stop before t, within s.
+        -v * v / (2.0 * s.max(1e-3))
+    }
 }
 
 /// The controls that drive `plan` from the ego's state.
@@ -80,10 +98,11 @@ pub fn follow(plan: &Trajectory<HORIZON>, ego: &Ego, tracking: Tracking) -> Cont
         let h = 0.5 * t * t;
         num += (sk - v * t) * h;
         den += h * h;
-        // At constant a the ego is at v t + a t^2 / 2 at t: at most s_k.
-        bound = bound.min((sk - v * t) / h);
+        bound = bound.min(bound_at(v, *sk, t));
     }
     let fit = if den > 0.0 { num / den } else { 0.0 };
+    let stopped = s[HORIZON - 1] - s[HORIZON - 2] < STOPPED_STEP_METRES;
+    let tracking = if stopped { Tracking::Bound } else { tracking };
     let a = match tracking {
         Tracking::Fit => fit,
         Tracking::Bound => fit.min(bound),
@@ -156,6 +175,18 @@ mod tests {
         let bound = follow(&plan, &ego(2.2), Tracking::Bound);
         assert!(bound.accel < -3.0, "{bound:?}");
         assert!(bound.accel < fit.accel - 2.0, "{fit:?} {bound:?}");
+    }
+
+    #[test]
+    fn a_plan_that_stops_is_a_place_to_stand() {
+        // Standing 0.9 m ahead from 3.4 m/s: about 6.4 m/s^2, where a fit asks for 2.
+        let stop = plan(|_| (0.0, 0.89));
+        let c = follow(&stop, &ego(3.4), Tracking::Fit);
+        assert!(c.accel < -5.0, "{c:?}");
+        // Stopped before t = 1 s: the deceleration that stops within s.
+        assert!((bound_at(3.4, 0.89, 1.0) + 3.4 * 3.4 / (2.0 * 0.89)).abs() < 1e-9);
+        // Still moving at t: the exact constant acceleration that reaches s then.
+        assert!((bound_at(2.0, 2.0, 2.0) + 1.0).abs() < 1e-9);
     }
 
     #[test]
