@@ -110,16 +110,23 @@ pub fn build(context: &[ContextPair<'_>], question: &str) -> String {
 /// The prompt of `question` after context lines made by [`context_line`]: a runner that
 /// shows one parent to many children flattens its line once.
 pub fn build_from_lines(lines: &[&str], question: &str) -> String {
-    if lines.is_empty() {
+    build_from_iter(lines.iter().copied(), question)
+}
+
+/// [`build_from_lines`] over any re-iterable lines (read twice: once to size the prompt,
+/// once to write it, so the runner needs no list of them per question).
+pub fn build_from_iter<'a, I>(lines: I, question: &str) -> String
+where
+    I: Iterator<Item = &'a str> + Clone,
+{
+    if lines.clone().next().is_none() {
         return question.to_string();
     }
-    let len = lines.iter().map(|l| l.len() + 1).sum::<usize>()
-        + question.len()
-        + CONTEXT_PREFIX.len()
-        + QUESTION_PREFIX.len();
-    let mut out = String::with_capacity(len);
+    let body: usize = lines.clone().map(|l| l.len() + 1).sum();
+    let mut out =
+        String::with_capacity(body + question.len() + CONTEXT_PREFIX.len() + QUESTION_PREFIX.len());
     out.push_str(CONTEXT_PREFIX);
-    for (i, line) in lines.iter().enumerate() {
+    for (i, line) in lines.enumerate() {
         if i > 0 {
             out.push('\n');
         }

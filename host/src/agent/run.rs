@@ -107,6 +107,10 @@ struct Work<'f> {
     edges: Vec<super::graph::Edge>,
     context: Vec<Vec<usize>>,
     waves: Vec<usize>,
+    /// The QAs by wave, in answering order within each: wave `k` is
+    /// `by_wave[wave_starts[k]..wave_starts[k + 1]]`.
+    by_wave: Vec<usize>,
+    wave_starts: Vec<usize>,
     images: Vec<Image>,
     image_records: Vec<ImageRecord>,
     issues: Vec<String>,
@@ -211,8 +215,11 @@ impl<'a> Runner<'a> {
             }
         }
         let n = frame.qas.len();
+        let (by_wave, wave_starts) = wave_buckets(&graph.order, &waves);
         Work {
             frame,
+            by_wave,
+            wave_starts,
             order: graph.order,
             edges: graph.edges,
             context,
@@ -326,8 +333,8 @@ impl<'a> Runner<'a> {
         }
         let Work {
             frame,
-            order,
-            waves,
+            by_wave,
+            wave_starts,
             context,
             results,
             lines,
@@ -335,10 +342,10 @@ impl<'a> Runner<'a> {
             ..
         } = w;
         let frame: &AgentFrame = frame;
-        for &qa in order.iter() {
-            if waves[qa] != wave {
-                continue;
-            }
+        let (Some(&start), Some(&end)) = (wave_starts.get(wave), wave_starts.get(wave + 1)) else {
+            return out;
+        };
+        for &qa in &by_wave[start..end] {
             let mut missing = None;
             for &p in &context[qa] {
                 if lines[p].is_some() {
@@ -369,11 +376,10 @@ impl<'a> Runner<'a> {
             let prompt = if context[qa].is_empty() {
                 Cow::Borrowed(&**question)
             } else {
-                let parents: Vec<&str> = context[qa]
+                let parents = context[qa]
                     .iter()
-                    .map(|&p| lines[p].as_deref().unwrap_or_default())
-                    .collect();
-                Cow::Owned(prompt::build_from_lines(&parents, question))
+                    .map(|&p| lines[p].as_deref().unwrap_or_default());
+                Cow::Owned(prompt::build_from_iter(parents, question))
             };
             out.push((qa, prompt));
         }
@@ -428,6 +434,26 @@ impl<'a> Runner<'a> {
         read.seconds = started.elapsed().as_secs_f64();
         read
     }
+}
+
+/// The QAs of `order` grouped by wave (stable: answering order within a wave), and where
+/// each wave starts (one entry more than there are waves).
+fn wave_buckets(order: &[usize], waves: &[usize]) -> (Vec<usize>, Vec<usize>) {
+    let last = order.iter().map(|&q| waves[q]).max().map_or(0, |w| w + 1);
+    let mut starts = vec![0usize; last + 1];
+    for &q in order {
+        starts[waves[q] + 1] += 1;
+    }
+    for k in 1..starts.len() {
+        starts[k] += starts[k - 1];
+    }
+    let mut fill = starts.clone();
+    let mut by_wave = vec![0usize; order.len()];
+    for &q in order {
+        by_wave[fill[waves[q]]] = q;
+        fill[waves[q]] += 1;
+    }
+    (by_wave, starts)
 }
 
 /// The graph's answering order with the QAs it could not order (a cycle) appended.
