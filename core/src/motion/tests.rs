@@ -375,15 +375,19 @@ fn prefix_layout() {
     assert!(p.iter().all(|t| *t < vocab::TRAJECTORY_OFFSET));
 }
 
+/// Straight ahead at 5 m per step (10 m/s).
+fn cruise_5m_per_step() -> crate::trajectory::Trajectory<6> {
+    crate::trajectory::Trajectory::new(core::array::from_fn(|i| {
+        crate::geom::Vec2::new(0.0, 5.0 * (i as f32 + 1.0))
+    }))
+    .unwrap()
+}
+
 #[test]
 fn guard_brakes_for_a_predicted_collision() {
     use crate::collision::{check_collisions, EgoFootprint};
-    use crate::geom::Vec2;
     let fp = EgoFootprint::NUSCENES;
-    let cruise = crate::trajectory::Trajectory::<6>::new(core::array::from_fn(|i| {
-        Vec2::new(0.0, 5.0 * (i as f32 + 1.0))
-    }))
-    .unwrap();
+    let cruise = cruise_5m_per_step();
     let stopped_car = agent(0, 0.0, 22.0, 0.0, 0.0);
     let req = MotionRequest::from_raw(Some((1, 2)), Some(10.0), 3, &[stopped_car]).unwrap();
     let fc: Vec<_> = req.agents.iter().map(|a| a.forecast().unwrap()).collect();
@@ -463,12 +467,8 @@ fn guard_brakes_for_a_predicted_collision() {
 #[test]
 fn guard_keeps_a_metre_from_pedestrians_and_cyclists() {
     use crate::collision::EgoFootprint;
-    use crate::geom::Vec2;
     let fp = EgoFootprint::NUSCENES;
-    let cruise = crate::trajectory::Trajectory::<6>::new(core::array::from_fn(|i| {
-        Vec2::new(0.0, 5.0 * (i as f32 + 1.0))
-    }))
-    .unwrap();
+    let cruise = cruise_5m_per_step();
     // A walker at the kerb 16 m ahead: its box (0.6 m wide) ends 0.58 m beside the ego's
     // (half width 0.925 m), clear without a margin, too close with one.
     let walker = RawAgent {
