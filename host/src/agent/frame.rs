@@ -1,6 +1,7 @@
 //! What the agent answers for one key frame: the selected QAs (as asked, with their ground
 //! truth and graph metadata), the camera images, the c-tagged objects and the motion record.
 
+use super::text::SharedStr;
 use crate::dataset::motion::MotionFrame;
 use crate::dataset::{KeyFrame, ObjectInfo, Qa, Stage};
 use serde_json::Value;
@@ -14,16 +15,17 @@ pub type NodeId = (u8, u8);
 pub struct AgentQa {
     /// Index in the frame's selected QAs in challenge order (the `index` of its id).
     pub index: usize,
-    /// The challenge id, `scene_frame_index`. Shared (as are the texts below) so that the
-    /// records of a run hold the data's strings without copying them.
-    pub id: Arc<str>,
+    /// The challenge id, `scene_frame_index`. Shared (as are the texts below, all in one
+    /// buffer per frame) so that the records of a run hold the data's strings without
+    /// copying them.
+    pub id: SharedStr,
     /// Stage.
     pub stage: Stage,
     /// The question as asked (multiple-choice options included where the selection made it
     /// multiple choice).
-    pub question: Arc<str>,
+    pub question: SharedStr,
     /// The ground-truth answer in the same form (a letter for multiple choice).
-    pub truth: Arc<str>,
+    pub truth: SharedStr,
     /// Challenge tags, when the selection gives them.
     pub tags: Option<Arc<[u8]>>,
     /// The node id, when the data has one.
@@ -168,9 +170,16 @@ pub struct Arenas {
 }
 
 impl AgentQa {
-    /// The agent's view of a data set QA at `index` of `stage`, with challenge id `id`;
-    /// its links and objects go to the frame's `arenas`.
-    pub fn of(id: String, index: usize, stage: Stage, qa: &Qa, arenas: &mut Arenas) -> AgentQa {
+    /// The agent's view of a data set QA at `index` of `stage`, with its `[id, question,
+    /// answer]` texts as shared slices ([`SharedStr::join`]); its links and objects go to
+    /// the frame's `arenas`.
+    pub fn of(
+        [id, question, truth]: [SharedStr; 3],
+        index: usize,
+        stage: Stage,
+        qa: &Qa,
+        arenas: &mut Arenas,
+    ) -> AgentQa {
         let node = match (small(&qa.cluster), small(&qa.layer)) {
             (Some(c), Some(l)) => Some((c, l)),
             _ => None,
@@ -184,10 +193,10 @@ impl AgentQa {
         });
         AgentQa {
             index,
-            id: id.into(),
+            id,
             stage,
-            question: qa.q.as_str().into(),
-            truth: qa.a.as_str().into(),
+            question,
+            truth,
             tags: qa.tag.as_deref().map(Arc::from),
             node,
             con_down: push_links(&qa.con_down, &mut arenas.links),
@@ -202,9 +211,18 @@ impl AgentFrame {
     /// objects and motion record of `source`.
     pub fn new(scene: &str, frame: &str, qas: &crate::dataset::QaSet, source: &KeyFrame) -> Self {
         let mut arenas = Arenas::default();
-        let qas = qas
-            .in_order()
-            .map(|(i, stage, qa)| AgentQa::of(qa_id(scene, frame, i), i, stage, qa, &mut arenas))
+        let list: Vec<_> = qas.in_order().collect();
+        let ids: Vec<String> = list.iter().map(|(i, ..)| qa_id(scene, frame, *i)).collect();
+        let texts = SharedStr::join(
+            list.iter()
+                .zip(&ids)
+                .flat_map(|((_, _, qa), id)| [id.as_str(), qa.q.as_str(), qa.a.as_str()]),
+        );
+        let mut texts = texts.into_iter();
+        let mut next = || texts.next().unwrap_or_else(|| SharedStr::from(""));
+        let qas = list
+            .iter()
+            .map(|&(i, stage, qa)| AgentQa::of([next(), next(), next()], i, stage, qa, &mut arenas))
             .collect();
         let images = source
             .image_paths

@@ -391,22 +391,17 @@ impl QaGraph {
             ContextMode::None => vec![Vec::new(); n],
             ContextMode::Graph | ContextMode::Gt => self.parents.to_lists(),
             ContextMode::Chain => {
+                // Each stage's QAs in answering order, gathered once.
+                let mut by_stage: [Vec<usize>; Stage::ALL.len()] = Default::default();
+                for &q in &self.order {
+                    by_stage[frame.qas[q].stage as usize].push(q);
+                }
                 let mut out = vec![Vec::new(); n];
                 for &c in &self.order {
-                    let stage = frame.qas[c].stage;
+                    let stage = frame.qas[c].stage as usize;
                     // The nearest earlier stage that has QAs in this frame.
-                    let prev = Stage::ALL
-                        .iter()
-                        .rev()
-                        .filter(|s| **s < stage)
-                        .find(|s| frame.qas.iter().any(|q| q.stage == **s));
-                    if let Some(prev) = prev {
-                        out[c] = self
-                            .order
-                            .iter()
-                            .copied()
-                            .filter(|&p| frame.qas[p].stage == *prev)
-                            .collect();
+                    if let Some(prev) = by_stage[..stage].iter().rev().find(|s| !s.is_empty()) {
+                        out[c] = prev.clone();
                     }
                 }
                 out

@@ -10,7 +10,8 @@
 //! - [`backend`]: the question-answering backends (oracle, prior, OpenAI-compatible);
 //! - [`run`]: answering chunks of frames wave by wave; [`behavior`]: reading the B answer;
 //!   [`motion`]: the M stage on the quantized container;
-//! - [`record`], [`rundir`], [`job`]: what a run records, its folder, resuming;
+//! - [`record`], [`rundir`], [`job`]: what a run records, its folder, resuming; [`text`]:
+//!   the frame's texts in one shared buffer;
 //! - [`outputs`], [`summary`]: `output.json` and the other files, and the run's figures.
 
 pub mod backend;
@@ -29,3 +30,4 @@ pub mod run;
 pub mod rundir;
 pub mod select;
 pub mod summary;
+pub mod text;

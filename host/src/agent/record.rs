@@ -6,6 +6,7 @@
 use super::behavior::BehaviorSource;
 use super::graph::Edge;
 use super::motion::MotionRecord;
+use super::text::SharedStr;
 use crate::dataset::Stage;
 use drivelm_core::behavior::Behavior;
 use serde::{Deserialize, Serialize};
@@ -36,16 +37,16 @@ pub struct QaError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct QaRecord {
     /// `scene_frame_index`. The texts are shared with the frame the run read.
-    pub id: Arc<str>,
+    pub id: SharedStr,
     /// Stage.
     pub stage: Stage,
     /// `(chain, layer)` node id, when the data has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub node: Option<(u8, u8)>,
     /// The question as asked (without context).
-    pub question: Arc<str>,
+    pub question: SharedStr,
     /// The ground truth.
-    pub truth: Arc<str>,
+    pub truth: SharedStr,
     /// Challenge tags, when the selection has them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tags: Option<Arc<[u8]>>,
