@@ -91,17 +91,6 @@ pub struct LightAhead {
     pub distance: f32,
 }
 
-impl LightAhead {
-    /// The distance to stand before, for the states that ask the ego to stop (yellow, red,
-    /// stop sign).
-    pub fn stop_line(self) -> Option<f32> {
-        (self.state != LIGHT_GREEN).then_some(self.distance)
-    }
-}
-
-/// [`LightAhead::state`] of a green light: the only state that lets the ego pass.
-pub const LIGHT_GREEN: u8 = 0;
-
 /// Most states of [`LightAhead::state`].
 pub const LIGHT_STATES: u8 = 4;
 
@@ -122,9 +111,7 @@ pub struct LinkRequest {
     pub command: u8,
     /// The agents around (the planner keeps the nearest).
     pub agents: heapless::Vec<RawAgent, MAX_AGENTS>,
-    /// The light or stop line ahead: a yellow or red light, or a stop sign, is a line the
-    /// guard keeps the plan short of ([`MotionRequest::stop_line`]); a sender drops a stop
-    /// sign once the ego has stood at it.
+    /// The light or stop line ahead. Checked and carried; today's planner does not read it.
     pub light: Option<LightAhead>,
 }
 
@@ -140,8 +127,7 @@ impl LinkRequest {
             }
         }
         MotionRequest::from_raw(self.behavior, self.speed, self.command, &self.agents)?
-            .with_dynamics(self.acceleration, self.yaw_rate)?
-            .with_stop_line(self.light.and_then(LightAhead::stop_line))
+            .with_dynamics(self.acceleration, self.yaw_rate)
     }
 }
 

@@ -368,19 +368,3 @@ proptest! {
         prop_assert!(items.len() <= bytes.iter().filter(|b| **b == 0).count() + bytes.len() / MAX_FRAME_LEN + 1);
     }
 }
-
-#[test]
-fn lights_that_ask_for_a_stop_become_the_planners_stop_line() {
-    let Message::Request(mut r) = request(1, 0) else {
-        unreachable!()
-    };
-    for (state, line) in [(0, None), (1, Some(18.5)), (2, Some(18.5)), (3, Some(18.5))] {
-        r.light = Some(LightAhead {
-            state,
-            distance: 18.5,
-        });
-        assert_eq!(r.motion_request().unwrap().stop_line, line, "state {state}");
-    }
-    r.light = None;
-    assert_eq!(r.motion_request().unwrap().stop_line, None);
-}

@@ -54,18 +54,13 @@ const LIGHT_RANGE: f64 = 60.0;
 /// front bumper.
 fn light_ahead(world: &World) -> Option<LightAhead> {
     let front = world.ego_s + EGO_REAR_TO_CENTER + 0.5 * EGO_LENGTH;
-    let (k, rj) = world
+    let rj = world
         .route
         .junctions
         .iter()
-        .enumerate()
-        .find(|(_, rj)| rj.stop_s >= front && rj.stop_s - front < LIGHT_RANGE)?;
-    // A stop sign the ego has stood at is no longer a line to stop before: the behaviour
-    // (the expert's right-of-way rules) says when to go.
-    let stood = world.ego_stop_arrival.is_some_and(|(at, _)| at == k);
+        .find(|rj| rj.stop_s >= front && rj.stop_s - front < LIGHT_RANGE)?;
     // The link's codes: 0 green, 1 yellow, 2 red, 3 stop sign.
     let state = match world.net.junctions[rj.junction].control {
-        Control::Stop if stood => return None,
         Control::Stop => 3,
         Control::Lights(_) => match world.net.light_for(rj.from_lane, world.t)? {
             LightState::Green => 0,
