@@ -1,8 +1,8 @@
 //! Shared text: a string slice of a buffer that many texts share. The ids, questions and
 //! answers of one key frame live in one buffer, so the run's records share them with one
-//! reference count per frame. An `Arc<str>` per text put a reference count in each text's
-//! own heap block, and the records' clones of them (four per QA, each a cache miss by then)
-//! were most of the time the runner spent on records (the `agent_speed` bench).
+//! reference count per frame. An `Arc<str>` per text puts a reference count in each text's
+//! own heap block, so each record's clones (three per QA) touch as many cold cache lines;
+//! here they touch one. (Its effect on the `agent_speed` bench is not measured yet.)
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
