@@ -169,8 +169,8 @@ fn rms_norm(x: &[f32], w: &VectorView<'_>, eps: f32, out: &mut [f32]) {
         ss += v * v;
     }
     let norm = libm::sqrtf(ss / x.len().max(1) as f32 + eps);
-    for (i, (o, v)) in out.iter_mut().zip(x).enumerate() {
-        *o = v / norm * w.get(i).unwrap_or(0.0);
+    for (o, (v, wv)) in out.iter_mut().zip(x.iter().zip(w.values())) {
+        *o = v / norm * wv;
     }
 }
 
@@ -223,6 +223,34 @@ fn attention_scores(
         max = max.max(*o);
     }
     Ok(max)
+}
+
+/// `out = sum_j weights[j] x v_j` for the values `v_j = values[j x stride ..][.. out.len()]`,
+/// each output summed over `j` in order from 0.0 (the plain loop's bits). Eight outputs
+/// stay in registers while the positions stream past, instead of a load and a store of
+/// the output per product.
+fn attention_values(
+    weights: &[f32],
+    values: &[f32],
+    stride: usize,
+    out: &mut [f32],
+) -> Result<(), ModelError> {
+    for (c, chunk) in out.chunks_mut(SCORE_LANES).enumerate() {
+        let mut acc = [0.0f32; SCORE_LANES];
+        for (j, w) in weights.iter().enumerate() {
+            let at = j * stride + c * SCORE_LANES;
+            let v = values
+                .get(at..at + chunk.len())
+                .ok_or(ModelError::OutOfRange)?;
+            for (a, vv) in acc.iter_mut().zip(v) {
+                *a += w * vv;
+            }
+        }
+        for (o, a) in chunk.iter_mut().zip(acc) {
+            *o = a;
+        }
+    }
+    Ok(())
 }
 
 fn add_assign(x: &mut [f32], y: &[f32]) {
@@ -407,23 +435,21 @@ impl<'a> MotionModel<'a> {
                     *s = libm::expf(*s - max);
                     sum += *s;
                 }
-                let out = p.att.get_mut(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
-                out.fill(0.0);
-                for (j, s) in scores.iter().enumerate() {
-                    let w = s / sum;
-                    let at = (l * positions + j) * d + hs;
-                    let vh = p.v.get(at..at + dh).ok_or(ModelError::OutOfRange)?;
-                    for (o, vv) in out.iter_mut().zip(vh) {
-                        *o += w * vv;
-                    }
+                for s in scores.iter_mut() {
+                    *s /= sum;
                 }
+                let out = p.att.get_mut(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
+                let values = p.v.get(layer_keys + hs..).ok_or(ModelError::OutOfRange)?;
+                attention_values(scores, values, d, out)?;
             }
             layer.wo.matvec_with(self.kernel, p.att, p.scratch, p.o)?;
             add_assign(p.x, p.o);
             rms_norm(p.x, &layer.mlp_norm, self.cfg.rms_eps, p.h);
             layer.w1.matvec_with(self.kernel, p.h, p.scratch, p.ff)?;
+            // ReLU as a compare (no libm `fmaxf` call on targets without a float max);
+            // it differs from `max(v, 0)` only on -0, which quantizes like +0 below.
             for v in p.ff.iter_mut() {
-                *v = v.max(0.0);
+                *v = if *v > 0.0 { *v } else { 0.0 };
             }
             layer.w2.matvec_with(self.kernel, p.ff, p.scratch, p.o)?;
             add_assign(p.x, p.o);

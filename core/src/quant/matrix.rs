@@ -71,6 +71,22 @@ impl<'a> VectorView<'a> {
             .flatten()
     }
 
+    /// The values in order: f32 vectors (the norm weights) read straight from their
+    /// bytes, other types through [`VectorView::get`].
+    pub fn values(&self) -> impl Iterator<Item = f32> + '_ {
+        let plain = (self.dtype == DType::F32).then(|| {
+            self.data
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        });
+        let other =
+            (self.dtype != DType::F32).then(|| (0..self.len).map(|i| self.get(i).unwrap_or(0.0)));
+        plain
+            .into_iter()
+            .flatten()
+            .chain(other.into_iter().flatten())
+    }
+
     /// Dequantizes every value into `out` (`len` values), a block at a time.
     pub fn to_f32(&self, out: &mut [f32]) -> Result<(), QuantError> {
         super::expect_len(out.len(), self.len)?;

@@ -60,24 +60,6 @@ macro_rules! lane_from_bytes {
     };
 }
 
-/// One lane against a prepared activation: the weights in register `$w`, the activation's
-/// halfword pairs (bytes 0, 2 and 1, 3) already in {t1}, {t2}.
-macro_rules! lane_from_pairs {
-    ($w:literal, $lane:literal) => {
-        concat!(
-            "sxtb16 {t3}, ",
-            $w,
-            "\n",
-            "smuad {t4}, {t3}, {t1}\n",
-            "sxtb16 {t3}, ",
-            $w,
-            ", ror #8\n",
-            "smlad {t4}, {t3}, {t2}, {t4}\n",
-            fuse_lane!($lane)
-        )
-    };
-}
-
 /// Four Q4_0 weight bytes at `[w + $off]` as signed quants: the low nibbles (elements
 /// j..j+4) in {t0}, the high nibbles (elements j+16..j+20) in {t5}, each minus 8 (`SSUB8`).
 macro_rules! unpack_nibbles {
@@ -124,39 +106,6 @@ macro_rules! q4_word {
             $xhi,
             "]\n",
             lane_from_bytes!("{t5}", $hi)
-        )
-    };
-}
-
-/// Q8_0 x prepared, lane `$lane`: weight bytes at `$off`, the lane's pairs at `$xoff`.
-macro_rules! q8_prepared_lane {
-    ($off:literal, $xoff:literal, $lane:literal) => {
-        concat!(
-            "ldr {t0}, [{w}, #",
-            $off,
-            "]\n",
-            "ldrd {t1}, {t2}, [{x}, #",
-            $xoff,
-            "]\n",
-            lane_from_pairs!("{t0}", $lane)
-        )
-    };
-}
-
-/// Q4_0 x prepared, one weight word at `$off`: low nibbles against the pairs at `$xlo`
-/// into `$lo`, high nibbles against the pairs at `$xhi` into `$hi`.
-macro_rules! q4_prepared_word {
-    ($off:literal, $xlo:literal, $lo:literal, $xhi:literal, $hi:literal) => {
-        concat!(
-            unpack_nibbles!($off),
-            "ldrd {t1}, {t2}, [{x}, #",
-            $xlo,
-            "]\n",
-            lane_from_pairs!("{t0}", $lo),
-            "ldrd {t1}, {t2}, [{x}, #",
-            $xhi,
-            "]\n",
-            lane_from_pairs!("{t5}", $hi)
         )
     };
 }
@@ -247,141 +196,282 @@ pub(crate) unsafe fn dot_q4_0(w: &[u8], x: &[u8], blocks: usize) -> f32 {
 /// unprepared row kernels.
 pub(crate) const MAX_PREPARED_BLOCKS: usize = 16;
 
-/// Words per prepared block: the f32 scale, then per lane the sign-extended byte pairs
-/// (elements 0, 2 and 1, 3 of the lane as two 16-bit halves each, as `SXTB16` makes them).
+/// Words per prepared block: the f32 scale, then for each weight word `k` (0..4) the
+/// sign-extended halfword pairs of lane `k` (elements 0, 2 and 1, 3 of the lane, as
+/// `SXTB16` makes them) and of lane `k + 4`. That is the order in which a weight word's
+/// two lanes consume them, so the row kernels read the activation with one `LDM` per
+/// weight word.
 const PREPARED_WORDS: usize = 1 + 2 * LANES;
 
-/// An activation unpacked once per matrix-vector product, so that each row's inner loop
-/// loads two ready halfword pairs per lane instead of unpacking them again.
-pub(crate) struct Prepared {
-    words: [u32; PREPARED_WORDS * MAX_PREPARED_BLOCKS],
+/// Room for the largest prepared activation.
+pub(crate) type PreparedBuf = [u32; PREPARED_WORDS * MAX_PREPARED_BLOCKS];
+
+/// An activation unpacked once per matrix-vector product (see [`PREPARED_WORDS`]), so
+/// that each row's inner loop loads ready halfword pairs instead of unpacking them again.
+pub(crate) struct Prepared<'b> {
+    words: &'b PreparedBuf,
 }
 
-/// Two bytes as the two signed 16-bit halves of a word (`SXTB16` of bytes a, b).
-fn pair(a: u8, b: u8) -> u32 {
-    u32::from(i16::from(a as i8) as u16) | (u32::from(i16::from(b as i8) as u16) << 16)
-}
+/// Lanes are cleared from here at each row (VFP has no immediate 0.0; one `VLDM` is
+/// cheaper than eight moves).
+static ZERO_LANES: [f32; LANES] = [0.0; LANES];
 
-impl Prepared {
-    /// Unpacks `blocks` (at most [`MAX_PREPARED_BLOCKS`]) Q8_0 activation blocks.
-    pub(crate) fn new(x: &[u8], blocks: usize) -> Prepared {
-        let mut p = Prepared {
-            words: [0; PREPARED_WORDS * MAX_PREPARED_BLOCKS],
-        };
-        for (b, block) in x
-            .chunks_exact(crate::quant::q8_0::BLOCK_BYTES)
-            .take(blocks.min(MAX_PREPARED_BLOCKS))
-            .enumerate()
-        {
-            let Some(dst) = p
-                .words
-                .get_mut(b * PREPARED_WORDS..(b + 1) * PREPARED_WORDS)
-            else {
-                break;
-            };
-            if let ([d0, d1, qs @ ..], [scale, lanes @ ..]) = (block, dst) {
-                *scale = crate::quant::f16::decode([*d0, *d1]).to_bits();
-                for (q, w) in qs.chunks_exact(4).zip(lanes.chunks_exact_mut(2)) {
-                    if let ([q0, q1, q2, q3], [w02, w13]) = (q, w) {
-                        *w02 = pair(*q0, *q2);
-                        *w13 = pair(*q1, *q3);
-                    }
-                }
-            }
-        }
-        p
-    }
-
-    fn ptr(&self) -> *const u32 {
-        self.words.as_ptr()
-    }
-}
-
-/// Loads the block scale product `d_w x d_x` into s0 (the activation's scale prepared).
-macro_rules! prepared_scale {
-    () => {
-        "ldrh {t0}, [{w}]\n vmov s0, {t0}\n vcvtb.f32.f16 s0, s0\n vldr s1, [{x}]\n vmul.f32 s0, s0, s1"
+/// The activation bytes of lanes `k` (at `$lo` in the block) and `k + 4` (at `$hi`) as
+/// halfword pairs, stored in the order the row kernels read them.
+macro_rules! prepare_word {
+    ($lo:literal, $hi:literal) => {
+        concat!(
+            "ldr {t0}, [{x}, #",
+            $lo,
+            "]\n",
+            "ldr {t1}, [{x}, #",
+            $hi,
+            "]\n",
+            "sxtb16 r0, {t0}\n",
+            "sxtb16 r1, {t0}, ror #8\n",
+            "sxtb16 r2, {t1}\n",
+            "sxtb16 r3, {t1}, ror #8\n",
+            "stmia {p}!, {{r0-r3}}\n"
+        )
     };
 }
 
-/// Q8_0 row x prepared activation over `blocks` (1 to [`MAX_PREPARED_BLOCKS`]) blocks.
-///
-/// # Safety
-/// `w` holds `blocks` Q8_0 blocks; `x` was prepared from at least `blocks` blocks.
-pub(crate) unsafe fn dot_q8_0_prepared(w: &[u8], x: &Prepared, blocks: usize) -> f32 {
-    let mut lanes = [0.0f32; LANES];
-    unsafe {
-        asm!(
-            zero_lanes!(),
-            "2:",
-            prepared_scale!(),
-            q8_prepared_lane!(2, 4, "s16"),
-            q8_prepared_lane!(6, 12, "s17"),
-            q8_prepared_lane!(10, 20, "s18"),
-            q8_prepared_lane!(14, 28, "s19"),
-            q8_prepared_lane!(18, 36, "s20"),
-            q8_prepared_lane!(22, 44, "s21"),
-            q8_prepared_lane!(26, 52, "s22"),
-            q8_prepared_lane!(30, 60, "s23"),
-            "adds {w}, #34",
-            "adds {x}, #68",
-            "subs {n}, #1",
-            "bne 2b",
-            "vstmia {out}, {{s16-s23}}",
-            w = inout(reg) w.as_ptr() => _,
-            x = inout(reg) x.ptr() => _,
-            n = inout(reg) blocks => _,
-            out = in(reg) lanes.as_mut_ptr(),
-            t0 = out(reg) _,
-            t1 = out(reg) _,
-            t2 = out(reg) _,
-            t3 = out(reg) _,
-            t4 = out(reg) _,
-            out("s0") _, out("s1") _,
-            out("s16") _, out("s17") _, out("s18") _, out("s19") _,
-            out("s20") _, out("s21") _, out("s22") _, out("s23") _,
-            options(nostack),
-        );
-    }
-    hsum(&lanes)
+/// The lane sums in r0 (lane `$lo`) and r2 (lane `$hi`) fused into the lanes:
+/// `lane += s0 x sum`. `$fixed` is empty for plain integer sums, or `, #f` for sums scaled
+/// by `2^f`: the fixed-point `VCVT` divides by the power of two exactly, so the converted
+/// sums equal the reference's integers either way.
+macro_rules! fuse_pair {
+    ($fixed:literal, $lo:literal, $hi:literal) => {
+        concat!(
+            "vmov s2, s3, r0, r2\n",
+            "vcvt.f32.s32 s2, s2",
+            $fixed,
+            "\n",
+            "vcvt.f32.s32 s3, s3",
+            $fixed,
+            "\n",
+            "vfma.f32 ",
+            $lo,
+            ", s0, s2\n",
+            "vfma.f32 ",
+            $hi,
+            ", s0, s3\n"
+        )
+    };
 }
 
-/// Q4_0 row x prepared activation over `blocks` (1 to [`MAX_PREPARED_BLOCKS`]) blocks.
+/// One Q4_0 weight word (loaded by `$load`) against its two lanes' prepared pairs.
+///
+/// The word holds elements `4k .. 4k+4` in its low nibbles and `4k+16 .. 4k+20` in its
+/// high ones, each stored as `q + 8`. XOR with 8 turns a nibble into the 4-bit two's
+/// complement of `q`; masked into the top nibble of a halfword (`0xF000F000`) it reads as
+/// the signed 16-bit `q x 4096`, so one shift-and-mask per pair replaces unpacking, sign
+/// fixing and extension. The sums come out scaled by 2^12 (at most 2^24: no overflow).
+macro_rules! q4_prepared_word {
+    ($load:literal, $lo:literal, $hi:literal) => {
+        concat!(
+            "ldr {u}, ",
+            $load,
+            "\n",
+            "eor {u}, {u}, #0x88888888\n",
+            "ldmia {x}!, {{r0-r3}}\n",
+            "and {p}, {m}, {u}, lsl #12\n",
+            "smuad r0, {p}, r0\n",
+            "and {p}, {m}, {u}, lsl #4\n",
+            "smlad r0, {p}, r1, r0\n",
+            "and {p}, {m}, {u}, lsl #8\n",
+            "smuad r2, {p}, r2\n",
+            "and {p}, {u}, {m}\n",
+            "smlad r2, {p}, r3, r2\n",
+            fuse_pair!(", #12", $lo, $hi)
+        )
+    };
+}
+
+/// One Q8_0 weight word pair (lane `k` by `$load_lo`, lane `k + 4` by `$load_hi`) against
+/// the lanes' prepared pairs.
+macro_rules! q8_prepared_word {
+    ($load_lo:literal, $load_hi:literal, $lo:literal, $hi:literal) => {
+        concat!(
+            "ldr {u}, ",
+            $load_lo,
+            "\n",
+            "ldr {m}, ",
+            $load_hi,
+            "\n",
+            "ldmia {x}!, {{r0-r3}}\n",
+            "sxtb16 {p}, {u}\n",
+            "smuad r0, {p}, r0\n",
+            "sxtb16 {p}, {u}, ror #8\n",
+            "smlad r0, {p}, r1, r0\n",
+            "sxtb16 {p}, {m}\n",
+            "smuad r2, {p}, r2\n",
+            "sxtb16 {p}, {m}, ror #8\n",
+            "smlad r2, {p}, r3, r2\n",
+            fuse_pair!("", $lo, $hi)
+        )
+    };
+}
+
+/// The block scale `d_w x d_x` into s0: the weight block's f16 scale (the pointer is
+/// moved onto the block by the load), the prepared activation's f32 one.
+macro_rules! row_block_scale {
+    () => {
+        "ldrh {u}, [{w}, #4]!\n vmov s0, {u}\n vcvtb.f32.f16 s0, s0\n vldmia {x}!, {{s1}}\n vmul.f32 s0, s0, s1"
+    };
+}
+
+/// Per row: restore the activation pointer and block count, clear the lanes.
+macro_rules! row_start {
+    () => {
+        "vmov {x}, s4\n vmov {n}, s5\n vmov {u}, s6\n vldmia {u}, {{s16-s23}}"
+    };
+}
+
+/// Per row: the canonical horizontal sum of the lanes, stored to the next output.
+macro_rules! row_end {
+    () => {
+        "vadd.f32 s1, s16, s20\n vadd.f32 s2, s18, s22\n vadd.f32 s1, s1, s2\n vadd.f32 s2, s17, s21\n vadd.f32 s3, s19, s23\n vadd.f32 s2, s2, s3\n vadd.f32 s1, s1, s2\n vstmia {out}!, {{s1}}"
+    };
+}
+
+/// Unpacks `blocks` (1 to [`MAX_PREPARED_BLOCKS`]) Q8_0 activation blocks into `buf`.
 ///
 /// # Safety
-/// `w` holds `blocks` Q4_0 blocks; `x` was prepared from at least `blocks` blocks.
-pub(crate) unsafe fn dot_q4_0_prepared(w: &[u8], x: &Prepared, blocks: usize) -> f32 {
-    let mut lanes = [0.0f32; LANES];
+/// `x` holds at least `blocks` Q8_0 blocks; `1 <= blocks <= MAX_PREPARED_BLOCKS`.
+pub(crate) unsafe fn prepare<'b>(
+    x: &[u8],
+    blocks: usize,
+    buf: &'b mut core::mem::MaybeUninit<PreparedBuf>,
+) -> Prepared<'b> {
     unsafe {
         asm!(
-            zero_lanes!(),
             "2:",
-            prepared_scale!(),
-            q4_prepared_word!(2, 4, "s16", 36, "s20"),
-            q4_prepared_word!(6, 12, "s17", 44, "s21"),
-            q4_prepared_word!(10, 20, "s18", 52, "s22"),
-            q4_prepared_word!(14, 28, "s19", 60, "s23"),
-            "adds {w}, #18",
-            "adds {x}, #68",
+            "ldrh {t0}, [{x}]",
+            "vmov s0, {t0}",
+            "vcvtb.f32.f16 s0, s0",
+            "vstmia {p}!, {{s0}}",
+            prepare_word!(2, 18),
+            prepare_word!(6, 22),
+            prepare_word!(10, 26),
+            prepare_word!(14, 30),
+            "adds {x}, #34",
             "subs {n}, #1",
             "bne 2b",
-            "vstmia {out}, {{s16-s23}}",
-            w = inout(reg) w.as_ptr() => _,
-            x = inout(reg) x.ptr() => _,
+            x = inout(reg) x.as_ptr() => _,
             n = inout(reg) blocks => _,
-            out = in(reg) lanes.as_mut_ptr(),
-            eights = in(reg) 0x0808_0808u32,
+            p = inout(reg) buf.as_mut_ptr().cast::<u32>() => _,
             t0 = out(reg) _,
             t1 = out(reg) _,
-            t2 = out(reg) _,
-            t3 = out(reg) _,
-            t4 = out(reg) _,
-            t5 = out(reg) _,
-            out("s0") _, out("s1") _,
+            out("r0") _, out("r1") _, out("r2") _, out("r3") _,
+            out("s0") _,
+            options(nostack),
+        );
+        // SAFETY: the loop above wrote the first `blocks` blocks, all that the row
+        // kernels read; the rest of the buffer is never read.
+        Prepared {
+            words: buf.assume_init_ref(),
+        }
+    }
+}
+
+/// `out[r] = row_r . x` for `rows` Q4_0 rows of `blocks` blocks against a prepared
+/// activation, the row loop in assembly.
+///
+/// # Safety
+/// `w` holds `rows x blocks` Q4_0 blocks, `out` at least `rows` entries, `x` was prepared
+/// from at least `blocks` blocks; `rows >= 1`, `1 <= blocks <= MAX_PREPARED_BLOCKS`.
+pub(crate) unsafe fn matvec_q4_0_prepared(
+    w: &[u8],
+    rows: usize,
+    x: &Prepared<'_>,
+    blocks: usize,
+    out: &mut [f32],
+) {
+    unsafe {
+        asm!(
+            "vmov s4, {x}",
+            "vmov s5, {n}",
+            "vmov s6, {u}",
+            // The first block load pre-increments by 4 onto the block.
+            "subs {w}, #4",
+            "3:",
+            row_start!(),
+            "2:",
+            row_block_scale!(),
+            q4_prepared_word!("[{w}, #2]", "s16", "s20"),
+            q4_prepared_word!("[{w}, #6]", "s17", "s21"),
+            q4_prepared_word!("[{w}, #10]", "s18", "s22"),
+            // Leaves the pointer 4 bytes before the next block (18 bytes on).
+            q4_prepared_word!("[{w}, #14]!", "s19", "s23"),
+            "subs {n}, #1",
+            "bne 2b",
+            row_end!(),
+            "subs {rows}, #1",
+            "bne 3b",
+            w = inout(reg) w.as_ptr() => _,
+            x = inout(reg) x.words.as_ptr() => _,
+            n = inout(reg) blocks => _,
+            u = inout(reg) ZERO_LANES.as_ptr() => _,
+            rows = inout(reg) rows => _,
+            out = inout(reg) out.as_mut_ptr() => _,
+            m = in(reg) 0xF000_F000u32,
+            p = out(reg) _,
+            out("r0") _, out("r1") _, out("r2") _, out("r3") _,
+            out("s0") _, out("s1") _, out("s2") _, out("s3") _,
+            out("s4") _, out("s5") _, out("s6") _,
             out("s16") _, out("s17") _, out("s18") _, out("s19") _,
             out("s20") _, out("s21") _, out("s22") _, out("s23") _,
             options(nostack),
         );
     }
-    hsum(&lanes)
+}
+
+/// `out[r] = row_r . x` for `rows` Q8_0 rows (see [`matvec_q4_0_prepared`]).
+///
+/// # Safety
+/// As [`matvec_q4_0_prepared`], with Q8_0 blocks.
+pub(crate) unsafe fn matvec_q8_0_prepared(
+    w: &[u8],
+    rows: usize,
+    x: &Prepared<'_>,
+    blocks: usize,
+    out: &mut [f32],
+) {
+    unsafe {
+        asm!(
+            "vmov s4, {x}",
+            "vmov s5, {n}",
+            "vmov s6, {u}",
+            "subs {w}, #4",
+            "3:",
+            row_start!(),
+            "2:",
+            row_block_scale!(),
+            q8_prepared_word!("[{w}, #2]", "[{w}, #18]", "s16", "s20"),
+            q8_prepared_word!("[{w}, #6]", "[{w}, #22]", "s17", "s21"),
+            q8_prepared_word!("[{w}, #10]", "[{w}, #26]", "s18", "s22"),
+            // Leaves the pointer 4 bytes before the next block (34 bytes on).
+            q8_prepared_word!("[{w}, #14]", "[{w}, #30]!", "s19", "s23"),
+            "subs {n}, #1",
+            "bne 2b",
+            row_end!(),
+            "subs {rows}, #1",
+            "bne 3b",
+            w = inout(reg) w.as_ptr() => _,
+            x = inout(reg) x.words.as_ptr() => _,
+            n = inout(reg) blocks => _,
+            u = inout(reg) ZERO_LANES.as_ptr() => _,
+            rows = inout(reg) rows => _,
+            out = inout(reg) out.as_mut_ptr() => _,
+            m = out(reg) _,
+            p = out(reg) _,
+            out("r0") _, out("r1") _, out("r2") _, out("r3") _,
+            out("s0") _, out("s1") _, out("s2") _, out("s3") _,
+            out("s4") _, out("s5") _, out("s6") _,
+            out("s16") _, out("s17") _, out("s18") _, out("s19") _,
+            out("s20") _, out("s21") _, out("s22") _, out("s23") _,
+            options(nostack),
+        );
+    }
 }

@@ -202,20 +202,25 @@ pub(crate) fn matvec_unchecked(
     if row_bytes == 0 {
         return;
     }
-    // The DSP path unpacks the activation once and reuses it for every row.
+    // The DSP path unpacks the activation once and reuses it for every row; the row loop
+    // runs in assembly.
     #[cfg(drivelm_cortex_m_dsp)]
-    if kernel == Kernel::CortexMDsp && (1..=cortex_m::MAX_PREPARED_BLOCKS).contains(&blocks) {
-        let prepared = cortex_m::Prepared::new(x, blocks);
-        for (o, row) in out.iter_mut().zip(w.chunks_exact(row_bytes)) {
-            #[allow(unsafe_code)]
-            // SAFETY: the target has DSP + FPv4; the caller checked the lengths; blocks >= 1.
-            let v = unsafe {
-                match dtype {
-                    DType::Q4_0 => cortex_m::dot_q4_0_prepared(row, &prepared, blocks),
-                    _ => cortex_m::dot_q8_0_prepared(row, &prepared, blocks),
-                }
-            };
-            *o = v;
+    if kernel == Kernel::CortexMDsp
+        && (1..=cortex_m::MAX_PREPARED_BLOCKS).contains(&blocks)
+        && out.len() >= rows
+        && row_bytes == blocks * dtype.block_bytes()
+        && x.len() >= blocks * q8_0::BLOCK_BYTES
+    {
+        let mut buf = core::mem::MaybeUninit::uninit();
+        #[allow(unsafe_code)]
+        // SAFETY: the target has DSP + FPv4; every length was checked above, rows >= 1
+        // (row_bytes > 0 needs it).
+        unsafe {
+            let prepared = cortex_m::prepare(x, blocks, &mut buf);
+            match dtype {
+                DType::Q4_0 => cortex_m::matvec_q4_0_prepared(w, rows, &prepared, blocks, out),
+                _ => cortex_m::matvec_q8_0_prepared(w, rows, &prepared, blocks, out),
+            }
         }
         return;
     }
