@@ -6,22 +6,29 @@
 use super::config::MotionConfig;
 use crate::quant::activation::activation_bytes;
 
+/// Tokens the prefill feeds through the layers at once (the activations below have a slot
+/// for each): the quantized products then read and unpack each weight block once per
+/// pair of tokens. Two is what the Cortex-M4's registers hold (two sets of eight lanes).
+pub const BATCH: usize = 2;
+
 /// f32 entries the arena of `cfg` needs, with `max_bins` the larger tokenizer axis.
 pub const fn f32_len(cfg: &MotionConfig, max_bins: usize) -> usize {
     let d = cfg.d_model;
     let kv = 2 * cfg.n_layers * positions(cfg) * d;
-    // x, normed x, q|k|v, attention output, projection output, MLP hidden, scores, logits.
-    kv + d + d + 3 * d + d + d + cfg.d_ff + positions(cfg) + max_bins
+    // Per slot: x, normed x, q|k|v, attention output, projection output, MLP hidden; then
+    // scores and logits.
+    kv + BATCH * (d + d + 3 * d + d + d + cfg.d_ff) + positions(cfg) + max_bins
 }
 
-/// Bytes of activation-quantization scratch the arena of `cfg` needs.
+/// Bytes of activation-quantization scratch the arena of `cfg` needs (a slot per batched
+/// token).
 pub const fn byte_len(cfg: &MotionConfig) -> usize {
     let widest = if cfg.d_ff > cfg.d_model {
         cfg.d_ff
     } else {
         cfg.d_model
     };
-    activation_bytes(widest)
+    BATCH * activation_bytes(widest)
 }
 
 const fn positions(cfg: &MotionConfig) -> usize {
@@ -43,7 +50,8 @@ impl<'a> Arena<'a> {
     }
 }
 
-/// The arena cut into named parts for one model.
+/// The arena cut into named parts for one model. The activations hold [`BATCH`] slots,
+/// token `t` of a batched step in the `t`-th (a single step uses the first).
 pub(crate) struct Parts<'a> {
     pub k: &'a mut [f32],
     pub v: &'a mut [f32],
@@ -80,12 +88,12 @@ impl<'a> Parts<'a> {
         Some(Parts {
             k: take(&mut rest, kv)?,
             v: take(&mut rest, kv)?,
-            x: take(&mut rest, d)?,
-            h: take(&mut rest, d)?,
-            qkv: take(&mut rest, 3 * d)?,
-            att: take(&mut rest, d)?,
-            o: take(&mut rest, d)?,
-            ff: take(&mut rest, cfg.d_ff)?,
+            x: take(&mut rest, BATCH * d)?,
+            h: take(&mut rest, BATCH * d)?,
+            qkv: take(&mut rest, BATCH * 3 * d)?,
+            att: take(&mut rest, BATCH * d)?,
+            o: take(&mut rest, BATCH * d)?,
+            ff: take(&mut rest, BATCH * cfg.d_ff)?,
             scores: take(&mut rest, positions(cfg))?,
             logits: take(&mut rest, max_bins)?,
             scratch,

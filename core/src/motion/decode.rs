@@ -9,6 +9,7 @@
 //! restricted on its own, and the plan's behaviour is the commanded one by construction.
 
 use super::arena::Parts;
+use super::arena::BATCH;
 use super::model::{ModelError, MotionModel};
 use super::prefix::Prefix;
 use super::stages::{Clock, Meter};
@@ -78,13 +79,26 @@ pub(crate) fn decode<C: Clock>(
     meter: &mut Meter<'_, C>,
 ) -> Result<([u32; TOKENS], [[u16; 2]; HORIZON]), ModelError> {
     let layout = model.tokenizer().layout();
+    // The conditioning tokens and SOT, BATCH at a time; `last` is the slot of SOT, whose
+    // residual stream the first head reads.
+    let mut fed = [0u32; BATCH];
+    let mut held = 0;
     let mut pos = 0;
-    for &t in prefix.iter() {
-        model.step(t, pos, parts)?;
-        pos += 1;
+    let mut last = 0;
+    for t in prefix.iter().copied().chain([layout.sot()]) {
+        if let Some(slot) = fed.get_mut(held) {
+            *slot = t;
+            held += 1;
+        }
+        if held == BATCH {
+            model.step_batch(&fed, pos, parts)?;
+            (pos, last, held) = (pos + BATCH, BATCH - 1, 0);
+        }
     }
-    model.step(layout.sot(), pos, parts)?;
-    pos += 1;
+    if held > 0 {
+        model.step_batch(fed.get(..held).unwrap_or(&[]), pos, parts)?;
+        (pos, last) = (pos + held, held - 1);
+    }
     meter.charge(|c| &mut c.prefill);
     let mut tokens = [0u32; TOKENS];
     let mut bins = [[0u16; 2]; HORIZON];
@@ -93,7 +107,7 @@ pub(crate) fn decode<C: Clock>(
     }
     for i in 0..2 * HORIZON {
         let axis = if i % 2 == 0 { Axis::X } else { Axis::Y };
-        let n = model.head(axis, parts)?;
+        let n = model.head(axis, last, parts)?;
         let logits = parts.logits.get(..n).unwrap_or(&[]);
         let locked = match lock {
             Some(lock) if i / 2 == HORIZON - 1 => {
@@ -124,6 +138,7 @@ pub(crate) fn decode<C: Clock>(
         if i + 1 < 2 * HORIZON {
             model.step(token, pos, parts)?;
             pos += 1;
+            last = 0;
             meter.charge(|c| &mut c.decode);
         }
     }

@@ -2,7 +2,7 @@
 //! step. Everything is plain f32 arithmetic around the quantized matrix-vector products,
 //! with `libm` for `sqrt` and `exp`, so a step gives identical bits on every target.
 
-use super::arena::{byte_len, f32_len, Parts};
+use super::arena::{byte_len, f32_len, Parts, BATCH};
 use super::config::{
     layer_tensor_name, ConfigError, LayerTensor, MotionConfig, FINAL_NORM, MAX_LAYERS,
     POS_EMBEDDINGS, TOK_EMBEDDINGS,
@@ -235,13 +235,19 @@ fn attention_values(
     stride: usize,
     out: &mut [f32],
 ) -> Result<(), ModelError> {
-    for (c, chunk) in out.chunks_mut(SCORE_LANES).enumerate() {
+    let value = |j: usize, from: usize, n: usize| {
+        let at = j * stride + from;
+        values.get(at..at + n).ok_or(ModelError::OutOfRange)
+    };
+    // Fixed-size chunks, so that the accumulators are registers, not memory.
+    let mut chunks = out.chunks_exact_mut(SCORE_LANES);
+    let mut from = 0;
+    for chunk in &mut chunks {
         let mut acc = [0.0f32; SCORE_LANES];
         for (j, w) in weights.iter().enumerate() {
-            let at = j * stride + c * SCORE_LANES;
-            let v = values
-                .get(at..at + chunk.len())
-                .ok_or(ModelError::OutOfRange)?;
+            let v: &[f32; SCORE_LANES] = value(j, from, SCORE_LANES)?
+                .try_into()
+                .map_err(|_| ModelError::OutOfRange)?;
             for (a, vv) in acc.iter_mut().zip(v) {
                 *a += w * vv;
             }
@@ -249,8 +255,22 @@ fn attention_values(
         for (o, a) in chunk.iter_mut().zip(acc) {
             *o = a;
         }
+        from += SCORE_LANES;
+    }
+    for (i, o) in chunks.into_remainder().iter_mut().enumerate() {
+        let mut acc = 0.0f32;
+        for (j, w) in weights.iter().enumerate() {
+            acc += w * value(j, from + i, 1)?.first().copied().unwrap_or(0.0);
+        }
+        *o = acc;
     }
     Ok(())
+}
+
+/// Slot `t` (`d` wide) of a batched activation buffer.
+fn slot(buf: &mut [f32], d: usize, t: usize) -> Result<&mut [f32], ModelError> {
+    buf.get_mut(t * d..(t + 1) * d)
+        .ok_or(ModelError::OutOfRange)
 }
 
 fn add_assign(x: &mut [f32], y: &[f32]) {
@@ -389,85 +409,183 @@ impl<'a> MotionModel<'a> {
         (f32_len(&self.cfg, self.max_bins()), byte_len(&self.cfg))
     }
 
-    /// Feeds `token` at position `pos`: the KV cache gains the position and `parts.x` holds
-    /// the residual stream after the last layer.
+    /// Feeds `token` at position `pos`: the KV cache gains the position and the first slot
+    /// of `parts.x` holds the residual stream after the last layer.
     pub(crate) fn step(&self, token: u32, pos: usize, p: &mut Parts<'_>) -> Result<(), ModelError> {
-        let d = self.cfg.d_model;
-        let positions = self.cfg.positions();
-        if pos >= positions {
+        self.step_batch(&[token], pos, p)
+    }
+
+    /// Feeds `tokens` (1 to [`BATCH`]) at positions `pos ..`, token `t` in slot `t` of the
+    /// activations, layer by layer: the quantized products take both tokens at once, the
+    /// attention runs per token (token `t` sees the positions up to `pos + t`, whose keys
+    /// and values the layer wrote just before). Each token's arithmetic is that of a
+    /// single step, so the bits do not depend on the batching.
+    pub(crate) fn step_batch(
+        &self,
+        tokens: &[u32],
+        pos: usize,
+        p: &mut Parts<'_>,
+    ) -> Result<(), ModelError> {
+        let n = tokens.len();
+        if n == 0 || n > BATCH || pos + n > self.cfg.positions() {
             return Err(ModelError::OutOfRange);
         }
+        let d = self.cfg.d_model;
+        for (t, &token) in tokens.iter().enumerate() {
+            self.embed(token, pos + t, slot(p.x, d, t)?, slot(p.o, d, t)?)?;
+        }
+        for (l, layer) in self.layers.iter().enumerate() {
+            for t in 0..n {
+                rms_norm(
+                    slot(p.x, d, t)?,
+                    &layer.attn_norm,
+                    self.cfg.rms_eps,
+                    slot(p.h, d, t)?,
+                );
+            }
+            self.batched(&layer.wqkv, p.h, d, p.qkv, 3 * d, n, p.scratch)?;
+            for t in 0..n {
+                self.attend(l, pos + t, t, p)?;
+            }
+            self.batched(&layer.wo, p.att, d, p.o, d, n, p.scratch)?;
+            for t in 0..n {
+                add_assign(slot(p.x, d, t)?, slot(p.o, d, t)?);
+                rms_norm(
+                    slot(p.x, d, t)?,
+                    &layer.mlp_norm,
+                    self.cfg.rms_eps,
+                    slot(p.h, d, t)?,
+                );
+            }
+            self.batched(&layer.w1, p.h, d, p.ff, self.cfg.d_ff, n, p.scratch)?;
+            // ReLU as a compare (no libm `fmaxf` call on targets without a float max);
+            // it differs from `max(v, 0)` only on -0, which quantizes like +0 below.
+            for v in p.ff.iter_mut().take(n * self.cfg.d_ff) {
+                *v = if *v > 0.0 { *v } else { 0.0 };
+            }
+            self.batched(&layer.w2, p.ff, self.cfg.d_ff, p.o, d, n, p.scratch)?;
+            for t in 0..n {
+                add_assign(slot(p.x, d, t)?, slot(p.o, d, t)?);
+            }
+        }
+        Ok(())
+    }
+
+    /// `x = tok[token] + pos[position]` (`o` is scratch).
+    fn embed(
+        &self,
+        token: u32,
+        position: usize,
+        x: &mut [f32],
+        o: &mut [f32],
+    ) -> Result<(), ModelError> {
         self.tok
             .row(token as usize)
             .ok_or(ModelError::OutOfRange)?
-            .to_f32(p.x)?;
+            .to_f32(x)?;
         self.pos
-            .row(pos)
+            .row(position)
             .ok_or(ModelError::OutOfRange)?
-            .to_f32(p.o)?;
-        add_assign(p.x, p.o);
+            .to_f32(o)?;
+        add_assign(x, o);
+        Ok(())
+    }
+
+    /// `out` slot `t` = `w x x` slot `t` for the first `n` slots (inputs `cols` wide,
+    /// outputs `rows`): one batched product for two tokens.
+    #[allow(clippy::too_many_arguments)]
+    fn batched(
+        &self,
+        w: &Weights<'_>,
+        x: &[f32],
+        cols: usize,
+        out: &mut [f32],
+        rows: usize,
+        n: usize,
+        scratch: &mut [u8],
+    ) -> Result<(), ModelError> {
+        let x = x.get(..n * cols).ok_or(ModelError::OutOfRange)?;
+        let out = out.get_mut(..n * rows).ok_or(ModelError::OutOfRange)?;
+        if n == 2 {
+            let (x0, x1) = x.split_at(cols);
+            let (out0, out1) = out.split_at_mut(rows);
+            w.matvec2_with(self.kernel, [x0, x1], scratch, [out0, out1])?;
+        } else {
+            w.matvec_with(self.kernel, x, scratch, out)?;
+        }
+        Ok(())
+    }
+
+    /// Attention of layer `l` for the token in slot `t` at position `pos`: its key and
+    /// value into the cache, then per head the softmax-weighted values of the positions up
+    /// to `pos` into slot `t` of `parts.att`.
+    fn attend(&self, l: usize, pos: usize, t: usize, p: &mut Parts<'_>) -> Result<(), ModelError> {
+        let d = self.cfg.d_model;
+        let positions = self.cfg.positions();
+        let qkv = p
+            .qkv
+            .get(t * 3 * d..(t + 1) * 3 * d)
+            .ok_or(ModelError::OutOfRange)?;
+        let cache = (l * positions + pos) * d;
+        let (q, kv) = qkv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
+        let (k, v) = kv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
+        // Element-wise copies: `copy_from_slice` would keep a length-mismatch panic path.
+        let kc =
+            p.k.get_mut(cache..cache + d)
+                .ok_or(ModelError::OutOfRange)?;
+        kc.iter_mut().zip(k).for_each(|(a, b)| *a = *b);
+        let vc =
+            p.v.get_mut(cache..cache + d)
+                .ok_or(ModelError::OutOfRange)?;
+        vc.iter_mut().zip(v).for_each(|(a, b)| *a = *b);
         let dh = self.cfg.head_dim();
         let scale = 1.0 / libm::sqrtf(dh as f32);
-        for (l, layer) in self.layers.iter().enumerate() {
-            rms_norm(p.x, &layer.attn_norm, self.cfg.rms_eps, p.h);
-            layer.wqkv.matvec_with(self.kernel, p.h, p.scratch, p.qkv)?;
-            let cache = (l * positions + pos) * d;
-            let (q, kv) = p.qkv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
-            let (k, v) = kv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
-            // Element-wise copies: `copy_from_slice` would keep a length-mismatch panic path.
-            let kc =
-                p.k.get_mut(cache..cache + d)
-                    .ok_or(ModelError::OutOfRange)?;
-            kc.iter_mut().zip(k).for_each(|(a, b)| *a = *b);
-            let vc =
-                p.v.get_mut(cache..cache + d)
-                    .ok_or(ModelError::OutOfRange)?;
-            vc.iter_mut().zip(v).for_each(|(a, b)| *a = *b);
-            let layer_keys = l * positions * d;
-            for head in 0..self.cfg.n_heads {
-                let hs = head * dh;
-                let qh = q.get(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
-                let keys = p.k.get(layer_keys + hs..).ok_or(ModelError::OutOfRange)?;
-                let scores = p.scores.get_mut(..=pos).ok_or(ModelError::OutOfRange)?;
-                let max = attention_scores(qh, keys, d, scale, scores)?;
-                let mut sum = 0.0f32;
-                for s in scores.iter_mut() {
-                    *s = libm::expf(*s - max);
-                    sum += *s;
-                }
-                for s in scores.iter_mut() {
-                    *s /= sum;
-                }
-                let out = p.att.get_mut(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
-                let values = p.v.get(layer_keys + hs..).ok_or(ModelError::OutOfRange)?;
-                attention_values(scores, values, d, out)?;
+        let layer_keys = l * positions * d;
+        let att = slot(p.att, d, t)?;
+        for head in 0..self.cfg.n_heads {
+            let hs = head * dh;
+            let qh = q.get(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
+            let keys = p.k.get(layer_keys + hs..).ok_or(ModelError::OutOfRange)?;
+            let scores = p.scores.get_mut(..=pos).ok_or(ModelError::OutOfRange)?;
+            let max = attention_scores(qh, keys, d, scale, scores)?;
+            let mut sum = 0.0f32;
+            for s in scores.iter_mut() {
+                *s = libm::expf(*s - max);
+                sum += *s;
             }
-            layer.wo.matvec_with(self.kernel, p.att, p.scratch, p.o)?;
-            add_assign(p.x, p.o);
-            rms_norm(p.x, &layer.mlp_norm, self.cfg.rms_eps, p.h);
-            layer.w1.matvec_with(self.kernel, p.h, p.scratch, p.ff)?;
-            // ReLU as a compare (no libm `fmaxf` call on targets without a float max);
-            // it differs from `max(v, 0)` only on -0, which quantizes like +0 below.
-            for v in p.ff.iter_mut() {
-                *v = if *v > 0.0 { *v } else { 0.0 };
+            for s in scores.iter_mut() {
+                *s /= sum;
             }
-            layer.w2.matvec_with(self.kernel, p.ff, p.scratch, p.o)?;
-            add_assign(p.x, p.o);
+            let out = att.get_mut(hs..hs + dh).ok_or(ModelError::OutOfRange)?;
+            let values = p.v.get(layer_keys + hs..).ok_or(ModelError::OutOfRange)?;
+            attention_values(scores, values, d, out)?;
         }
         Ok(())
     }
 
     /// Logits of the bins of `axis` from the current residual stream: the final norm, then
     /// the tied head (the bins' embedding rows). Returns them in `parts.logits`.
-    pub(crate) fn head(&self, axis: Axis, p: &mut Parts<'_>) -> Result<usize, ModelError> {
-        rms_norm(p.x, &self.final_norm, self.cfg.rms_eps, p.h);
+    pub(crate) fn head(
+        &self,
+        axis: Axis,
+        t: usize,
+        p: &mut Parts<'_>,
+    ) -> Result<usize, ModelError> {
+        let d = self.cfg.d_model;
+        rms_norm(
+            slot(p.x, d, t)?,
+            &self.final_norm,
+            self.cfg.rms_eps,
+            slot(p.h, d, 0)?,
+        );
+        let h = slot(p.h, d, 0)?;
         let layout = self.tokenizer.layout();
         let (rows, count) = match axis {
             Axis::X => (&self.head_x, usize::from(layout.x_bins)),
             Axis::Y => (&self.head_y, usize::from(layout.y_bins)),
         };
         let logits = p.logits.get_mut(..count).ok_or(ModelError::OutOfRange)?;
-        rows.matvec_with(self.kernel, p.h, p.scratch, logits)?;
+        rows.matvec_with(self.kernel, h, p.scratch, logits)?;
         Ok(count)
     }
 }

@@ -29,6 +29,25 @@ impl<'a> Weights<'a> {
         }
     }
 
+    /// `outs[t] = self x xs[t]` for two inputs (see [`MatrixView::matvec2_with`]; packed
+    /// matrices run two products, with the same bits).
+    pub(crate) fn matvec2_with(
+        &self,
+        kernel: Kernel,
+        xs: [&[f32]; 2],
+        scratch: &mut [u8],
+        outs: [&mut [f32]; 2],
+    ) -> Result<(), QuantError> {
+        match self {
+            Weights::Plain(m) => m.matvec2_with(kernel, xs, scratch, outs),
+            Weights::Packed(m) => {
+                let [out0, out1] = outs;
+                m.matvec_with(kernel, xs[0], scratch, out0)?;
+                m.matvec_with(kernel, xs[1], scratch, out1)
+            }
+        }
+    }
+
     /// The matrix as the container holds it, when this is still it.
     fn plain(&self) -> Option<&MatrixView<'a>> {
         match self {

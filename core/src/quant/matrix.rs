@@ -76,8 +76,10 @@ impl<'a> VectorView<'a> {
     pub fn values(&self) -> impl Iterator<Item = f32> + '_ {
         let plain = (self.dtype == DType::F32).then(|| {
             self.data
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .as_chunks::<4>()
+                .0
+                .iter()
+                .map(|b| f32::from_le_bytes(*b))
         });
         let other =
             (self.dtype != DType::F32).then(|| (0..self.len).map(|i| self.get(i).unwrap_or(0.0)));
@@ -200,6 +202,49 @@ impl<'a> MatrixView<'a> {
     /// matrices accumulate in f32, left to right.
     pub fn matvec(&self, x: &[f32], scratch: &mut [u8], out: &mut [f32]) -> Result<(), QuantError> {
         self.matvec_with(Kernel::best(), x, scratch, out)
+    }
+
+    /// `outs[t] = self x xs[t]` for two inputs, each with the bits of
+    /// [`MatrixView::matvec_with`]; `scratch` holds both quantized inputs (twice
+    /// [`MatrixView::scratch_bytes`]). Where a kernel has a batched product (the Cortex-M
+    /// DSP one for Q4_0) each weight block is read and unpacked once for both.
+    pub fn matvec2_with(
+        &self,
+        kernel: Kernel,
+        xs: [&[f32]; 2],
+        scratch: &mut [u8],
+        outs: [&mut [f32]; 2],
+    ) -> Result<(), QuantError> {
+        let [x0, x1] = xs;
+        let [out0, out1] = outs;
+        if !self.dtype.is_quantized() {
+            self.matvec_with(kernel, x0, scratch, out0)?;
+            return self.matvec_with(kernel, x1, scratch, out1);
+        }
+        for (x, out) in [(x0, &*out0), (x1, &*out1)] {
+            super::expect_len(x.len(), self.cols)?;
+            super::expect_len(out.len(), self.rows)?;
+        }
+        let half = activation::activation_bytes(self.cols);
+        let found = scratch.len();
+        let (s0, rest) = scratch
+            .split_at_mut_checked(half)
+            .ok_or(QuantError::Length {
+                expected: 2 * half,
+                found,
+            })?;
+        let xq0 = super::quantize_activation(x0, s0)?;
+        let xq1 = super::quantize_activation(x1, rest)?;
+        super::kernels::matvec2_unchecked(
+            kernel.usable(),
+            self.dtype,
+            self.data,
+            self.rows,
+            [xq0.bytes(), xq1.bytes()],
+            xq0.blocks(),
+            [out0, out1],
+        );
+        Ok(())
     }
 
     /// [`MatrixView::matvec`] with a chosen kernel (the reference when it is unavailable).

@@ -214,17 +214,21 @@ pub(crate) struct Prepared<'b> {
 
 /// Lanes are cleared from here at each row (VFP has no immediate 0.0; one `VLDM` is
 /// cheaper than eight moves).
-static ZERO_LANES: [f32; LANES] = [0.0; LANES];
+static ZERO_LANES: [f32; 2 * LANES] = [0.0; 2 * LANES];
 
-/// The activation bytes of lanes `k` (at `$lo` in the block) and `k + 4` (at `$hi`) as
-/// halfword pairs, stored in the order the row kernels read them.
+/// The activation bytes of lanes `k` (at `$lo` in the block at `$x`) and `k + 4` (at
+/// `$hi`) as halfword pairs, stored in the order the row kernels read them.
 macro_rules! prepare_word {
-    ($lo:literal, $hi:literal) => {
+    ($x:literal, $lo:literal, $hi:literal) => {
         concat!(
-            "ldr {t0}, [{x}, #",
+            "ldr {t0}, [",
+            $x,
+            ", #",
             $lo,
             "]\n",
-            "ldr {t1}, [{x}, #",
+            "ldr {t1}, [",
+            $x,
+            ", #",
             $hi,
             "]\n",
             "sxtb16 r0, {t0}\n",
@@ -351,10 +355,10 @@ pub(crate) unsafe fn prepare<'b>(
             "vmov s0, {t0}",
             "vcvtb.f32.f16 s0, s0",
             "vstmia {p}!, {{s0}}",
-            prepare_word!(2, 18),
-            prepare_word!(6, 22),
-            prepare_word!(10, 26),
-            prepare_word!(14, 30),
+            prepare_word!("{x}", 2, 18),
+            prepare_word!("{x}", 6, 22),
+            prepare_word!("{x}", 10, 26),
+            prepare_word!("{x}", 14, 30),
             "adds {x}, #34",
             "subs {n}, #1",
             "bne 2b",
@@ -471,6 +475,205 @@ pub(crate) unsafe fn matvec_q8_0_prepared(
             out("s4") _, out("s5") _, out("s6") _,
             out("s16") _, out("s17") _, out("s18") _, out("s19") _,
             out("s20") _, out("s21") _, out("s22") _, out("s23") _,
+            options(nostack),
+        );
+    }
+}
+
+/// Words per block of a prepared pair of activations: both f32 scales, then per weight
+/// word `k` the first activation's four pair words and the second's (see
+/// [`PREPARED_WORDS`]).
+const PAIR_WORDS: usize = 2 * PREPARED_WORDS;
+
+/// Room for the largest prepared pair.
+pub(crate) type PairBuf = [u32; PAIR_WORDS * MAX_PREPARED_BLOCKS];
+
+/// Two activations unpacked and interleaved for [`matvec_q4_0_pair`].
+pub(crate) struct PreparedPair<'b> {
+    words: &'b PairBuf,
+}
+
+/// Unpacks two activations of `blocks` Q8_0 blocks each, interleaved by weight word.
+///
+/// # Safety
+/// `a` and `b` each hold at least `blocks` Q8_0 blocks; `1 <= blocks <= MAX_PREPARED_BLOCKS`.
+pub(crate) unsafe fn prepare_pair<'b>(
+    a: &[u8],
+    b: &[u8],
+    blocks: usize,
+    buf: &'b mut core::mem::MaybeUninit<PairBuf>,
+) -> PreparedPair<'b> {
+    unsafe {
+        asm!(
+            "2:",
+            "ldrh {t0}, [{a}]",
+            "ldrh {t1}, [{b}]",
+            "vmov s0, {t0}",
+            "vmov s1, {t1}",
+            "vcvtb.f32.f16 s0, s0",
+            "vcvtb.f32.f16 s1, s1",
+            "vstmia {p}!, {{s0-s1}}",
+            prepare_word!("{a}", 2, 18),
+            prepare_word!("{b}", 2, 18),
+            prepare_word!("{a}", 6, 22),
+            prepare_word!("{b}", 6, 22),
+            prepare_word!("{a}", 10, 26),
+            prepare_word!("{b}", 10, 26),
+            prepare_word!("{a}", 14, 30),
+            prepare_word!("{b}", 14, 30),
+            "adds {a}, #34",
+            "adds {b}, #34",
+            "subs {n}, #1",
+            "bne 2b",
+            a = inout(reg) a.as_ptr() => _,
+            b = inout(reg) b.as_ptr() => _,
+            n = inout(reg) blocks => _,
+            p = inout(reg) buf.as_mut_ptr().cast::<u32>() => _,
+            t0 = out(reg) _,
+            t1 = out(reg) _,
+            out("r0") _, out("r1") _, out("r2") _, out("r3") _,
+            out("s0") _, out("s1") _,
+            options(nostack),
+        );
+        // SAFETY: as in `prepare`: the first `blocks` blocks, all that is read, are written.
+        PreparedPair {
+            words: buf.assume_init_ref(),
+        }
+    }
+}
+
+/// One activation of a pair against a weight word's unpacked pairs (in {p0}-{p3}): its
+/// lanes `$lo`, `$hi` scaled by `$d`.
+macro_rules! q4_pair_token {
+    ($d:literal, $lo:literal, $hi:literal) => {
+        concat!(
+            "ldmia {x}!, {{r0-r3}}\n",
+            "smuad r0, {p0}, r0\n",
+            "smlad r0, {p1}, r1, r0\n",
+            "smuad r2, {p2}, r2\n",
+            "smlad r2, {p3}, r3, r2\n",
+            "vmov s4, s5, r0, r2\n",
+            "vcvt.f32.s32 s4, s4, #12\n",
+            "vcvt.f32.s32 s5, s5, #12\n",
+            "vfma.f32 ",
+            $lo,
+            ", ",
+            $d,
+            ", s4\n",
+            "vfma.f32 ",
+            $hi,
+            ", ",
+            $d,
+            ", s5\n"
+        )
+    };
+}
+
+/// One Q4_0 weight word (loaded by `$load`), unpacked once (see [`q4_prepared_word`]) into
+/// {p0}-{p3} and used by both activations.
+macro_rules! q4_pair_word {
+    ($load:literal, $a_lo:literal, $a_hi:literal, $b_lo:literal, $b_hi:literal) => {
+        concat!(
+            "ldr {p3}, ",
+            $load,
+            "\n",
+            "eor {p3}, {p3}, #0x88888888\n",
+            "and {p0}, {m}, {p3}, lsl #12\n",
+            "and {p1}, {m}, {p3}, lsl #4\n",
+            "and {p2}, {m}, {p3}, lsl #8\n",
+            "and {p3}, {p3}, {m}\n",
+            q4_pair_token!("s1", $a_lo, $a_hi),
+            q4_pair_token!("s2", $b_lo, $b_hi)
+        )
+    };
+}
+
+/// `out0[r] = row_r . a`, `out1[r] = row_r . b` for `rows` Q4_0 rows: each weight block is
+/// loaded and unpacked once for both activations (the prefill's batched product). Each
+/// output is summed exactly as [`matvec_q4_0_prepared`] sums it.
+///
+/// # Safety
+/// `w` holds `rows x blocks` Q4_0 blocks, `out0` and `out1` at least `rows` entries each,
+/// `x` was prepared from at least `blocks` blocks per activation; `rows >= 1`,
+/// `1 <= blocks <= MAX_PREPARED_BLOCKS`.
+pub(crate) unsafe fn matvec_q4_0_pair(
+    w: &[u8],
+    rows: usize,
+    x: &PreparedPair<'_>,
+    blocks: usize,
+    out0: &mut [f32],
+    out1: &mut [f32],
+) {
+    unsafe {
+        asm!(
+            // Row state kept in FP registers (the core registers all serve the block loop):
+            // s6 activation, s7 / s8 outputs, s9 rows left, s10 blocks, s11 zero lanes.
+            "vmov s6, {x}",
+            "vmov s7, {p1}",
+            "vmov s8, {p2}",
+            "vmov s9, {p3}",
+            "vmov s10, {n}",
+            "vmov s11, {p0}",
+            "subs {w}, #4",
+            "3:",
+            "vmov {x}, s6",
+            "vmov {n}, s10",
+            "vmov {p0}, s11",
+            "vldmia {p0}, {{s16-s31}}",
+            "2:",
+            "ldrh {p0}, [{w}, #4]!",
+            "vmov s0, {p0}",
+            "vcvtb.f32.f16 s0, s0",
+            "vldmia {x}!, {{s1-s2}}",
+            "vmul.f32 s1, s0, s1",
+            "vmul.f32 s2, s0, s2",
+            q4_pair_word!("[{w}, #2]", "s16", "s20", "s24", "s28"),
+            q4_pair_word!("[{w}, #6]", "s17", "s21", "s25", "s29"),
+            q4_pair_word!("[{w}, #10]", "s18", "s22", "s26", "s30"),
+            q4_pair_word!("[{w}, #14]!", "s19", "s23", "s27", "s31"),
+            "subs {n}, #1",
+            "bne 2b",
+            // The canonical horizontal sums of both lane sets.
+            "vadd.f32 s1, s16, s20",
+            "vadd.f32 s2, s18, s22",
+            "vadd.f32 s1, s1, s2",
+            "vadd.f32 s2, s17, s21",
+            "vadd.f32 s3, s19, s23",
+            "vadd.f32 s2, s2, s3",
+            "vadd.f32 s1, s1, s2",
+            "vadd.f32 s2, s24, s28",
+            "vadd.f32 s3, s26, s30",
+            "vadd.f32 s2, s2, s3",
+            "vadd.f32 s3, s25, s29",
+            "vadd.f32 s4, s27, s31",
+            "vadd.f32 s3, s3, s4",
+            "vadd.f32 s2, s2, s3",
+            "vmov {p0}, s7",
+            "vstmia {p0}!, {{s1}}",
+            "vmov s7, {p0}",
+            "vmov {p0}, s8",
+            "vstmia {p0}!, {{s2}}",
+            "vmov s8, {p0}",
+            "vmov {p0}, s9",
+            "subs {p0}, #1",
+            "vmov s9, {p0}",
+            "bne 3b",
+            w = inout(reg) w.as_ptr() => _,
+            x = inout(reg) x.words.as_ptr() => _,
+            n = inout(reg) blocks => _,
+            m = in(reg) 0xF000_F000u32,
+            p0 = inout(reg) ZERO_LANES.as_ptr() => _,
+            p1 = inout(reg) out0.as_mut_ptr() => _,
+            p2 = inout(reg) out1.as_mut_ptr() => _,
+            p3 = inout(reg) rows => _,
+            out("r0") _, out("r1") _, out("r2") _, out("r3") _,
+            out("s0") _, out("s1") _, out("s2") _, out("s3") _,
+            out("s4") _, out("s5") _, out("s6") _, out("s7") _,
+            out("s8") _, out("s9") _, out("s10") _, out("s11") _,
+            out("s16") _, out("s17") _, out("s18") _, out("s19") _,
+            out("s20") _, out("s21") _, out("s22") _, out("s23") _,
+            out("s24") _, out("s25") _, out("s26") _, out("s27") _,
+            out("s28") _, out("s29") _, out("s30") _, out("s31") _,
             options(nostack),
         );
     }

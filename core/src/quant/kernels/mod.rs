@@ -229,6 +229,46 @@ pub(crate) fn matvec_unchecked(
     }
 }
 
+/// `outs[t][r] = row_r . xs[t]` for two activations (lengths checked by the caller, kernel
+/// usable): the prefill's batched product. The Cortex-M kernel unpacks each Q4_0 weight
+/// block once for both; elsewhere it is two products. Each output has the bits of
+/// [`matvec_unchecked`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn matvec2_unchecked(
+    kernel: Kernel,
+    dtype: DType,
+    w: &[u8],
+    rows: usize,
+    xs: [&[u8]; 2],
+    blocks: usize,
+    outs: [&mut [f32]; 2],
+) {
+    let [x0, x1] = xs;
+    let [out0, out1] = outs;
+    #[cfg(drivelm_cortex_m_dsp)]
+    if kernel == Kernel::CortexMDsp
+        && dtype == DType::Q4_0
+        && rows >= 1
+        && (1..=cortex_m::MAX_PREPARED_BLOCKS).contains(&blocks)
+        && out0.len() >= rows
+        && out1.len() >= rows
+        && w.len() >= rows * blocks * dtype.block_bytes()
+        && x0.len() >= blocks * q8_0::BLOCK_BYTES
+        && x1.len() >= blocks * q8_0::BLOCK_BYTES
+    {
+        let mut buf = core::mem::MaybeUninit::uninit();
+        #[allow(unsafe_code)]
+        // SAFETY: the target has DSP + FPv4; every length was checked above.
+        unsafe {
+            let prepared = cortex_m::prepare_pair(x0, x1, blocks, &mut buf);
+            cortex_m::matvec_q4_0_pair(w, rows, &prepared, blocks, out0, out1);
+        }
+        return;
+    }
+    matvec_unchecked(kernel, dtype, w, rows, x0, blocks, out0);
+    matvec_unchecked(kernel, dtype, w, rows, x1, blocks, out1);
+}
+
 /// The product of a packed matrix (see `packed`) with a quantized activation (lengths
 /// checked by the caller, kernel usable): the AVX-512 VNNI or the AVX2 packed kernel where
 /// it runs, else the portable loop over the packed layout. All give the reference's bits.
