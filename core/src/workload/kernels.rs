@@ -26,6 +26,15 @@ pub struct KernelScratch {
     xq: [u8; MAX_COLS / 32 * q8_0::BLOCK_BYTES],
     out: [f32; MAX_ROWS],
     reference: [f32; MAX_ROWS],
+    pair: PairScratch,
+}
+
+/// The batched product's second input, its reference, its scratch and both outputs.
+struct PairScratch {
+    x2: [f32; MAX_COLS],
+    xq: [u8; 2 * (MAX_COLS / 32 * q8_0::BLOCK_BYTES)],
+    reference2: [f32; MAX_ROWS],
+    out: [[f32; MAX_ROWS]; 2],
 }
 
 impl KernelScratch {
@@ -38,6 +47,12 @@ impl KernelScratch {
             xq: [0; MAX_COLS / 32 * q8_0::BLOCK_BYTES],
             out: [0.0; MAX_ROWS],
             reference: [0.0; MAX_ROWS],
+            pair: PairScratch {
+                x2: [0.0; MAX_COLS],
+                xq: [0; 2 * (MAX_COLS / 32 * q8_0::BLOCK_BYTES)],
+                reference2: [0.0; MAX_ROWS],
+                out: [[0.0; MAX_ROWS]; 2],
+            },
         }
     }
 }
@@ -179,7 +194,47 @@ fn one_matvec<C: Clock>(
             tally.mismatches += 1;
         }
     }
+    tally.mismatches += pair_mismatches(&m, best, x, reference, &mut s.xq, &mut s.pair);
     (t1.saturating_sub(t0), t2.saturating_sub(t1))
+}
+
+/// Outputs of the batched product (the prefill's two inputs at once, with `kernel`) whose
+/// bits differ from the reference's single products (the digest is left as it is). The
+/// second input is derived from the first, so the two differ.
+fn pair_mismatches(
+    m: &MatrixView<'_>,
+    kernel: Kernel,
+    x: &[f32],
+    reference: &[f32],
+    xq: &mut [u8],
+    s: &mut PairScratch,
+) -> u32 {
+    let (cols, rows) = (m.cols(), m.rows());
+    let (Some(x2), Some(r2)) = (s.x2.get_mut(..cols), s.reference2.get_mut(..rows)) else {
+        return 1;
+    };
+    for (b, a) in x2.iter_mut().zip(x) {
+        *b = 0.25 - 0.5 * a;
+    }
+    if m.matvec_with(Kernel::Reference, x2, xq, r2).is_err() {
+        return 1;
+    }
+    let [p0, p1] = &mut s.out;
+    let (Some(p0), Some(p1)) = (p0.get_mut(..rows), p1.get_mut(..rows)) else {
+        return 1;
+    };
+    if m.matvec2_with(kernel, [x, x2], &mut s.xq, [p0, p1])
+        .is_err()
+    {
+        return 1;
+    }
+    let bad = |p: &[f32], r: &[f32]| {
+        p.iter()
+            .zip(r)
+            .filter(|(a, b)| a.to_bits() != b.to_bits())
+            .count() as u32
+    };
+    bad(p0, reference) + bad(p1, r2)
 }
 
 /// Runs the kernel workload of `seed`.
