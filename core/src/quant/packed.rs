@@ -220,14 +220,15 @@ mod tests {
 
     proptest! {
         /// A packed matrix gives the unpacked reference's bits with every kernel, for row
-        /// counts that fill one group, two groups, and leave tails; weights include -128
+        /// counts that fill one group, two groups, and leave tails, and widths on both
+        /// sides of the kernels' small per-product state (8 blocks); weights include -128
         /// (Q8_0) and activations +-127 / -128.
         #[test]
         fn packed_equals_reference(
             rows in 1usize..=53,
-            blocks in 1usize..=4,
-            wbytes in prop::collection::vec(any::<u8>(), 53 * 4 * 34),
-            x in prop::collection::vec(-50.0f32..50.0, 128),
+            blocks in 1usize..=10,
+            wbytes in prop::collection::vec(any::<u8>(), 53 * 10 * 34),
+            x in prop::collection::vec(-50.0f32..50.0, 320),
             tiny in any::<bool>(),
             skew in 0usize..64,
         ) {
@@ -237,7 +238,7 @@ mod tests {
             for dtype in [DType::Q8_0, DType::Q4_0] {
                 let w = weights_from(dtype, &wbytes[..rows * blocks * dtype.block_bytes()]);
                 let m = MatrixView::new(dtype, rows, cols, &w).unwrap();
-                let mut scratch = [0u8; 4 * 34];
+                let mut scratch = [0u8; 10 * 34];
                 let mut want = [0.0f32; 53];
                 m.matvec_with(Kernel::Reference, &x, &mut scratch, &mut want[..rows]).unwrap();
                 // Any start of the caller's buffer: the records align themselves.

@@ -288,29 +288,38 @@ proptest! {
     }
 
     /// Matrix-vector products equal the reference for every kernel, every row count (the
-    /// multi-row paths and their remainders) and activations holding -128.
+    /// multi-row paths and their remainders), widths on both sides of the kernels' small
+    /// per-product state (8 blocks) and activations holding -128; so does the batched
+    /// product of two inputs, each output against its own input's reference.
     #[test]
     fn matvec_kernels_equal_reference(
         rows in 1usize..=19,
-        blocks in 1usize..=5,
-        wbytes in prop::collection::vec(any::<u8>(), 19 * 5 * 34),
-        x in prop::collection::vec(-50.0f32..50.0, 160),
+        blocks in 1usize..=12,
+        wbytes in prop::collection::vec(any::<u8>(), 19 * 12 * 34),
+        x in prop::collection::vec(-50.0f32..50.0, 384),
         tiny in any::<bool>(),
     ) {
         let cols = blocks * BLOCK;
         // A subnormal block maximum makes the inverse scale overflow: quants of +-127/-128.
         let x: std::vec::Vec<f32> = x[..cols].iter().map(|v| if tiny { v * 1e-40 } else { *v }).collect();
+        let x2: std::vec::Vec<f32> = x.iter().rev().map(|v| 0.5 - v).collect();
         for dtype in [DType::Q8_0, DType::Q4_0] {
             let w = weights_from(dtype, &wbytes[..rows * blocks * dtype.block_bytes()]);
             let m = MatrixView::new(dtype, rows, cols, &w).unwrap();
-            let mut scratch = [0u8; 5 * 34];
+            let mut scratch = [0u8; 2 * 12 * 34];
             let mut want = [0.0f32; 19];
+            let mut want2 = [0.0f32; 19];
             m.matvec_with(Kernel::Reference, &x, &mut scratch, &mut want[..rows]).unwrap();
+            m.matvec_with(Kernel::Reference, &x2, &mut scratch, &mut want2[..rows]).unwrap();
             for k in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
                 let mut got = [0.0f32; 19];
                 m.matvec_with(k, &x, &mut scratch, &mut got[..rows]).unwrap();
+                let (mut p0, mut p1) = ([0.0f32; 19], [0.0f32; 19]);
+                m.matvec2_with(k, [&x, &x2], &mut scratch, [&mut p0[..rows], &mut p1[..rows]]).unwrap();
                 for r in 0..rows {
                     prop_assert_eq!(got[r].to_bits(), want[r].to_bits(), "{:?} {:?} row {}", k, dtype, r);
+                    prop_assert_eq!(p0[r].to_bits(), want[r].to_bits(), "pair 0 {:?} {:?} row {}", k, dtype, r);
+                    prop_assert_eq!(p1[r].to_bits(), want2[r].to_bits(), "pair 1 {:?} {:?} row {}", k, dtype, r);
                 }
             }
         }

@@ -105,12 +105,12 @@ unsafe fn q8_lanes(w: __m256i, x: __m256i) -> __m256i {
 /// The multi-row driver for either weight type: eight rows per pass (the last row repeated
 /// past the end, its copies dropped).
 #[target_feature(enable = "avx2,fma,f16c")]
-unsafe fn run<const Q4: bool>(
+unsafe fn run<const Q4: bool, const N: usize>(
     w: &[u8],
     rows: usize,
     x: &[u8],
     blocks: usize,
-    prep: &Prepared,
+    prep: &Prepared<N>,
     out: &mut [f32],
 ) {
     let block_bytes = if Q4 {
@@ -167,12 +167,12 @@ unsafe fn run<const Q4: bool>(
 /// # Safety
 /// See `super::matvec`.
 #[target_feature(enable = "avx2,fma,f16c")]
-pub(crate) unsafe fn matvec_q8_0(
+pub(crate) unsafe fn matvec_q8_0<const N: usize>(
     w: &[u8],
     rows: usize,
     x: &[u8],
     blocks: usize,
-    prep: &Prepared,
+    prep: &Prepared<N>,
     out: &mut [f32],
 ) {
     if prep.has_min {
@@ -182,7 +182,7 @@ pub(crate) unsafe fn matvec_q8_0(
         }
         return;
     }
-    run::<false>(w, rows, x, blocks, prep, out)
+    run::<false, N>(w, rows, x, blocks, prep, out)
 }
 
 /// Q4_0 matrix x prepared Q8_0 activation.
@@ -190,13 +190,13 @@ pub(crate) unsafe fn matvec_q8_0(
 /// # Safety
 /// See `super::matvec`.
 #[target_feature(enable = "avx2,fma,f16c")]
-pub(crate) unsafe fn matvec_q4_0(
+pub(crate) unsafe fn matvec_q4_0<const N: usize>(
     w: &[u8],
     rows: usize,
     x: &[u8],
     blocks: usize,
-    prep: &Prepared,
+    prep: &Prepared<N>,
     out: &mut [f32],
 ) {
-    run::<true>(w, rows, x, blocks, prep, out)
+    run::<true, N>(w, rows, x, blocks, prep, out)
 }

@@ -34,12 +34,12 @@ unsafe fn load_unsigned<const Q4: bool>(p: *const u8) -> __m256i {
 /// (Q8_0: 128 = 2^7, Q4_0: 8 = 2^3). Rows beyond the last are clamped to it (their results
 /// are dropped), so every pass runs the full eight-row body.
 #[target_feature(enable = "avx2,avx512f,avx512bw,avx512vl,avx512vnni,fma,f16c")]
-unsafe fn run<const Q4: bool, const SHIFT: i32>(
+unsafe fn run<const Q4: bool, const SHIFT: i32, const N: usize>(
     w: &[u8],
     rows: usize,
     x: &[u8],
     blocks: usize,
-    prep: &Prepared,
+    prep: &Prepared<N>,
     out: &mut [f32],
 ) {
     let block_bytes = if Q4 {
@@ -82,15 +82,15 @@ unsafe fn run<const Q4: bool, const SHIFT: i32>(
 /// # Safety
 /// See `super::matvec`.
 #[target_feature(enable = "avx2,avx512f,avx512bw,avx512vl,avx512vnni,fma,f16c")]
-pub(crate) unsafe fn matvec_q8_0(
+pub(crate) unsafe fn matvec_q8_0<const N: usize>(
     w: &[u8],
     rows: usize,
     x: &[u8],
     blocks: usize,
-    prep: &Prepared,
+    prep: &Prepared<N>,
     out: &mut [f32],
 ) {
-    run::<false, 7>(w, rows, x, blocks, prep, out)
+    run::<false, 7, N>(w, rows, x, blocks, prep, out)
 }
 
 /// Q4_0 matrix x prepared Q8_0 activation.
@@ -98,13 +98,13 @@ pub(crate) unsafe fn matvec_q8_0(
 /// # Safety
 /// See `super::matvec`.
 #[target_feature(enable = "avx2,avx512f,avx512bw,avx512vl,avx512vnni,fma,f16c")]
-pub(crate) unsafe fn matvec_q4_0(
+pub(crate) unsafe fn matvec_q4_0<const N: usize>(
     w: &[u8],
     rows: usize,
     x: &[u8],
     blocks: usize,
-    prep: &Prepared,
+    prep: &Prepared<N>,
     out: &mut [f32],
 ) {
-    run::<true, 3>(w, rows, x, blocks, prep, out)
+    run::<true, 3, N>(w, rows, x, blocks, prep, out)
 }

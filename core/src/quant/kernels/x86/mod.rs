@@ -49,16 +49,21 @@ pub(crate) fn avx512_available() -> bool {
 /// row-at-a-time path.
 pub(crate) const MAX_PREPARED_BLOCKS: usize = 64;
 
+/// Room for the motion model's activations (up to 256 columns): the per-product state
+/// (scales, lane sums, corrections) is cleared and copied for this many blocks, not for
+/// [`MAX_PREPARED_BLOCKS`] (4.6 KB per product, a tenth of a small model's time).
+pub(crate) const SMALL_BLOCKS: usize = 8;
+
 /// Per-matvec facts about the quantized activation, computed once and shared by all rows:
 /// the f32 scale of each block, the sums of its quants per lane (for the unsigned-offset
 /// tricks), and whether any quant is -128 (which the sign trick cannot negate).
-pub(crate) struct Prepared {
-    pub(crate) scales: [f32; MAX_PREPARED_BLOCKS],
-    pub(crate) lane_sums: [[i32; 8]; MAX_PREPARED_BLOCKS],
+pub(crate) struct Prepared<const N: usize> {
+    pub(crate) scales: [f32; N],
+    pub(crate) lane_sums: [[i32; 8]; N],
     pub(crate) has_min: bool,
 }
 
-impl Prepared {
+impl<const N: usize> Prepared<N> {
     /// Prepares `blocks` Q8_0 activation blocks (`blocks <= MAX_PREPARED_BLOCKS`).
     ///
     /// # Safety
@@ -67,15 +72,15 @@ impl Prepared {
     pub(crate) unsafe fn new(x: &[u8], blocks: usize) -> Self {
         use core::arch::x86_64::*;
         let mut p = Prepared {
-            scales: [0.0; MAX_PREPARED_BLOCKS],
-            lane_sums: [[0; 8]; MAX_PREPARED_BLOCKS],
+            scales: [0.0; N],
+            lane_sums: [[0; 8]; N],
             has_min: false,
         };
         let ones8 = _mm256_set1_epi8(1);
         let ones16 = _mm256_set1_epi16(1);
         let min = _mm256_set1_epi8(-128);
         let mut any_min = 0i32;
-        for b in 0..blocks.min(MAX_PREPARED_BLOCKS) {
+        for b in 0..blocks.min(N) {
             let px = x.as_ptr().add(b * q8_0::BLOCK_BYTES);
             p.scales[b] = f16::decode([*px, *px.add(1)]);
             let q = _mm256_loadu_si256(px.add(2) as *const __m256i);
@@ -104,7 +109,27 @@ pub(crate) unsafe fn matvec(
     blocks: usize,
     out: &mut [f32],
 ) {
-    let prep = Prepared::new(x, blocks);
+    if blocks <= SMALL_BLOCKS {
+        matvec_within::<SMALL_BLOCKS>(wide, dtype, w, rows, x, blocks, out)
+    } else {
+        matvec_within::<MAX_PREPARED_BLOCKS>(wide, dtype, w, rows, x, blocks, out)
+    }
+}
+
+/// [`matvec`] with the activation prepared into room for `N` blocks.
+///
+/// # Safety
+/// As [`matvec`], with `blocks <= N`.
+unsafe fn matvec_within<const N: usize>(
+    wide: bool,
+    dtype: DType,
+    w: &[u8],
+    rows: usize,
+    x: &[u8],
+    blocks: usize,
+    out: &mut [f32],
+) {
+    let prep = Prepared::<N>::new(x, blocks);
     match (wide, dtype) {
         (true, DType::Q4_0) => avx512::matvec_q4_0(w, rows, x, blocks, &prep, out),
         (true, _) => avx512::matvec_q8_0(w, rows, x, blocks, &prep, out),

@@ -29,13 +29,13 @@ const LANE_BYTES: usize = GROUP_ROWS * 4;
 
 /// One product's inputs, with per activation block what every half group needs: the f32
 /// scale, and per lane the integer correction the weights' offset needs (Q4_0 only).
-struct Job {
+struct Job<const N: usize> {
     w: *const u8,
     x: *const u8,
     rows: usize,
     blocks: usize,
-    scales: [f32; MAX_PREPARED_BLOCKS],
-    corrections: [[i32; LANES]; MAX_PREPARED_BLOCKS],
+    scales: [f32; N],
+    corrections: [[i32; LANES]; N],
 }
 
 /// The eight exact lane sums of `HALF` rows for lane `l` of block `b`.
@@ -59,7 +59,7 @@ unsafe fn lane_sums<const Q4: bool>(u: __m256i, xl: __m256i, correction: i32) ->
 /// Rows `h x 8 .. h x 8 + 8` (half `h` of the matrix's row halves).
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-unsafe fn half<const Q4: bool>(job: &Job, h: usize, out: &mut [f32]) {
+unsafe fn half<const Q4: bool, const N: usize>(job: &Job<N>, h: usize, out: &mut [f32]) {
     let (g, side) = (h / 2, h % 2);
     let mut acc = [_mm256_setzero_ps(); LANES];
     for b in 0..job.blocks {
@@ -97,7 +97,27 @@ pub(crate) unsafe fn packed_matvec(
     blocks: usize,
     out: &mut [f32],
 ) {
-    let prep = super::Prepared::new(x, blocks);
+    if blocks <= super::SMALL_BLOCKS {
+        within::<{ super::SMALL_BLOCKS }>(dtype, w, rows, x, blocks, out)
+    } else {
+        within::<MAX_PREPARED_BLOCKS>(dtype, w, rows, x, blocks, out)
+    }
+}
+
+/// [`packed_matvec`] with room for `N` blocks of per-block state.
+///
+/// # Safety
+/// As [`packed_matvec`], with `blocks <= N`.
+#[target_feature(enable = "avx2,fma,f16c")]
+unsafe fn within<const N: usize>(
+    dtype: DType,
+    w: &[u8],
+    rows: usize,
+    x: &[u8],
+    blocks: usize,
+    out: &mut [f32],
+) {
+    let prep = super::Prepared::<N>::new(x, blocks);
     let q4 = dtype == DType::Q4_0;
     if !q4 && prep.has_min {
         reference::packed_matvec(dtype, w, rows, x, blocks, out);
@@ -110,7 +130,7 @@ pub(crate) unsafe fn packed_matvec(
         rows,
         blocks,
         scales: prep.scales,
-        corrections: [[0; LANES]; MAX_PREPARED_BLOCKS],
+        corrections: [[0; LANES]; N],
     };
     if q4 {
         for (c, sums) in job.corrections.iter_mut().zip(&prep.lane_sums).take(blocks) {
@@ -123,9 +143,9 @@ pub(crate) unsafe fn packed_matvec(
     let halves = rows.div_ceil(HALF);
     for h in 0..halves {
         if q4 {
-            half::<true>(&job, h, out);
+            half::<true, N>(&job, h, out);
         } else {
-            half::<false>(&job, h, out);
+            half::<false, N>(&job, h, out);
         }
     }
 }

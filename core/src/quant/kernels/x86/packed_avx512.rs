@@ -23,14 +23,14 @@ const MAGIC_F: f32 = 12_582_912.0;
 /// One product's inputs, with per activation block what every pass needs: the f32 scale,
 /// and per lane the float [`MAGIC`] + offset x the lane's activation sum, which one
 /// subtraction removes from a finished sum (the offset made the weights unsigned).
-struct Job {
+struct Job<const N: usize> {
     w: *const u8,
     /// The activation's Q8_0 blocks.
     x: *const u8,
     rows: usize,
     blocks: usize,
-    scales: [f32; MAX_PREPARED_BLOCKS],
-    corrections: [[f32; LANES]; MAX_PREPARED_BLOCKS],
+    scales: [f32; N],
+    corrections: [[f32; LANES]; N],
 }
 
 /// Row groups per pass.
@@ -39,7 +39,7 @@ const PASS: usize = 2;
 /// Rows `g0 * 16 ..` of `G` (at most [`PASS`]) consecutive groups.
 #[target_feature(enable = "avx2,avx512f,avx512bw,avx512vl,avx512vnni,fma,f16c")]
 #[inline]
-unsafe fn groups<const G: usize>(job: &Job, g0: usize, out: &mut [f32]) {
+unsafe fn groups<const G: usize, const N: usize>(job: &Job<N>, g0: usize, out: &mut [f32]) {
     let Job {
         w, x, rows, blocks, ..
     } = *job;
@@ -95,13 +95,33 @@ pub(crate) unsafe fn packed_matvec(
     blocks: usize,
     out: &mut [f32],
 ) {
+    if blocks <= super::SMALL_BLOCKS {
+        within::<{ super::SMALL_BLOCKS }>(dtype, w, rows, x, blocks, out)
+    } else {
+        within::<MAX_PREPARED_BLOCKS>(dtype, w, rows, x, blocks, out)
+    }
+}
+
+/// [`packed_matvec`] with room for `N` blocks of per-block state.
+///
+/// # Safety
+/// As [`packed_matvec`], with `blocks <= N`.
+#[target_feature(enable = "avx2,avx512f,avx512bw,avx512vl,avx512vnni,fma,f16c")]
+unsafe fn within<const N: usize>(
+    dtype: DType,
+    w: &[u8],
+    rows: usize,
+    x: &[u8],
+    blocks: usize,
+    out: &mut [f32],
+) {
     let mut job = Job {
         w: w.as_ptr(),
         x: x.as_ptr(),
         rows,
         blocks,
-        scales: [0.0; MAX_PREPARED_BLOCKS],
-        corrections: [[0.0; LANES]; MAX_PREPARED_BLOCKS],
+        scales: [0.0; N],
+        corrections: [[0.0; LANES]; N],
     };
     let shift = _mm_cvtsi32_si128(offset_shift(dtype) as i32);
     let ones8 = _mm256_set1_epi8(1);
@@ -122,10 +142,10 @@ pub(crate) unsafe fn packed_matvec(
     let n_groups = rows.div_ceil(GROUP_ROWS);
     let mut g = 0;
     while g + PASS <= n_groups {
-        groups::<PASS>(job, g, out);
+        groups::<PASS, N>(job, g, out);
         g += PASS;
     }
     if g < n_groups {
-        groups::<1>(job, g, out);
+        groups::<1, N>(job, g, out);
     }
 }
