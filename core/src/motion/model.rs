@@ -169,8 +169,17 @@ fn rms_norm(x: &[f32], w: &VectorView<'_>, eps: f32, out: &mut [f32]) {
         ss += v * v;
     }
     let norm = libm::sqrtf(ss / x.len().max(1) as f32 + eps);
-    for (o, (v, wv)) in out.iter_mut().zip(x.iter().zip(w.values())) {
-        *o = v / norm * wv;
+    match w.f32_bytes() {
+        Some(wb) => {
+            for (o, (v, b)) in out.iter_mut().zip(x.iter().zip(wb)) {
+                *o = v / norm * f32::from_le_bytes(*b);
+            }
+        }
+        None => {
+            for (i, (o, v)) in out.iter_mut().zip(x).enumerate() {
+                *o = v / norm * w.get(i).unwrap_or(0.0);
+            }
+        }
     }
 }
 

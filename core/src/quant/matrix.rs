@@ -71,22 +71,10 @@ impl<'a> VectorView<'a> {
             .flatten()
     }
 
-    /// The values in order: f32 vectors (the norm weights) read straight from their
-    /// bytes, other types through [`VectorView::get`].
-    pub fn values(&self) -> impl Iterator<Item = f32> + '_ {
-        let plain = (self.dtype == DType::F32).then(|| {
-            self.data
-                .as_chunks::<4>()
-                .0
-                .iter()
-                .map(|b| f32::from_le_bytes(*b))
-        });
-        let other =
-            (self.dtype != DType::F32).then(|| (0..self.len).map(|i| self.get(i).unwrap_or(0.0)));
-        plain
-            .into_iter()
-            .flatten()
-            .chain(other.into_iter().flatten())
+    /// The little-endian bytes of each value of an f32 vector (the norm weights), or
+    /// `None` for other types: a loop over them needs no per-element type dispatch.
+    pub fn f32_bytes(&self) -> Option<&'a [[u8; 4]]> {
+        (self.dtype == DType::F32).then(|| self.data.as_chunks::<4>().0)
     }
 
     /// Dequantizes every value into `out` (`len` values), a block at a time.
