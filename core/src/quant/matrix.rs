@@ -74,7 +74,7 @@ impl<'a> VectorView<'a> {
     /// The little-endian bytes of each value of an f32 vector (the norm weights), or
     /// `None` for other types: a loop over them needs no per-element type dispatch.
     pub fn f32_bytes(&self) -> Option<&'a [[u8; 4]]> {
-        (self.dtype == DType::F32).then(|| self.data.as_chunks::<4>().0)
+        (self.dtype == DType::F32).then_some(self.data.as_chunks::<4>().0)
     }
 
     /// Dequantizes every value into `out` (`len` values), a block at a time.
