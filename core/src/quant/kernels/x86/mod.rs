@@ -49,6 +49,19 @@ pub(crate) fn avx512_available() -> bool {
 /// row-at-a-time path.
 pub(crate) const MAX_PREPARED_BLOCKS: usize = 64;
 
+/// Calls `f::<N>(args)` with the smaller capacity `N` ([`SMALL_BLOCKS`] or
+/// [`MAX_PREPARED_BLOCKS`]) that holds `blocks` blocks.
+macro_rules! with_capacity {
+    ($blocks:expr, $f:ident($($arg:expr),* $(,)?)) => {
+        if $blocks <= $crate::quant::kernels::x86::SMALL_BLOCKS {
+            $f::<{ $crate::quant::kernels::x86::SMALL_BLOCKS }>($($arg),*)
+        } else {
+            $f::<{ $crate::quant::kernels::x86::MAX_PREPARED_BLOCKS }>($($arg),*)
+        }
+    };
+}
+pub(crate) use with_capacity;
+
 /// Room for the motion model's activations (up to 256 columns): the per-product state
 /// (scales, lane sums, corrections) is cleared and copied for this many blocks, not for
 /// [`MAX_PREPARED_BLOCKS`] (4.6 KB per product, a tenth of a small model's time).
@@ -109,11 +122,7 @@ pub(crate) unsafe fn matvec(
     blocks: usize,
     out: &mut [f32],
 ) {
-    if blocks <= SMALL_BLOCKS {
-        matvec_within::<SMALL_BLOCKS>(wide, dtype, w, rows, x, blocks, out)
-    } else {
-        matvec_within::<MAX_PREPARED_BLOCKS>(wide, dtype, w, rows, x, blocks, out)
-    }
+    with_capacity!(blocks, matvec_within(wide, dtype, w, rows, x, blocks, out))
 }
 
 /// [`matvec`] with the activation prepared into room for `N` blocks.

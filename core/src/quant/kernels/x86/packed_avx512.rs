@@ -4,7 +4,6 @@
 //! sum is eight vertical additions in the reference order. Two row groups run per pass.
 
 use super::super::reference::LANES;
-use super::MAX_PREPARED_BLOCKS;
 use crate::quant::layout::{offset_shift, GROUP_BLOCK_BYTES, GROUP_ROWS};
 use crate::quant::{q8_0, DType};
 use core::arch::x86_64::*;
@@ -95,11 +94,7 @@ pub(crate) unsafe fn packed_matvec(
     blocks: usize,
     out: &mut [f32],
 ) {
-    if blocks <= super::SMALL_BLOCKS {
-        within::<{ super::SMALL_BLOCKS }>(dtype, w, rows, x, blocks, out)
-    } else {
-        within::<MAX_PREPARED_BLOCKS>(dtype, w, rows, x, blocks, out)
-    }
+    super::with_capacity!(blocks, within(dtype, w, rows, x, blocks, out))
 }
 
 /// [`packed_matvec`] with room for `N` blocks of per-block state.
