@@ -516,8 +516,10 @@ impl<'a> MotionModel<'a> {
         let x = x.get(..n * cols).ok_or(ModelError::OutOfRange)?;
         let out = out.get_mut(..n * rows).ok_or(ModelError::OutOfRange)?;
         if n == 2 {
-            let (x0, x1) = x.split_at(cols);
-            let (out0, out1) = out.split_at_mut(rows);
+            let (x0, x1) = x.split_at_checked(cols).ok_or(ModelError::OutOfRange)?;
+            let (out0, out1) = out
+                .split_at_mut_checked(rows)
+                .ok_or(ModelError::OutOfRange)?;
             w.matvec2_with(self.kernel, [x0, x1], scratch, [out0, out1])?;
         } else {
             w.matvec_with(self.kernel, x, scratch, out)?;
