@@ -27,7 +27,7 @@ use drivelm::agent::backend::openai::{OpenAiBackend, OpenAiConfig};
 use drivelm::agent::backend::prior::{fit, Prior};
 use drivelm::agent::backend::{Backend, BackendError, Image, Query, Reply};
 use drivelm::agent::frame::AgentFrame;
-use drivelm::agent::prompt::{ContextMode, CONTEXT_PREFIX};
+use drivelm::agent::prompt::{self, ContextMode, Prompt, CONTEXT_PREFIX};
 use drivelm::agent::run::{ImageResolver, RunOptions, Runner};
 use drivelm::agent::select::{self, Selection};
 use drivelm::serve::{self, ServeConfig};
@@ -106,7 +106,7 @@ impl Backend for Recorder<'_> {
         seen.extend(queries.iter().map(|q| Asked {
             id: q.id.to_string(),
             stage: "?",
-            prompt: q.prompt.to_string(),
+            prompt: q.prompt.render(),
             images: q.images.to_vec(),
         }));
         drop(seen);
@@ -253,10 +253,14 @@ fn in_process_rate(
         let mut mismatches = 0usize;
         for i in 0..per_client {
             let r = &pool[pick(c, i, clients, pool.len())];
+            let (context, question) = prompt::parse(&r.prompt);
             let q = Query {
                 id: "bench",
                 system: None,
-                prompt: &r.prompt,
+                prompt: Prompt {
+                    context: &context,
+                    question,
+                },
                 images: &[],
                 truth: None,
             };
@@ -325,10 +329,14 @@ fn main() {
             with_image += usize::from(image);
             with_context += usize::from(a.prompt.starts_with(CONTEXT_PREFIX));
             *stages.entry(a.stage).or_default() += 1;
+            let (context, question) = prompt::parse(&a.prompt);
             let q = Query {
                 id: &a.id,
                 system: None,
-                prompt: &a.prompt,
+                prompt: Prompt {
+                    context: &context,
+                    question,
+                },
                 images,
                 truth: None,
             };

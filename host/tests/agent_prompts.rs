@@ -62,7 +62,7 @@ impl Backend for Recorder {
             self.seen
                 .lock()
                 .unwrap()
-                .push((call, q.id.to_string(), q.prompt.to_string()));
+                .push((call, q.id.to_string(), q.prompt.render()));
             let failing = self
                 .fail_first
                 .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| n.checked_sub(1))

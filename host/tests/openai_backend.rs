@@ -4,6 +4,7 @@
 
 use drivelm::agent::backend::openai::{OpenAiBackend, OpenAiConfig};
 use drivelm::agent::backend::{Backend, BackendError, Image, Query, Reply};
+use drivelm::agent::prompt::Prompt;
 use serde_json::{json, Value};
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
@@ -59,7 +60,7 @@ fn query<'a>(prompt: &'a str, images: &'a [Image]) -> Query<'a> {
     Query {
         id: "s_f_0",
         system: None,
-        prompt,
+        prompt: Prompt::bare(prompt),
         images,
         truth: None,
     }

@@ -4,6 +4,7 @@
 
 use drivelm::agent::backend::openai::{OpenAiBackend, OpenAiConfig};
 use drivelm::agent::backend::{Backend, BackendError, Image, Query, Reply};
+use drivelm::agent::prompt::Prompt;
 use drivelm::serve::{self, ServeConfig, ServerHandle};
 use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -55,7 +56,8 @@ impl Echo {
             .collect();
         format!(
             "system={:?} prompt={:?} images={images:?}",
-            q.system, q.prompt
+            q.system,
+            q.prompt.render()
         )
     }
 }
@@ -77,12 +79,12 @@ impl Backend for Echo {
         }
         queries
             .iter()
-            .map(|q| match q.prompt {
+            .map(|q| match q.prompt.render().as_str() {
                 "transient" => Err(BackendError::Transient("busy, try later".into())),
                 "permanent" => Err(BackendError::Permanent("cannot answer this".into())),
                 _ => Ok(Reply {
                     text: Echo::text(q),
-                    prompt_tokens: q.prompt.len() as u64,
+                    prompt_tokens: q.prompt.render().len() as u64,
                     completion_tokens: 7,
                     seconds: 0.0,
                     cached: false,
@@ -204,7 +206,7 @@ fn our_openai_backend_gets_the_backends_own_answers() {
     let q = |system, prompt, images| Query {
         id: "s_f_0",
         system,
-        prompt,
+        prompt: Prompt::bare(prompt),
         images,
         truth: None,
     };

@@ -156,6 +156,22 @@ pub fn distinct(text: &str) -> Result<Vec<&str>, MalformedCTag> {
     Ok(out)
 }
 
+/// [`distinct`] over several texts read as one, in order.
+pub fn distinct_in<'a>(
+    texts: impl IntoIterator<Item = &'a str>,
+) -> Result<Vec<&'a str>, MalformedCTag> {
+    let mut out: Vec<&str> = Vec::new();
+    for text in texts {
+        for t in scan(text) {
+            let t = t?.text;
+            if !out.contains(&t) {
+                out.push(t);
+            }
+        }
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

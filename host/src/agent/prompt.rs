@@ -92,50 +92,134 @@ fn push_flat(out: &mut String, text: &str) {
 /// The context line of one parent, `Q: <question> A: <answer>` with its line breaks
 /// flattened (without the `Context: ` prefix or a line break).
 pub fn context_line(pair: &ContextPair<'_>) -> String {
-    let mut out = String::with_capacity(pair.question.len() + pair.answer.len() + 8);
-    out.push_str("Q: ");
-    push_flat(&mut out, pair.question);
-    out.push_str(" A: ");
-    push_flat(&mut out, pair.answer);
+    let mut out = String::with_capacity(pair.question.len() + pair.answer.len() + PAIR_MARKUP);
+    push_line(&mut out, pair);
     out
 }
 
-/// The prompt of `question` after `context` (in the order given).
+/// The prompt of `question` after `context` (in the order given): [`Prompt::render`].
 pub fn build(context: &[ContextPair<'_>], question: &str) -> String {
-    let lines: Vec<String> = context.iter().map(context_line).collect();
-    let refs: Vec<&str> = lines.iter().map(String::as_str).collect();
-    build_from_lines(&refs, question)
+    Prompt { context, question }.render()
 }
 
-/// The prompt of `question` after context lines made by [`context_line`]: a runner that
-/// shows one parent to many children flattens its line once.
-pub fn build_from_lines(lines: &[&str], question: &str) -> String {
-    build_from_iter(lines.iter().copied(), question)
+/// A prompt as its parts: the context pairs (in the order shown) and the question. Its
+/// bytes are [`Prompt::render`]; backends that send text render it, local ones read the
+/// parts, so the runner never copies a parent's text into each child's prompt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Prompt<'a> {
+    /// The context parents, each one line of the rendered prompt.
+    pub context: &'a [ContextPair<'a>],
+    /// The question, sent unchanged.
+    pub question: &'a str,
 }
 
-/// [`build_from_lines`] over any re-iterable lines (read twice: once to size the prompt,
-/// once to write it, so the runner needs no list of them per question).
-pub fn build_from_iter<'a, I>(lines: I, question: &str) -> String
-where
-    I: Iterator<Item = &'a str> + Clone,
-{
-    if lines.clone().next().is_none() {
-        return question.to_string();
-    }
-    let body: usize = lines.clone().map(|l| l.len() + 1).sum();
-    let mut out =
-        String::with_capacity(body + question.len() + CONTEXT_PREFIX.len() + QUESTION_PREFIX.len());
-    out.push_str(CONTEXT_PREFIX);
-    for (i, line) in lines.enumerate() {
-        if i > 0 {
-            out.push('\n');
+impl<'a> Prompt<'a> {
+    /// A question without context.
+    pub fn bare(question: &'a str) -> Prompt<'a> {
+        Prompt {
+            context: &[],
+            question,
         }
-        out.push_str(line);
     }
-    out.push('\n');
-    out.push_str(QUESTION_PREFIX);
-    out.push_str(question);
-    out
+
+    /// The prompt's bytes, as documented above.
+    pub fn render(&self) -> String {
+        let mut out = String::new();
+        self.render_into(&mut out);
+        out
+    }
+
+    /// Appends the prompt's bytes to `out`.
+    pub fn render_into(&self, out: &mut String) {
+        if self.context.is_empty() {
+            out.push_str(self.question);
+            return;
+        }
+        let body: usize = self
+            .context
+            .iter()
+            .map(|p| p.question.len() + p.answer.len() + PAIR_MARKUP)
+            .sum();
+        out.reserve(body + self.question.len() + CONTEXT_PREFIX.len() + QUESTION_PREFIX.len());
+        out.push_str(CONTEXT_PREFIX);
+        for (i, pair) in self.context.iter().enumerate() {
+            if i > 0 {
+                out.push('\n');
+            }
+            push_line(out, pair);
+        }
+        out.push('\n');
+        out.push_str(QUESTION_PREFIX);
+        out.push_str(self.question);
+    }
+
+    /// [`crate::agent::backend::approx_tokens`] of the rendered bytes, counted over the
+    /// parts: every piece of markup ends or starts with a space or a line break, so no word
+    /// runs across two parts, and a flattened line break is whitespace like the break was.
+    pub fn approx_tokens(&self) -> u64 {
+        use crate::agent::backend::approx_tokens;
+        if self.context.is_empty() {
+            return approx_tokens(self.question);
+        }
+        let pairs: u64 = self
+            .context
+            .iter()
+            .map(|p| PAIR_TOKENS + approx_tokens(p.question) + approx_tokens(p.answer))
+            .sum();
+        PREFIX_TOKENS + pairs + approx_tokens(self.question)
+    }
+}
+
+/// Bytes a context line adds to its question and answer: `Q: `, ` A: ` and the line break.
+const PAIR_MARKUP: usize = 8;
+/// Tokens of `Q: ` and ` A: ` (a word and a colon each).
+const PAIR_TOKENS: u64 = 4;
+/// Tokens of `Context: ` and `Question: `.
+const PREFIX_TOKENS: u64 = 4;
+
+fn push_line(out: &mut String, pair: &ContextPair<'_>) {
+    out.push_str("Q: ");
+    push_flat(out, pair.question);
+    out.push_str(" A: ");
+    push_flat(out, pair.answer);
+}
+
+/// Reads prompt bytes back into parts: the inverse of [`Prompt::render`] on its output up
+/// to the flattening of line breaks (a parent's question that holds ` A: ` is cut there:
+/// the bytes cannot tell). Backends answer from these parts, so a server that receives the
+/// bytes answers what the runner's parts get, once [`ContextPair::canonical`] is applied.
+pub fn parse(prompt: &str) -> (Vec<ContextPair<'_>>, &str) {
+    let s = split(prompt);
+    if s.context.is_empty() {
+        return (Vec::new(), s.question);
+    }
+    let pairs = s
+        .context
+        .split('\n')
+        .filter_map(|line| {
+            let (question, answer) = line.strip_prefix("Q: ")?.split_once(" A: ")?;
+            Some(ContextPair { question, answer })
+        })
+        .collect();
+    (pairs, s.question)
+}
+
+impl<'a> ContextPair<'a> {
+    /// The pair as [`parse`] reads it back from the rendered line: borrowed unless a line
+    /// break is flattened or the question holds ` A: `.
+    pub fn canonical(&self) -> (std::borrow::Cow<'a, str>, std::borrow::Cow<'a, str>) {
+        use std::borrow::Cow;
+        let plain = |t: &str| memchr::memchr2(b'\r', b'\n', t.as_bytes()).is_none();
+        if plain(self.question) && plain(self.answer) && !self.question.contains(" A: ") {
+            return (Cow::Borrowed(self.question), Cow::Borrowed(self.answer));
+        }
+        let mut line = String::new();
+        push_line(&mut line, self);
+        let rest = &line["Q: ".len()..];
+        // The line holds the ` A: ` written after the question, so the split finds one.
+        let (q, a) = rest.split_once(" A: ").unwrap_or((rest, ""));
+        (Cow::Owned(q.to_string()), Cow::Owned(a.to_string()))
+    }
 }
 
 /// A prompt read back: its context (the text of the context lines, without the
@@ -227,5 +311,34 @@ mod tests {
         }];
         let p = build(&ctx, "real");
         assert_eq!(split(&p).question, "real");
+    }
+
+    proptest::proptest! {
+        /// Parsing rendered bytes gives back the canonical parts, rendering those gives the
+        /// same bytes, and the token count over the parts is that of the bytes.
+        #[test]
+        fn parts_render_parse_and_count_consistently(
+            pairs in proptest::collection::vec(("[a-zA-Z0-9 :<>,.\r\n]{0,12}", "[a-zA-Z0-9 :<>,.\r\n]{0,12}"), 0..4),
+            question in "[a-zA-Z0-9 :<>,.\n]{0,16}",
+        ) {
+            let context: Vec<ContextPair<'_>> = pairs
+                .iter()
+                .map(|(q, a)| ContextPair { question: q, answer: a })
+                .collect();
+            let p = Prompt { context: &context, question: &question };
+            let bytes = p.render();
+            proptest::prop_assert_eq!(&bytes, &build(&context, &question));
+            proptest::prop_assert_eq!(p.approx_tokens(), crate::agent::backend::approx_tokens(&bytes));
+            if !context.is_empty() {
+                let (back, q) = parse(&bytes);
+                proptest::prop_assert_eq!(q, question.as_str());
+                let canonical: Vec<_> = context.iter().map(ContextPair::canonical).collect();
+                let back: Vec<_> = back.iter().map(|b| (b.question, b.answer)).collect();
+                let want: Vec<_> = canonical.iter().map(|(q, a)| (&**q, &**a)).collect();
+                proptest::prop_assert_eq!(back, want);
+                let again = Prompt { context: &parse(&bytes).0, question: q }.render();
+                proptest::prop_assert_eq!(again, bytes);
+            }
+        }
     }
 }

@@ -12,14 +12,13 @@ use super::behavior;
 use super::frame::AgentFrame;
 use super::graph::QaGraph;
 use super::motion::MotionStage;
-use super::prompt::{self, ContextMode, ContextPair};
+use super::prompt::{ContextMode, ContextPair, Prompt};
 use super::record::{
     BehaviorRecord, ErrorKind, FrameRecord, ImageRecord, ObjectRecord, QaError, QaRecord,
     StageSeconds, StageTokens,
 };
 use crate::dataset::Stage;
 use rayon::prelude::*;
-use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -117,8 +116,6 @@ struct Work<'f> {
     /// Why the frame's QAs are not asked at all, and whether a resume should retry.
     blocked: Option<(String, bool)>,
     results: Vec<Option<Result<Reply, BackendError>>>,
-    /// Each answered parent's context line, flattened once for all its children.
-    lines: Vec<Option<String>>,
     not_asked: Vec<Option<String>>,
 }
 
@@ -134,6 +131,21 @@ fn answer_of(results: &[Option<Result<Reply, BackendError>>], qa: usize) -> Opti
         Some(Some(Ok(r))) => Some(r.text.as_str()),
         _ => None,
     }
+}
+
+/// One frame's share of a wave's batch: which QAs, and the context pairs they borrow.
+#[derive(Default)]
+struct WavePlan<'w> {
+    asks: WaveAsks,
+    pairs: Vec<ContextPair<'w>>,
+}
+
+/// Which QAs of a frame a wave asks (each with its range of the plan's pairs), and which
+/// it cannot ask, and why.
+#[derive(Default)]
+struct WaveAsks {
+    asked: Vec<(usize, std::ops::Range<usize>)>,
+    not_asked: Vec<(usize, String)>,
 }
 
 /// The answering machinery of a run.
@@ -229,7 +241,6 @@ impl<'a> Runner<'a> {
             issues,
             blocked,
             results: vec![None; n],
-            lines: vec![None; n],
             not_asked: vec![None; n],
         }
     }
@@ -279,111 +290,101 @@ impl<'a> Runner<'a> {
 
     /// Asks every QA of `wave` across the chunk in one backend call; returns the call's time.
     fn ask_wave(&self, work: &mut [Work<'_>], wave: usize) -> f64 {
-        // Prompts are built per frame in parallel: with a fast backend their bytes (the
-        // behaviour QA's context holds every P1-P3 QA) are a large part of the runner's time.
-        let per_frame: Vec<Vec<(usize, Cow<'_, str>)>> = work
-            .par_iter_mut()
-            .map(|w| self.wave_prompts(w, wave))
-            .collect();
-        let mut asked: Vec<(usize, usize)> = Vec::new();
-        let mut prompts: Vec<Cow<'_, str>> = Vec::new();
-        for (wi, list) in per_frame.into_iter().enumerate() {
-            for (qa, p) in list {
-                asked.push((wi, qa));
-                prompts.push(p);
-            }
-        }
-        if asked.is_empty() {
-            return 0.0;
-        }
-        let queries: Vec<Query<'_>> = asked
+        // Prompts are parts that borrow the frame's texts and answers, so no parent's text
+        // is copied per child, and gathering a wave is a few pointers per QA: on one
+        // thread, as starting rayon tasks per wave cost more (measured, `agent_speed`).
+        let plans: Vec<WavePlan<'_>> = work.iter().map(|w| self.wave_plan(w, wave)).collect();
+        let queries: Vec<Query<'_>> = work
             .iter()
-            .zip(&prompts)
-            .map(|(&(wi, qa), p)| Query {
-                id: &work[wi].frame.qas[qa].id,
-                system: self.options.system.as_deref(),
-                prompt: p,
-                images: &work[wi].images,
-                truth: Some(&work[wi].frame.qas[qa].truth),
+            .zip(&plans)
+            .flat_map(|(w, plan)| {
+                plan.asks.asked.iter().map(move |(qa, pairs)| {
+                    let q = &w.frame.qas[*qa];
+                    Query {
+                        id: &q.id,
+                        system: self.options.system.as_deref(),
+                        prompt: Prompt {
+                            context: &plan.pairs[pairs.clone()],
+                            question: &q.question,
+                        },
+                        images: &w.images,
+                        truth: Some(&q.truth),
+                    }
+                })
             })
             .collect();
-        let started = Instant::now();
-        let mut replies = self.backend.answer(&queries);
-        let seconds = started.elapsed().as_secs_f64();
-        drop(queries);
+        let mut seconds = 0.0;
+        let mut replies = Vec::new();
+        if !queries.is_empty() {
+            let started = Instant::now();
+            replies = self.backend.answer(&queries);
+            seconds = started.elapsed().as_secs_f64();
+        }
         // A backend that returns too few replies leaves the rest as errors, never shifted.
-        replies.resize_with(asked.len(), || {
+        replies.resize_with(queries.len(), || {
             Err(BackendError::Permanent(
                 "the backend returned no reply".into(),
             ))
         });
-        for ((wi, qa), r) in asked.into_iter().zip(replies) {
-            work[wi].results[qa] = Some(r);
+        drop(queries);
+        let asks: Vec<WaveAsks> = plans.into_iter().map(|p| p.asks).collect();
+        let mut replies = replies.into_iter();
+        for (w, a) in work.iter_mut().zip(asks) {
+            for (qa, _) in a.asked {
+                w.results[qa] = replies.next();
+            }
+            for (qa, why) in a.not_asked {
+                w.not_asked[qa] = Some(why);
+            }
         }
         seconds
     }
 
-    /// The prompts of a frame's QAs in `wave`, in answering order; a QA whose context
-    /// parent has no answer is marked not asked instead.
-    fn wave_prompts<'f>(&self, w: &mut Work<'f>, wave: usize) -> Vec<(usize, Cow<'f, str>)> {
+    /// A frame's QAs in `wave`, in answering order, with their context pairs; a QA whose
+    /// context parent has no answer is marked not asked instead.
+    fn wave_plan<'w>(&self, w: &'w Work<'_>, wave: usize) -> WavePlan<'w> {
         let mode = self.options.context;
-        let mut out = Vec::new();
+        let mut plan = WavePlan::default();
         if w.blocked.is_some() {
-            return out;
+            return plan;
         }
-        let Work {
-            frame,
-            by_wave,
-            wave_starts,
-            context,
-            results,
-            lines,
-            not_asked,
-            ..
-        } = w;
-        let frame: &AgentFrame = frame;
-        let (Some(&start), Some(&end)) = (wave_starts.get(wave), wave_starts.get(wave + 1)) else {
-            return out;
+        let frame: &'w AgentFrame = w.frame;
+        let (Some(&start), Some(&end)) = (w.wave_starts.get(wave), w.wave_starts.get(wave + 1))
+        else {
+            return plan;
         };
-        for &qa in &by_wave[start..end] {
+        for &qa in &w.by_wave[start..end] {
+            let from = plan.pairs.len();
             let mut missing = None;
-            for &p in &context[qa] {
-                if lines[p].is_some() {
-                    continue;
-                }
+            for &p in &w.context[qa] {
                 let parent = &frame.qas[p];
                 let answer = if mode == ContextMode::Gt {
                     Some(&*parent.truth)
                 } else {
-                    answer_of(results, p)
+                    answer_of(&w.results, p)
                 };
                 match answer {
-                    Some(a) => {
-                        lines[p] = Some(prompt::context_line(&ContextPair {
-                            question: &parent.question,
-                            answer: a,
-                        }))
+                    Some(answer) => plan.pairs.push(ContextPair {
+                        question: &parent.question,
+                        answer,
+                    }),
+                    None => {
+                        missing = Some(p);
+                        break;
                     }
-                    None => missing = Some(p),
                 }
             }
             if let Some(p) = missing {
-                not_asked[qa] = Some(format!("context parent {} has no answer", frame.qas[p].id));
+                plan.pairs.truncate(from);
+                plan.asks.not_asked.push((
+                    qa,
+                    format!("context parent {} has no answer", frame.qas[p].id),
+                ));
                 continue;
             }
-            let question = &frame.qas[qa].question;
-            // A question without context is sent as it is: borrowed, not copied.
-            let prompt = if context[qa].is_empty() {
-                Cow::Borrowed(&**question)
-            } else {
-                let parents = context[qa]
-                    .iter()
-                    .map(|&p| lines[p].as_deref().unwrap_or_default());
-                Cow::Owned(prompt::build_from_iter(parents, question))
-            };
-            out.push((qa, prompt));
+            plan.asks.asked.push((qa, from..plan.pairs.len()));
         }
-        out
+        plan
     }
 
     /// The behaviour read from the B answer, and the motion planned from it.

@@ -3,6 +3,7 @@
 
 use super::backend::BackendArgs;
 use crate::agent::backend::{Image, Query};
+use crate::agent::prompt;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -42,10 +43,15 @@ pub fn run(a: &AskArgs) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?,
         );
     }
+    // The prompt is read as prompt bytes, as `drivelm serve` reads a request's.
+    let (context, question) = prompt::parse(&a.prompt);
     let query = Query {
         id: "ask",
         system: a.system.as_deref(),
-        prompt: &a.prompt,
+        prompt: prompt::Prompt {
+            context: &context,
+            question,
+        },
         images: &images,
         truth: a.truth.as_deref(),
     };

@@ -134,10 +134,15 @@ impl Service {
 
     /// The backend's answer to `asked`.
     fn ask(&self, id: &str, asked: &Asked) -> Result<Reply, ApiError> {
+        // The bytes back into parts, as the runner hands them to an in-process backend.
+        let (context, question) = crate::agent::prompt::parse(&asked.prompt);
         let query = Query {
             id,
             system: asked.system.as_deref(),
-            prompt: &asked.prompt,
+            prompt: crate::agent::prompt::Prompt {
+                context: &context,
+                question,
+            },
             images: &asked.images,
             truth: None,
         };

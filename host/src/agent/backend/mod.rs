@@ -11,6 +11,7 @@ pub mod openai;
 pub mod oracle;
 pub mod prior;
 
+use crate::agent::prompt::Prompt;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -60,9 +61,9 @@ pub struct Query<'a> {
     pub id: &'a str,
     /// Optional system message (remote chat backends send it; local ones ignore it).
     pub system: Option<&'a str>,
-    /// The prompt: the question, after its context when it has one
-    /// ([`crate::agent::prompt`] documents the bytes).
-    pub prompt: &'a str,
+    /// The prompt: the question and its context, as parts ([`Prompt::render`] gives the
+    /// bytes [`crate::agent::prompt`] documents).
+    pub prompt: Prompt<'a>,
     /// The frame's images (empty for backends that do not look at them).
     pub images: &'a [Image],
     /// The ground-truth answer. Only the `oracle` backend reads it; it is `None` where no
@@ -171,7 +172,7 @@ where
         .zip(queries)
         .map(|(t, q)| {
             t.map(|text| Reply {
-                prompt_tokens: approx_tokens(q.prompt),
+                prompt_tokens: q.prompt.approx_tokens(),
                 completion_tokens: approx_tokens(&text),
                 text,
                 seconds: share,

@@ -153,7 +153,7 @@ impl OpenAiBackend {
             messages.push(Message::text(Role::System, system));
         }
         let content = if query.images.is_empty() {
-            Content::Text(query.prompt.to_string())
+            Content::Text(query.prompt.render())
         } else {
             let labelled = query.images.len() > 1;
             let mut parts = Vec::with_capacity(query.images.len() * 2 + 1);
@@ -171,7 +171,7 @@ impl OpenAiBackend {
                 });
             }
             parts.push(Part::Text {
-                text: query.prompt.to_string(),
+                text: query.prompt.render(),
             });
             Content::Parts(parts)
         };
@@ -231,7 +231,7 @@ impl OpenAiBackend {
         Reply {
             prompt_tokens: raw
                 .prompt_tokens
-                .unwrap_or_else(|| approx_tokens(query.prompt)),
+                .unwrap_or_else(|| query.prompt.approx_tokens()),
             completion_tokens: raw
                 .completion_tokens
                 .unwrap_or_else(|| approx_tokens(&text)),

@@ -173,17 +173,6 @@ fn table(
     })
 }
 
-/// The context pairs of a prompt's context text: `(question, answer)` per line.
-pub fn pairs(context: &str) -> Vec<(&str, &str)> {
-    context
-        .split('\n')
-        .filter_map(|line| {
-            let line = line.strip_prefix("Q: ")?;
-            line.split_once(" A: ")
-        })
-        .collect()
-}
-
 /// The candidates the best applicable table gives for a child with these `tables`, from
 /// the prompt's context pairs.
 pub fn conditioned<'t>(

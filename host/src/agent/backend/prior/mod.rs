@@ -5,7 +5,7 @@
 //! the prompt, so `drivelm serve --backend prior` answers exactly as the backend does.
 //!
 //! Answering a prompt:
-//! 1. the question (after any context, [`crate::agent::prompt::split`]) gives the template
+//! 1. the question (after any context, [`crate::agent::prompt::parse`]) gives the template
 //!    and its slots; a multiple-choice question is looked up without its options;
 //! 2. the template's candidate answers are tried from the most frequent: the first whose
 //!    slots can all be filled wins (free c-tag slots take the context's c-tags that the
@@ -205,23 +205,53 @@ impl Prior {
         nearest.and_then(|t| self.file.templates.get(&t))
     }
 
-    /// The prior's answer to a prompt.
+    /// The prior's answer to prompt bytes ([`crate::agent::prompt`]).
     pub fn answer_prompt(&self, prompt_text: &str) -> String {
-        let parts = prompt::split(prompt_text);
-        let (question, options) = match parse_options(parts.question) {
+        let (context, question) = prompt::parse(prompt_text);
+        self.answer_parts(&prompt::Prompt {
+            context: &context,
+            question,
+        })
+    }
+
+    /// The prior's answer to a prompt's parts: the same as to its rendered bytes. A bare
+    /// question is read as bytes (it may itself hold a context); context pairs are read
+    /// as [`prompt::parse`] would read their lines.
+    pub fn answer_parts(&self, p: &prompt::Prompt<'_>) -> String {
+        if p.context.is_empty() {
+            let (context, question) = prompt::parse(p.question);
+            if !context.is_empty() {
+                return self.answer_prompt(p.question);
+            }
+            return self.answer_read(&[], question);
+        }
+        let owned: Vec<_> = p.context.iter().map(|c| c.canonical()).collect();
+        let pairs: Vec<(&str, &str)> = owned.iter().map(|(q, a)| (&**q, &**a)).collect();
+        self.answer_read(&pairs, p.question)
+    }
+
+    /// The answer to `question` after the context pairs read from the prompt.
+    fn answer_read(&self, context: &[(&str, &str)], question: &str) -> String {
+        let (question, options) = match parse_options(question) {
             Some((base, opts)) => (base, Some(opts)),
-            None => (parts.question, None),
+            None => (question, None),
         };
         let (template, slots) = template::question_template(question, &self.lexicon);
-        let context_tags = crate::agent::ctag::distinct(parts.context).unwrap_or_default();
+        // The context's c-tags in order of appearance: no tag holds a space, so none runs
+        // across the markup between the parts, and the rendered text has the same tags.
+        let context_tags =
+            crate::agent::ctag::distinct_in(context.iter().flat_map(|(q, a)| [*q, *a]))
+                .unwrap_or_default();
         let free: Vec<&str> = context_tags
             .into_iter()
             .filter(|t| !slots.tags.iter().any(|s| s == t))
             .collect();
         let stats = self.stats_for(&template);
-        let given = self.file.context.get(&template).and_then(|tables| {
-            context::conditioned(tables, &context::pairs(parts.context), &self.lexicon)
-        });
+        let given = self
+            .file
+            .context
+            .get(&template)
+            .and_then(|tables| context::conditioned(tables, context, &self.lexicon));
         match options {
             Some(opts) => self.choose_option(given, stats, &slots, &free, &opts),
             None => self.open_answer(given, stats, &slots, &free),
@@ -284,7 +314,7 @@ impl Backend for Prior {
     }
 
     fn answer(&self, queries: &[Query<'_>]) -> Vec<Result<Reply, BackendError>> {
-        answer_in_parallel(queries, |q| Ok(self.answer_prompt(q.prompt)))
+        answer_in_parallel(queries, |q| Ok(self.answer_parts(&q.prompt)))
     }
 }
 

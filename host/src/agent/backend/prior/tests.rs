@@ -148,3 +148,30 @@ fn a_prior_file_round_trips() {
     wrong.version = 99;
     assert!(Prior::new(wrong).is_err());
 }
+
+proptest::proptest! {
+    /// The runner hands the prior parts, a server hands it their bytes: same answer, also
+    /// for texts with line breaks, ` A: ` inside a question, or a bare question that is
+    /// itself a context prompt.
+    #[test]
+    fn parts_and_their_bytes_get_the_same_answer(
+        pairs in proptest::collection::vec((0usize..6, 0usize..6), 0..4),
+        question in 0usize..6,
+    ) {
+        const TEXTS: [&str; 6] = [
+            "What is the moving status of object <c4,CAM_FRONT,7.0,8.0>?",
+            "Going\r\nahead.",
+            "Is it <c2,CAM_BACK,1.0,2.0> A: or not?",
+            "What is the priority of the objects?",
+            "Context: Q: What is the visual description of <c1,CAM_FRONT,1.0,2.0>? A: Red van.\nQuestion: Where is the red van that is to the front of the ego vehicle going?",
+            "",
+        ];
+        let p = prior();
+        let context: Vec<ContextPair<'_>> = pairs
+            .iter()
+            .map(|&(q, a)| ContextPair { question: TEXTS[q], answer: TEXTS[a] })
+            .collect();
+        let parts = crate::agent::prompt::Prompt { context: &context, question: TEXTS[question] };
+        proptest::prop_assert_eq!(p.answer_parts(&parts), p.answer_prompt(&parts.render()));
+    }
+}
