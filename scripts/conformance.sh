@@ -142,6 +142,23 @@ kill -INT "$serve_pid"
 wait "$serve_pid" || { echo "conformance: drivelm serve did not shut down cleanly" >&2; status=1; }
 trap - EXIT
 
+step "the local model's tokenizer.json read by Python's tokenizers (same ids, same text back)"
+if ! "$py" -c "import tokenizers; assert tokenizers.__version__ == '0.23.2'" 2>/dev/null; then
+  "$venv/bin/pip" install --quiet --disable-pip-version-check "tokenizers==0.23.2"
+fi
+"$bin" train-tokenizer --data "$gen_dir" --split train --out "$work/tokenizer.json"
+# Real prompts and answers of the exported pairs, and texts outside the training language.
+"$py" -c 'import json,sys
+texts = []
+for i, line in enumerate(open(sys.argv[1])):
+    if i >= 400: break
+    p = json.loads(line)
+    texts += [p["prompt"], p["answer"]]
+texts += ["naïve ✓ <c12,CAM_BACK,-3.25,1024> 007\t\r\n", "<|image|>Question: x<|end|>", ""]
+json.dump(texts, open(sys.argv[2], "w"))' "$work/pairs.jsonl" "$work/tok-texts.json"
+"$bin" tokenize --tokenizer "$work/tokenizer.json" --texts "$work/tok-texts.json" > "$work/tok-ids.json"
+"$py" tests/reference/tokenizer_check.py "$work/tokenizer.json" "$work/tok-texts.json" "$work/tok-ids.json" || status=1
+
 if [ "$status" -ne 0 ]; then
   echo "conformance: some checks differ from the reference (see above)" >&2
   exit 1

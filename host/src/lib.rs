@@ -38,5 +38,6 @@ pub mod report;
 pub mod serve;
 pub mod sim;
 pub mod trajectory_file;
+pub mod vlm;
 
 pub use drivelm_core as core;

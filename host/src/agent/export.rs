@@ -32,6 +32,33 @@ struct Image {
     path: String,
 }
 
+/// The teacher-forcing prompts of a frame under `mode`, in answering order: each QA's
+/// position and its prompt with the ground-truth answers of its context parents.
+pub fn teacher_prompts(f: &AgentFrame, mode: ContextMode) -> Vec<(usize, String)> {
+    // Parents always contribute their ground truth here, whatever the mode's own answers.
+    let parents_mode = if mode == ContextMode::Gt {
+        ContextMode::Graph
+    } else {
+        mode
+    };
+    let graph = QaGraph::build(f);
+    let context = graph.context(f, parents_mode);
+    graph
+        .order
+        .iter()
+        .map(|&qa| {
+            let pairs: Vec<ContextPair<'_>> = context[qa]
+                .iter()
+                .map(|&p| ContextPair {
+                    question: &f.qas[p].question,
+                    answer: &f.qas[p].truth,
+                })
+                .collect();
+            (qa, prompt::build(&pairs, &f.qas[qa].question))
+        })
+        .collect()
+}
+
 /// Writes the pairs of `frames` under `mode` to `out` (atomically); returns their count.
 pub fn write_pairs(
     frames: &[AgentFrame],
@@ -39,17 +66,9 @@ pub fn write_pairs(
     images: &ImageResolver,
     out: &Path,
 ) -> anyhow::Result<usize> {
-    // Parents always contribute their ground truth here, whatever the mode's own answers.
-    let parents_mode = if mode == ContextMode::Gt {
-        ContextMode::Graph
-    } else {
-        mode
-    };
     let mut count = 0;
     crate::atomic::write_atomic(out, |w| {
         for f in frames {
-            let graph = QaGraph::build(f);
-            let context = graph.context(f, parents_mode);
             let imgs: Vec<Image> = f
                 .images
                 .iter()
@@ -58,19 +77,12 @@ pub fn write_pairs(
                     path: images.resolve(p).display().to_string(),
                 })
                 .collect();
-            for &qa in &graph.order {
+            for (qa, prompt) in teacher_prompts(f, mode) {
                 let q = &f.qas[qa];
-                let pairs: Vec<ContextPair<'_>> = context[qa]
-                    .iter()
-                    .map(|&p| ContextPair {
-                        question: &f.qas[p].question,
-                        answer: &f.qas[p].truth,
-                    })
-                    .collect();
                 let line = Pair {
                     id: f.qa_id(q.index),
                     stage: q.stage,
-                    prompt: prompt::build(&pairs, &q.question),
+                    prompt,
                     answer: &q.truth,
                     images: imgs
                         .iter()

@@ -47,6 +47,10 @@ enum Command {
     CheckData(commands::check_data::CheckDataArgs),
     /// Fit the `prior` backend (the most frequent answer of each question template).
     FitPrior(commands::fit_prior::FitPriorArgs),
+    /// Train the local model's BPE vocabulary (a standard `tokenizer.json`) on a train split.
+    TrainTokenizer(commands::train_tokenizer::TrainTokenizerArgs),
+    /// Print the token ids of a JSON list of texts under a `tokenizer.json`.
+    Tokenize(commands::train_tokenizer::TokenizeArgs),
     /// Write teacher-forcing pairs (prompt with ground-truth context, answer, images) as
     /// JSON lines.
     ExportPairs(Box<commands::export_pairs::ExportPairsArgs>),
@@ -81,6 +85,8 @@ fn main() -> ExitCode {
         Command::EvalMotion(args) => commands::eval_motion::run(args),
         Command::Serve(args) => commands::serve::run(args),
         Command::Ask(args) => commands::ask::run(args),
+        Command::TrainTokenizer(args) => commands::train_tokenizer::run(args),
+        Command::Tokenize(args) => commands::train_tokenizer::tokenize(args),
         Command::ExportPairs(args) => commands::export_pairs::run(args),
         Command::Demo(args) => commands::demo::run(args),
     };

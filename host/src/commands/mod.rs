@@ -19,3 +19,4 @@ pub mod report;
 pub mod serve;
 pub mod sim_eval;
 pub mod train_motion;
+pub mod train_tokenizer;
