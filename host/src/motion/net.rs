@@ -60,13 +60,13 @@ pub(crate) fn trainer_rng(seed: u64) -> rand_pcg::Pcg32 {
     rand_core::SeedableRng::seed_from_u64(seed)
 }
 
-fn normal(rng: &mut rand_pcg::Pcg32) -> f32 {
+pub(crate) fn normal(rng: &mut rand_pcg::Pcg32) -> f32 {
     let u1 = ((rng.next_u32() >> 8) as f32 + 1.0) / 16_777_217.0;
     let u2 = (rng.next_u32() >> 8) as f32 / 16_777_216.0;
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f32::consts::PI * u2).cos()
 }
 
-fn rms_norm(x: &Tensor, w: &Tensor, eps: f32) -> candle_core::Result<Tensor> {
+pub(crate) fn rms_norm(x: &Tensor, w: &Tensor, eps: f32) -> candle_core::Result<Tensor> {
     let ms = x.sqr()?.mean_keepdim(D::Minus1)?;
     let norm = (ms + f64::from(eps))?.sqrt()?;
     x.broadcast_div(&norm)?.broadcast_mul(w)

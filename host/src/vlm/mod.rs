@@ -1,4 +1,8 @@
-//! The local vision-language model that answers the GVQA graph (issue 15). So far: its
-//! tokenizer, trained on the generated data's questions, answers and context prompts.
+//! The local vision-language model that answers the GVQA graph (issue 15), built in steps:
+//! its tokenizer, the image input, and the network with its KV-cached decoding. Training
+//! and the agent backend come next (docs/vlm.md says what exists).
 
+pub mod config;
+pub mod image;
+pub mod net;
 pub mod tokenizer;
