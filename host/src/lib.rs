@@ -37,6 +37,7 @@ pub mod onboard;
 pub mod report;
 pub mod serve;
 pub mod sim;
+pub mod tensor_file;
 pub mod trajectory_file;
 pub mod vlm;
 

@@ -49,6 +49,8 @@ enum Command {
     FitPrior(commands::fit_prior::FitPriorArgs),
     /// Train the local model's BPE vocabulary (a standard `tokenizer.json`) on a train split.
     TrainTokenizer(commands::train_tokenizer::TrainTokenizerArgs),
+    /// Train the local vision-language model (teacher forcing on the graph's QAs).
+    TrainVlm(Box<commands::train_vlm::TrainVlmArgs>),
     /// Print the token ids of a JSON list of texts under a `tokenizer.json`.
     Tokenize(commands::train_tokenizer::TokenizeArgs),
     /// Write teacher-forcing pairs (prompt with ground-truth context, answer, images) as
@@ -86,6 +88,7 @@ fn main() -> ExitCode {
         Command::Serve(args) => commands::serve::run(args),
         Command::Ask(args) => commands::ask::run(args),
         Command::TrainTokenizer(args) => commands::train_tokenizer::run(args),
+        Command::TrainVlm(args) => commands::train_vlm::run(args),
         Command::Tokenize(args) => commands::train_tokenizer::tokenize(args),
         Command::ExportPairs(args) => commands::export_pairs::run(args),
         Command::Demo(args) => commands::demo::run(args),

@@ -20,3 +20,4 @@ pub mod serve;
 pub mod sim_eval;
 pub mod train_motion;
 pub mod train_tokenizer;
+pub mod train_vlm;

@@ -6,3 +6,4 @@ pub mod config;
 pub mod image;
 pub mod net;
 pub mod tokenizer;
+pub mod train;

@@ -170,12 +170,22 @@ impl DriveTokenizer {
         DriveTokenizer::from_inner(inner).with_context(|| path.display().to_string())
     }
 
+    /// The standard `tokenizer.json` text.
+    pub fn to_json(&self) -> Result<String> {
+        self.inner
+            .to_string(true)
+            .map_err(|e| anyhow!("serializing the tokenizer: {e}"))
+    }
+
+    /// A tokenizer from `tokenizer.json` text.
+    pub fn from_json(text: &str) -> Result<DriveTokenizer> {
+        let inner: Tokenizer = text.parse().map_err(|e| anyhow!("not a tokenizer: {e}"))?;
+        DriveTokenizer::from_inner(inner)
+    }
+
     /// Writes the standard `tokenizer.json` (atomically).
     pub fn save(&self, path: &Path) -> Result<()> {
-        let text = self
-            .inner
-            .to_string(true)
-            .map_err(|e| anyhow!("serializing the tokenizer: {e}"))?;
+        let text = self.to_json()?;
         crate::atomic::write_atomic(path, |w| Ok(w.write_all(text.as_bytes())?))
     }
 

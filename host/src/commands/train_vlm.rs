@@ -1,0 +1,103 @@
+//! `drivelm train-vlm --data DIR --tokenizer tokenizer.json --out model.safetensors`:
+//! teacher-forced training of the local vision-language model on a train split.
+
+use super::backend::{data_folder, DataArgs};
+use crate::agent::run::ImageResolver;
+use crate::agent::select::{self, Selection};
+use crate::vlm::config::VlmConfig;
+use crate::vlm::net::VlmNet;
+use crate::vlm::tokenizer::DriveTokenizer;
+use crate::vlm::train::{examples, save, train, TrainConfig};
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+/// Trains the local model (its shape: `VlmConfig::small`) and writes a checkpoint holding
+/// the weights, the configuration and the tokenizer.
+#[derive(Debug, clap::Args)]
+pub struct TrainVlmArgs {
+    /// The training data (`--split` defaults to `train`).
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// The vocabulary (`drivelm train-tokenizer`).
+    #[arg(long)]
+    pub tokenizer: PathBuf,
+    /// Optimizer steps.
+    #[arg(long, default_value_t = TrainConfig::default().steps)]
+    pub steps: usize,
+    /// Sequences per step.
+    #[arg(long, default_value_t = TrainConfig::default().batch)]
+    pub batch: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = TrainConfig::default().lr)]
+    pub lr: f64,
+    /// Seed of the weights and of the example order.
+    #[arg(long, default_value_t = TrainConfig::default().seed)]
+    pub seed: u64,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// The checkpoint to write (safetensors, atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs `drivelm train-vlm`.
+pub fn run(a: &TrainVlmArgs) -> Result<()> {
+    let file = a.data.file("train")?;
+    let tokenizer = DriveTokenizer::load(&a.tokenizer)?;
+    let cfg = VlmConfig::small(tokenizer.vocab_size());
+    let data = crate::dataset::read_dataset(&file)?;
+    let frames = select::frames(&data, &Selection::All)
+        .with_context(|| format!("{}: key frames", file.display()))?;
+    let images = ImageResolver {
+        root: data_folder(&file),
+        prefixes: Vec::new(),
+    };
+    let set = examples(&frames, &tokenizer, &cfg, &images)?;
+    let tc = TrainConfig {
+        steps: a.steps,
+        batch: a.batch,
+        lr: a.lr,
+        seed: a.seed,
+        warmup: TrainConfig::default().warmup.min(a.steps / 10),
+        ..TrainConfig::default()
+    };
+    let net = VlmNet::new(cfg, tc.seed)?;
+    println!(
+        "{} parameters; {} QAs of {} frames ({} sequences longer than the context left out)",
+        net.parameter_count(),
+        set.examples.len(),
+        frames.len(),
+        set.too_long
+    );
+    let bar = if a.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(tc.steps as u64);
+        b.set_style(indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} steps {elapsed_precise} (eta {eta}) {msg}",
+        )?);
+        b
+    };
+    let started = std::time::Instant::now();
+    let curve = train(&net, &set, &tc, |step, loss| {
+        bar.set_position(step as u64);
+        bar.set_message(format!("loss {loss:.3}"));
+    })?;
+    bar.finish_and_clear();
+    let seconds = started.elapsed().as_secs_f64();
+    let record = serde_json::json!({
+        "data": file.display().to_string(),
+        "config": tc,
+        "curve": curve,
+        "seconds": seconds,
+    });
+    save(&a.out, &net, &tokenizer, &record)?;
+    println!(
+        "{} steps in {seconds:.0} s, final loss {:.4}; wrote {}",
+        tc.steps,
+        curve.last().map_or(f64::NAN, |p| p.loss),
+        a.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,411 @@
+//! Teacher-forced training of the local model: each example is one QA's prompt (bare, or
+//! with the ground-truth answers of its `chain` or `graph` parents as context, the mode
+//! drawn per example) followed by its answer and `<|end|>`; the loss is the cross-entropy
+//! of the answer tokens only. AdamW, linear warm-up then cosine decay, seeded.
+
+use super::config::VlmConfig;
+use super::image::bev_tensor;
+use super::net::VlmNet;
+use super::tokenizer::{DriveTokenizer, Special};
+use crate::agent::export::teacher_prompts;
+use crate::agent::frame::AgentFrame;
+use crate::agent::prompt::ContextMode;
+use crate::agent::run::ImageResolver;
+use crate::motion::net::trainer_rng;
+use anyhow::{Context, Result};
+use candle_core::{DType, Device, Tensor, D};
+use candle_nn::Optimizer;
+use rand_core::Rng;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// The context modes the model learns to answer in.
+pub const TRAINED_MODES: [ContextMode; 3] =
+    [ContextMode::None, ContextMode::Chain, ContextMode::Graph];
+
+/// A tokenized sequence (prompt, answer, `<|end|>`) and where its answer starts.
+pub type Sequence = (Vec<u32>, usize);
+
+/// One QA, tokenized in every trained mode.
+#[derive(Debug, Clone)]
+pub struct Example {
+    /// Index of the frame's image in [`Examples::images`].
+    pub image: usize,
+    /// Per mode of [`TRAINED_MODES`]: prompt tokens then answer tokens and `<|end|>`, and
+    /// where the answer starts; `None` where the sequence exceeds the model's context.
+    pub sequences: Vec<Option<Sequence>>,
+}
+
+/// The examples of a split and the image files they refer to.
+#[derive(Debug, Clone, Default)]
+pub struct Examples {
+    /// One per QA.
+    pub examples: Vec<Example>,
+    /// The frames' images (the first camera of each frame).
+    pub images: Vec<PathBuf>,
+    /// Sequences left out because they are longer than the model's context.
+    pub too_long: usize,
+}
+
+/// Tokenizes the QAs of `frames`; a frame without an image is an error naming it.
+pub fn examples(
+    frames: &[AgentFrame],
+    tokenizer: &DriveTokenizer,
+    cfg: &VlmConfig,
+    images: &ImageResolver,
+) -> Result<Examples> {
+    let end = tokenizer.special(Special::End);
+    let mut out = Examples::default();
+    for f in frames {
+        let (_, path) = f
+            .images
+            .first()
+            .with_context(|| format!("{}: the frame has no image (image_paths)", f.id()))?;
+        let image = out.images.len();
+        out.images.push(images.resolve(path));
+        let mut per_qa: Vec<Vec<Option<Sequence>>> = vec![Vec::new(); f.qas.len()];
+        for mode in TRAINED_MODES {
+            for (qa, prompt) in teacher_prompts(f, mode) {
+                let mut ids = tokenizer.encode(&prompt)?;
+                let from = ids.len();
+                ids.extend(tokenizer.encode(&f.qas[qa].truth)?);
+                ids.push(end);
+                // The last token is never an input: it only needs to fit as a target.
+                let fits = ids.len() - 1 <= cfg.max_text;
+                out.too_long += usize::from(!fits);
+                per_qa[qa].push(fits.then_some((ids, from)));
+            }
+        }
+        out.examples.extend(
+            per_qa
+                .into_iter()
+                .map(|sequences| Example { image, sequences }),
+        );
+    }
+    Ok(out)
+}
+
+/// How training runs.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainConfig {
+    /// Optimizer steps.
+    pub steps: usize,
+    /// Sequences per step.
+    pub batch: usize,
+    /// Peak learning rate.
+    pub lr: f64,
+    /// Warm-up steps.
+    pub warmup: usize,
+    /// AdamW weight decay.
+    pub weight_decay: f64,
+    /// Seed of the initial weights and of the example order.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            steps: 2000,
+            batch: 8,
+            lr: 1e-3,
+            warmup: 100,
+            weight_decay: 0.01,
+            seed: 29,
+        }
+    }
+}
+
+/// Learning rate at `step` (1-based): linear warm-up, then cosine decay to 5 % of the peak.
+fn learning_rate(tc: &TrainConfig, step: usize) -> f64 {
+    if step <= tc.warmup {
+        return tc.lr * step as f64 / tc.warmup.max(1) as f64;
+    }
+    let p = (step - tc.warmup) as f64 / (tc.steps - tc.warmup).max(1) as f64;
+    tc.lr * (0.05 + 0.95 * 0.5 * (1.0 + (std::f64::consts::PI * p.min(1.0)).cos()))
+}
+
+/// Images by index, decoded once each.
+struct ImageCache<'a> {
+    files: &'a [PathBuf],
+    size: usize,
+    loaded: HashMap<usize, Tensor>,
+}
+
+impl ImageCache<'_> {
+    fn get(&mut self, i: usize) -> Result<Tensor> {
+        if let Some(t) = self.loaded.get(&i) {
+            return Ok(t.clone());
+        }
+        let file = &self.files[i];
+        let bytes =
+            std::fs::read(file).with_context(|| format!("{}: cannot read", file.display()))?;
+        let t = bev_tensor(&bytes, self.size).with_context(|| file.display().to_string())?;
+        self.loaded.insert(i, t.clone());
+        Ok(t)
+    }
+}
+
+/// The mean answer-token cross-entropy of a batch of `(image, sequence, answer start)`.
+fn batch_loss(net: &VlmNet, images: &[Tensor], seqs: &[(&[u32], usize)]) -> Result<Tensor> {
+    let len = seqs.iter().map(|(s, _)| s.len() - 1).max().unwrap_or(0);
+    let b = seqs.len();
+    // Inputs padded at the end (causal attention: padding never reaches earlier tokens),
+    // targets weighted 1 on answer positions only.
+    let mut inputs = vec![0u32; b * len];
+    let mut targets = vec![0u32; b * len];
+    let mut weights = vec![0f32; b * len];
+    for (k, (s, from)) in seqs.iter().enumerate() {
+        let n = s.len() - 1;
+        inputs[k * len..k * len + n].copy_from_slice(&s[..n]);
+        targets[k * len..k * len + n].copy_from_slice(&s[1..]);
+        // The token at `from` (the answer's first) is predicted at position `from - 1`.
+        for w in &mut weights[k * len + from.saturating_sub(1)..k * len + n] {
+            *w = 1.0;
+        }
+    }
+    let dev = Device::Cpu;
+    let inputs = Tensor::from_vec(inputs, (b, len), &dev)?;
+    let targets = Tensor::from_vec(targets, (b, len, 1), &dev)?;
+    let weights = Tensor::from_vec(weights, (b, len), &dev)?;
+    let logits = net.forward(&Tensor::stack(images, 0)?, &inputs)?;
+    // log-softmax from differentiable ops, then the target's entry.
+    let max = logits.max_keepdim(D::Minus1)?.detach();
+    let shifted = logits.broadcast_sub(&max)?;
+    let lse = shifted.exp()?.sum_keepdim(D::Minus1)?.log()?;
+    let logp = shifted.broadcast_sub(&lse)?;
+    let nll = logp
+        .gather(&targets, D::Minus1)?
+        .squeeze(D::Minus1)?
+        .neg()?;
+    let total = (nll * &weights)?.sum_all()?;
+    Ok((total
+        / weights
+            .sum_all()?
+            .to_dtype(DType::F32)?
+            .to_scalar::<f32>()? as f64)?)
+}
+
+/// A point of the training curve.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct CurvePoint {
+    /// Step.
+    pub step: usize,
+    /// Mean training loss since the previous point.
+    pub loss: f64,
+}
+
+/// Trains `net` on `data` (its weights are updated in place); `on_step` sees each step's
+/// loss. Returns the loss curve (20 points).
+pub fn train(
+    net: &VlmNet,
+    data: &Examples,
+    tc: &TrainConfig,
+    mut on_step: impl FnMut(usize, f64),
+) -> Result<Vec<CurvePoint>> {
+    let usable: Vec<(usize, usize)> = data
+        .examples
+        .iter()
+        .enumerate()
+        .flat_map(|(e, ex)| {
+            ex.sequences
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.is_some())
+                .map(move |(m, _)| (e, m))
+        })
+        .collect();
+    anyhow::ensure!(
+        !usable.is_empty(),
+        "no training sequence fits the model's context"
+    );
+    let mut rng = trainer_rng(tc.seed ^ 0xDA7A);
+    let mut opt = candle_nn::AdamW::new(
+        net.vars(),
+        candle_nn::ParamsAdamW {
+            lr: tc.lr,
+            weight_decay: tc.weight_decay,
+            ..Default::default()
+        },
+    )?;
+    let mut cache = ImageCache {
+        files: &data.images,
+        size: net.config().image_size,
+        loaded: HashMap::new(),
+    };
+    let mut curve = Vec::new();
+    let (mut sum, mut n) = (0.0, 0usize);
+    let every = (tc.steps / 20).max(1);
+    for step in 1..=tc.steps {
+        opt.set_learning_rate(learning_rate(tc, step));
+        let mut images = Vec::with_capacity(tc.batch);
+        let mut seqs = Vec::with_capacity(tc.batch);
+        for _ in 0..tc.batch {
+            let (e, m) = usable[(rng.next_u32() as usize) % usable.len()];
+            let ex = &data.examples[e];
+            if let Some((ids, from)) = &ex.sequences[m] {
+                images.push(cache.get(ex.image)?);
+                seqs.push((ids.as_slice(), *from));
+            }
+        }
+        let loss = batch_loss(net, &images, &seqs)?;
+        opt.backward_step(&loss)?;
+        let l = f64::from(loss.to_scalar::<f32>()?);
+        on_step(step, l);
+        sum += l;
+        n += 1;
+        if step % every == 0 || step == tc.steps {
+            curve.push(CurvePoint {
+                step,
+                loss: sum / n as f64,
+            });
+            (sum, n) = (0.0, 0);
+        }
+    }
+    Ok(curve)
+}
+
+/// Metadata key of the model configuration in a checkpoint (JSON).
+pub const CONFIG_KEY: &str = "drivelm.vlm_config";
+/// Metadata key of the tokenizer (the `tokenizer.json` text).
+pub const TOKENIZER_KEY: &str = "drivelm.tokenizer";
+/// Metadata key of the training record (JSON).
+pub const TRAINING_KEY: &str = "drivelm.training";
+
+/// Writes a checkpoint: the weights, the configuration and the tokenizer in one file.
+pub fn save(
+    path: &Path,
+    net: &VlmNet,
+    tokenizer: &DriveTokenizer,
+    training: &serde_json::Value,
+) -> Result<()> {
+    let mut meta = HashMap::new();
+    meta.insert(CONFIG_KEY.into(), serde_json::to_string(net.config())?);
+    meta.insert(TOKENIZER_KEY.into(), tokenizer.to_json()?);
+    meta.insert(TRAINING_KEY.into(), training.to_string());
+    crate::tensor_file::save(path, &net.tensors(), meta)
+}
+
+/// Reads a checkpoint written by [`save`]; errors name the file and the field or tensor.
+pub fn load(path: &Path) -> Result<(VlmNet, DriveTokenizer)> {
+    let file = path.display();
+    let (tensors, meta) = crate::tensor_file::load(path)?;
+    let get = |k: &str| {
+        meta.get(k)
+            .with_context(|| format!("{file}: metadata `{k}` is missing (not a model checkpoint)"))
+    };
+    let cfg: VlmConfig = serde_json::from_str(get(CONFIG_KEY)?)
+        .with_context(|| format!("{file}: `{CONFIG_KEY}`"))?;
+    let tokenizer = DriveTokenizer::from_json(get(TOKENIZER_KEY)?)
+        .with_context(|| format!("{file}: `{TOKENIZER_KEY}`"))?;
+    if tokenizer.vocab_size() != cfg.vocab {
+        anyhow::bail!(
+            "{file}: the tokenizer has {} tokens, the model {}",
+            tokenizer.vocab_size(),
+            cfg.vocab
+        );
+    }
+    let net = VlmNet::from_tensors(cfg, &tensors).with_context(|| file.to_string())?;
+    Ok((net, tokenizer))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vlm::tokenizer::TokenizerConfig;
+
+    fn png(path: &Path, rgb: [u8; 3]) {
+        let file = std::fs::File::create(path).unwrap();
+        let mut e = png::Encoder::new(std::io::BufWriter::new(file), 16, 16);
+        e.set_color(png::ColorType::Rgb);
+        e.set_depth(png::BitDepth::Eight);
+        let data: Vec<u8> = (0..256).flat_map(|_| rgb).collect();
+        e.write_header().unwrap().write_image_data(&data).unwrap();
+    }
+
+    #[test]
+    fn the_loss_falls_when_the_answer_depends_on_the_image_and_checkpoints_round_trip() {
+        let texts = vec!["Is the road clear? Yes. No.".to_string(); 4];
+        let tok = DriveTokenizer::train(
+            &texts,
+            TokenizerConfig {
+                vocab_size: 280,
+                min_frequency: 2,
+            },
+        )
+        .unwrap();
+        let cfg = VlmConfig {
+            image_size: 16,
+            patch: 8,
+            d_model: 32,
+            n_layers: 2,
+            n_heads: 2,
+            d_ff: 64,
+            vocab: tok.vocab_size(),
+            max_text: 32,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.png"), dir.path().join("b.png"));
+        png(&a, [250, 10, 10]);
+        png(&b, [10, 10, 250]);
+        let end = tok.special(Special::End);
+        let seq = |answer: &str| {
+            let mut ids = tok.encode("Is the road clear?").unwrap();
+            let from = ids.len();
+            ids.extend(tok.encode(answer).unwrap());
+            ids.push(end);
+            Some((ids, from))
+        };
+        let data = Examples {
+            examples: vec![
+                Example {
+                    image: 0,
+                    sequences: vec![seq(" Yes.")],
+                },
+                Example {
+                    image: 1,
+                    sequences: vec![seq(" No.")],
+                },
+            ],
+            images: vec![a, b],
+            too_long: 0,
+        };
+        let net = VlmNet::new(cfg, 1).unwrap();
+        let tc = TrainConfig {
+            steps: 200,
+            batch: 4,
+            lr: 1e-2,
+            warmup: 10,
+            weight_decay: 0.0,
+            seed: 2,
+        };
+        let curve = train(&net, &data, &tc, |_, _| {}).unwrap();
+        let (first, last) = (curve[0].loss, curve.last().unwrap().loss);
+        // Without the image the two answers are equally likely: ln 2 over the three answer
+        // tokens (0.23) is the best a model blind to it can do.
+        assert!(last < 0.05 && last < first / 5.0, "{curve:?}");
+        let file = dir.path().join("m.safetensors");
+        save(&file, &net, &tok, &serde_json::json!({"steps": 80})).unwrap();
+        let (back, tok2) = load(&file).unwrap();
+        assert_eq!(tok2.encode("No.").unwrap(), tok.encode("No.").unwrap());
+        let img = ImageCache {
+            files: &data.images,
+            size: 16,
+            loaded: HashMap::new(),
+        }
+        .get(1)
+        .unwrap();
+        let ids = Tensor::from_slice(&[1u32, 2], (1, 2), &Device::Cpu).unwrap();
+        let x = net.forward(&img.unsqueeze(0).unwrap(), &ids).unwrap();
+        let y = back.forward(&img.unsqueeze(0).unwrap(), &ids).unwrap();
+        assert_eq!(
+            x.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            y.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        );
+        std::fs::write(&file, b"garbage").unwrap();
+        assert!(load(&file)
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("m.safetensors"));
+    }
+}
