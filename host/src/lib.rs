@@ -33,6 +33,7 @@ pub mod gvqa_gen;
 pub mod json;
 pub mod llm;
 pub mod motion;
+pub mod named_vars;
 pub mod onboard;
 pub mod report;
 pub mod serve;

@@ -5,6 +5,7 @@
 //! candle pitfalls avoided on purpose: the fused `RmsNorm` and `softmax_last_dim` have no
 //! backward pass, so the norm and the softmax are written from differentiable ops.
 
+use crate::named_vars::NamedVars;
 use candle_core::{DType, Device, IndexOp, Tensor, Var, D};
 use drivelm_core::motion::config::{
     layer_tensor_name, LayerTensor, FINAL_NORM, POS_EMBEDDINGS, TOK_EMBEDDINGS,
@@ -19,7 +20,7 @@ use std::collections::BTreeMap;
 pub struct MotionNet {
     cfg: MotionConfig,
     tokenizer: TrajectoryTokenizer,
-    vars: BTreeMap<String, Var>,
+    vars: NamedVars,
     fake_quant: FakeQuant,
 }
 
@@ -72,6 +73,25 @@ pub(crate) fn rms_norm(x: &Tensor, w: &Tensor, eps: f32) -> candle_core::Result<
     x.broadcast_div(&norm)?.broadcast_mul(w)
 }
 
+/// Names and shapes of the tensors of `layers` pre-norm decoder layers of width `d`
+/// (the motion model's layout, which the local model's decoder shares).
+pub(crate) fn layer_shapes(layers: usize, d: usize, d_ff: usize) -> Vec<(String, Vec<usize>)> {
+    let mut v = Vec::with_capacity(layers * LayerTensor::ALL.len());
+    for l in 0..layers {
+        for t in LayerTensor::ALL {
+            let shape = match t {
+                LayerTensor::AttnNorm | LayerTensor::MlpNorm => vec![d],
+                LayerTensor::Wqkv => vec![3 * d, d],
+                LayerTensor::Wo => vec![d, d],
+                LayerTensor::W1 => vec![d_ff, d],
+                LayerTensor::W2 => vec![d, d_ff],
+            };
+            v.push((layer_tensor_name(l, t).to_string(), shape));
+        }
+    }
+    v
+}
+
 /// Shapes of every tensor, in storage order.
 pub fn tensor_shapes(cfg: &MotionConfig, tok: &TrajectoryTokenizer) -> Vec<(String, Vec<usize>)> {
     let d = cfg.d_model;
@@ -80,18 +100,7 @@ pub fn tensor_shapes(cfg: &MotionConfig, tok: &TrajectoryTokenizer) -> Vec<(Stri
         (TOK_EMBEDDINGS.to_string(), vec![vocab_size, d]),
         (POS_EMBEDDINGS.to_string(), vec![cfg.positions(), d]),
     ];
-    for l in 0..cfg.n_layers {
-        for t in LayerTensor::ALL {
-            let shape = match t {
-                LayerTensor::AttnNorm | LayerTensor::MlpNorm => vec![d],
-                LayerTensor::Wqkv => vec![3 * d, d],
-                LayerTensor::Wo => vec![d, d],
-                LayerTensor::W1 => vec![cfg.d_ff, d],
-                LayerTensor::W2 => vec![d, cfg.d_ff],
-            };
-            v.push((layer_tensor_name(l, t).to_string(), shape));
-        }
-    }
+    v.extend(layer_shapes(cfg.n_layers, d, cfg.d_ff));
     v.push((FINAL_NORM.to_string(), vec![d]));
     v
 }
@@ -106,7 +115,7 @@ impl MotionNet {
     ) -> anyhow::Result<Self> {
         cfg.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
         let mut rng = trainer_rng(seed);
-        let mut vars = BTreeMap::new();
+        let mut vars = NamedVars::default();
         for (name, shape) in tensor_shapes(&cfg, &tokenizer) {
             let n: usize = shape.iter().product();
             let std = if shape.len() == 1 {
@@ -129,7 +138,7 @@ impl MotionNet {
                 (0..n).map(|_| normal(&mut rng) * std).collect()
             };
             let t = Tensor::from_vec(values, shape.as_slice(), &Device::Cpu)?;
-            vars.insert(name, Var::from_tensor(&t)?);
+            vars.insert(name, &t)?;
         }
         Ok(MotionNet {
             cfg,
@@ -145,19 +154,7 @@ impl MotionNet {
         tokenizer: TrajectoryTokenizer,
         tensors: &BTreeMap<String, Tensor>,
     ) -> anyhow::Result<Self> {
-        let mut vars = BTreeMap::new();
-        for (name, shape) in tensor_shapes(&cfg, &tokenizer) {
-            let t = tensors
-                .get(&name)
-                .ok_or_else(|| anyhow::anyhow!("tensor `{name}` is missing"))?;
-            if t.dims() != shape.as_slice() {
-                anyhow::bail!(
-                    "tensor `{name}`: shape {:?}, the configuration needs {shape:?}",
-                    t.dims()
-                );
-            }
-            vars.insert(name, Var::from_tensor(&t.to_dtype(DType::F32)?)?);
-        }
+        let vars = NamedVars::from_checkpoint(tensor_shapes(&cfg, &tokenizer), tensors)?;
         Ok(MotionNet {
             cfg,
             tokenizer,
@@ -178,20 +175,17 @@ impl MotionNet {
 
     /// All trainable variables.
     pub fn vars(&self) -> Vec<Var> {
-        self.vars.values().cloned().collect()
+        self.vars.vars()
     }
 
     /// The weights by name.
     pub fn tensors(&self) -> BTreeMap<String, Tensor> {
-        self.vars
-            .iter()
-            .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
-            .collect()
+        self.vars.tensors()
     }
 
     /// Number of parameters.
     pub fn parameter_count(&self) -> usize {
-        self.vars.values().map(|v| v.elem_count()).sum()
+        self.vars.parameter_count()
     }
 
     /// Switches quantization-aware training on or off.
@@ -200,7 +194,7 @@ impl MotionNet {
     }
 
     fn var(&self, name: &str) -> &Tensor {
-        self.vars[name].as_tensor()
+        self.vars.get(name)
     }
 
     /// A matrix as the forward pass uses it: through the fake quantizer when it is on (the

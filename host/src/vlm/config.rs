@@ -24,6 +24,10 @@ pub struct VlmConfig {
     pub max_text: usize,
 }
 
+/// Layers the shared tensor names can number (`layers.{0-9}.*`, the core's
+/// `layer_tensor_name`).
+pub const MAX_LAYERS: usize = 10;
+
 /// RMS norm epsilon (as the motion model's).
 pub const RMS_EPS: f32 = 1e-5;
 
@@ -77,6 +81,12 @@ impl VlmConfig {
                 "d_model {} is not a multiple of {} heads",
                 self.d_model,
                 self.n_heads
+            );
+        }
+        if self.n_layers > MAX_LAYERS {
+            bail!(
+                "{} layers: tensor names hold one digit (at most {MAX_LAYERS})",
+                self.n_layers
             );
         }
         if self.n_layers == 0 || self.d_ff == 0 || self.vocab == 0 || self.max_text == 0 {

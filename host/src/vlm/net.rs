@@ -10,9 +10,12 @@
 //! no backward pass), as in the motion model.
 
 use super::config::{VlmConfig, RMS_EPS};
-use crate::motion::net::{normal, rms_norm, trainer_rng};
-use anyhow::{anyhow, bail, Result};
-use candle_core::{DType, Device, IndexOp, Tensor, Var, D};
+use crate::motion::net::{layer_shapes, normal, rms_norm, trainer_rng};
+use crate::named_vars::NamedVars;
+// The decoder layers have the motion model's layout and names (`layers.{l}.wqkv`, ...).
+use anyhow::{bail, Result};
+use candle_core::{Device, IndexOp, Tensor, Var, D};
+use drivelm_core::motion::config::{layer_tensor_name, LayerTensor};
 use std::collections::BTreeMap;
 
 /// Patch embedding `(d_model, 3 * patch * patch)` and its bias.
@@ -28,40 +31,6 @@ const TOK_EMBEDDINGS: &str = "tok_embeddings";
 const TEXT_POS: &str = "text.positions";
 const FINAL_NORM: &str = "norm";
 
-/// The tensors of one decoder layer.
-#[derive(Debug, Clone, Copy)]
-enum LayerTensor {
-    AttnNorm,
-    Wqkv,
-    Wo,
-    MlpNorm,
-    W1,
-    W2,
-}
-
-impl LayerTensor {
-    const ALL: [LayerTensor; 6] = [
-        LayerTensor::AttnNorm,
-        LayerTensor::Wqkv,
-        LayerTensor::Wo,
-        LayerTensor::MlpNorm,
-        LayerTensor::W1,
-        LayerTensor::W2,
-    ];
-
-    fn name(self, layer: usize) -> String {
-        let t = match self {
-            LayerTensor::AttnNorm => "attn_norm",
-            LayerTensor::Wqkv => "wqkv",
-            LayerTensor::Wo => "wo",
-            LayerTensor::MlpNorm => "mlp_norm",
-            LayerTensor::W1 => "w1",
-            LayerTensor::W2 => "w2",
-        };
-        format!("layers.{layer}.{t}")
-    }
-}
-
 /// Every tensor's name and shape, in storage order.
 pub fn tensor_shapes(cfg: &VlmConfig) -> Vec<(String, Vec<usize>)> {
     let d = cfg.d_model;
@@ -73,18 +42,7 @@ pub fn tensor_shapes(cfg: &VlmConfig) -> Vec<(String, Vec<usize>)> {
         (TOK_EMBEDDINGS.to_string(), vec![cfg.vocab, d]),
         (TEXT_POS.to_string(), vec![cfg.max_text, d]),
     ];
-    for l in 0..cfg.n_layers {
-        for t in LayerTensor::ALL {
-            let shape = match t {
-                LayerTensor::AttnNorm | LayerTensor::MlpNorm => vec![d],
-                LayerTensor::Wqkv => vec![3 * d, d],
-                LayerTensor::Wo => vec![d, d],
-                LayerTensor::W1 => vec![cfg.d_ff, d],
-                LayerTensor::W2 => vec![d, cfg.d_ff],
-            };
-            v.push((t.name(l), shape));
-        }
-    }
+    v.extend(layer_shapes(cfg.n_layers, d, cfg.d_ff));
     v.push((FINAL_NORM.to_string(), vec![d]));
     v
 }
@@ -92,7 +50,7 @@ pub fn tensor_shapes(cfg: &VlmConfig) -> Vec<(String, Vec<usize>)> {
 /// The model: every weight a candle [`Var`], by name.
 pub struct VlmNet {
     cfg: VlmConfig,
-    vars: BTreeMap<String, Var>,
+    vars: NamedVars,
 }
 
 /// The keys and values one question continues from: the frame's visual prefix, then the
@@ -145,7 +103,7 @@ impl VlmNet {
     pub fn new(cfg: VlmConfig, seed: u64) -> Result<VlmNet> {
         cfg.validate()?;
         let mut rng = trainer_rng(seed);
-        let mut vars = BTreeMap::new();
+        let mut vars = NamedVars::default();
         for (name, shape) in tensor_shapes(&cfg) {
             let n: usize = shape.iter().product();
             let values: Vec<f32> = if name == PATCH_B {
@@ -168,7 +126,7 @@ impl VlmNet {
                 (0..n).map(|_| normal(&mut rng) * std).collect()
             };
             let t = Tensor::from_vec(values, shape.as_slice(), &Device::Cpu)?;
-            vars.insert(name, Var::from_tensor(&t)?);
+            vars.insert(name, &t)?;
         }
         Ok(VlmNet { cfg, vars })
     }
@@ -176,19 +134,7 @@ impl VlmNet {
     /// A model from named tensors (a checkpoint); a missing or misshapen tensor is named.
     pub fn from_tensors(cfg: VlmConfig, tensors: &BTreeMap<String, Tensor>) -> Result<VlmNet> {
         cfg.validate()?;
-        let mut vars = BTreeMap::new();
-        for (name, shape) in tensor_shapes(&cfg) {
-            let t = tensors
-                .get(&name)
-                .ok_or_else(|| anyhow!("tensor `{name}` is missing"))?;
-            if t.dims() != shape.as_slice() {
-                bail!(
-                    "tensor `{name}`: shape {:?}, the configuration needs {shape:?}",
-                    t.dims()
-                );
-            }
-            vars.insert(name, Var::from_tensor(&t.to_dtype(DType::F32)?)?);
-        }
+        let vars = NamedVars::from_checkpoint(tensor_shapes(&cfg), tensors)?;
         Ok(VlmNet { cfg, vars })
     }
 
@@ -199,24 +145,21 @@ impl VlmNet {
 
     /// All trainable variables.
     pub fn vars(&self) -> Vec<Var> {
-        self.vars.values().cloned().collect()
+        self.vars.vars()
     }
 
     /// The weights by name.
     pub fn tensors(&self) -> BTreeMap<String, Tensor> {
-        self.vars
-            .iter()
-            .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
-            .collect()
+        self.vars.tensors()
     }
 
     /// Number of parameters.
     pub fn parameter_count(&self) -> usize {
-        self.vars.values().map(|v| v.elem_count()).sum()
+        self.vars.parameter_count()
     }
 
     fn var(&self, name: &str) -> &Tensor {
-        self.vars[name].as_tensor()
+        self.vars.get(name)
     }
 
     /// Visual tokens of images `(batch, 3, H, W)`: `(batch, visual_tokens, d_model)`.
@@ -273,7 +216,7 @@ impl VlmNet {
     ) -> candle_core::Result<(Tensor, Tensor, Tensor)> {
         let (b, t, d) = x.dims3()?;
         let (h, dh) = (self.cfg.n_heads, self.cfg.head_dim());
-        let w = |tt: LayerTensor| self.var(&tt.name(l));
+        let w = |tt: LayerTensor| self.var(&layer_tensor_name(l, tt));
         let hn = rms_norm(x, w(LayerTensor::AttnNorm), RMS_EPS)?;
         let qkv = hn.broadcast_matmul(&w(LayerTensor::Wqkv).t()?)?;
         let split = |k: usize| -> candle_core::Result<Tensor> {
@@ -425,7 +368,7 @@ mod tests {
         let ids = Tensor::from_slice(&[1u32, 2, 3], (1, 3), &Device::Cpu).unwrap();
         let logits = net.forward(&image(5).unsqueeze(0).unwrap(), &ids).unwrap();
         let grads = logits.sqr().unwrap().sum_all().unwrap().backward().unwrap();
-        for (name, var) in &net.vars {
+        for (name, var) in net.vars.iter() {
             let g = grads.get(var.as_tensor());
             assert!(g.is_some(), "no gradient for {name}");
         }
