@@ -31,7 +31,7 @@ enum Command {
     SimEval(commands::sim_eval::SimEvalArgs),
     /// Drive seeded routes with the stack (behaviour, motion module, controller) in the
     /// simulator's loop, beside the expert.
-    Drive(commands::drive::DriveArgs),
+    Drive(Box<commands::drive::DriveArgs>),
     /// Train the motion model (trajectory tokens) on a generated data set.
     TrainMotion(commands::train_motion::TrainMotionArgs),
     /// Evaluate the motion stage (float and quantized) against the paper's baselines.

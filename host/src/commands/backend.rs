@@ -1,6 +1,7 @@
 //! The options that choose a question-answering backend, shared by `agent`, `ablate`,
 //! `serve` and `demo`, and the options that name a data file.
 
+use crate::agent::backend::local::LocalBackend;
 use crate::agent::backend::openai::{self, OpenAiBackend, OpenAiConfig};
 use crate::agent::backend::oracle::Oracle;
 use crate::agent::backend::prior::Prior;
@@ -17,6 +18,8 @@ pub enum BackendKind {
     Prior,
     /// Any OpenAI-compatible chat-completions server (`--openai-url`, `--openai-model`).
     Openai,
+    /// The project's own vision-language model (`--vlm FILE`, from `drivelm train-vlm`).
+    Local,
 }
 
 /// Backend options.
@@ -28,6 +31,9 @@ pub struct BackendArgs {
     /// The prior file (from `drivelm fit-prior`) for `--backend prior`.
     #[arg(long)]
     pub prior: Option<PathBuf>,
+    /// The local model's checkpoint (from `drivelm train-vlm`) for `--backend local`.
+    #[arg(long)]
+    pub vlm: Option<PathBuf>,
     /// Base URL of the OpenAI-compatible API (`--backend openai`).
     #[arg(
         long,
@@ -84,6 +90,12 @@ impl BackendArgs {
                 }
             },
             BackendKind::Openai => Box::new(OpenAiBackend::new(self.openai_config()?)?),
+            BackendKind::Local => match &self.vlm {
+                Some(m) => Box::new(LocalBackend::read(m)?),
+                None => {
+                    bail!("--backend local needs --vlm FILE (write one with `drivelm train-vlm`)")
+                }
+            },
         })
     }
 

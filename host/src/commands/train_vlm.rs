@@ -24,9 +24,12 @@ pub struct TrainVlmArgs {
     /// Optimizer steps.
     #[arg(long, default_value_t = TrainConfig::default().steps)]
     pub steps: usize,
-    /// Sequences per step.
+    /// At most this many sequences per step (all about one key frame).
     #[arg(long, default_value_t = TrainConfig::default().batch)]
     pub batch: usize,
+    /// At most this many text positions per step, padding included.
+    #[arg(long, default_value_t = TrainConfig::default().tokens)]
+    pub tokens: usize,
     /// Peak learning rate.
     #[arg(long, default_value_t = TrainConfig::default().lr)]
     pub lr: f64,
@@ -57,6 +60,7 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
     let tc = TrainConfig {
         steps: a.steps,
         batch: a.batch,
+        tokens: a.tokens,
         lr: a.lr,
         seed: a.seed,
         warmup: TrainConfig::default().warmup.min(a.steps / 10),

@@ -34,14 +34,16 @@ pub const RMS_EPS: f32 = 1e-5;
 impl VlmConfig {
     /// The model this project trains: 16 px patches give 256 visual tokens of 4 m x 4 m of
     /// road each; a behaviour question's graph context runs to about 2,000 text tokens.
+    /// Sized for the budget of an hour of training on two CPU cores: a step of 4,096
+    /// text positions takes about 2 s at this width (6 s at d = 192, 4 layers).
     pub fn small(vocab: usize) -> VlmConfig {
         VlmConfig {
             image_size: crate::gvqa_gen::bev::IMAGE_SIZE,
             patch: 16,
-            d_model: 192,
-            n_layers: 4,
+            d_model: 128,
+            n_layers: 3,
             n_heads: 4,
-            d_ff: 768,
+            d_ff: 512,
             vocab,
             max_text: 2304,
         }

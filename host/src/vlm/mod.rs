@@ -1,9 +1,10 @@
-//! The local vision-language model that answers the GVQA graph (issue 15), built in steps:
-//! its tokenizer, the image input, and the network with its KV-cached decoding. Training
-//! and the agent backend come next (docs/vlm.md says what exists).
+//! The local vision-language model that answers the GVQA graph (issue 15): its
+//! tokenizer, the image input, the network with its KV-cached decoding, training, and
+//! greedy answering (the agent's `local` backend). docs/vlm.md says what exists.
 
 pub mod config;
 pub mod image;
+pub mod infer;
 pub mod net;
 pub mod tokenizer;
 pub mod train;

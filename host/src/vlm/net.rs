@@ -258,6 +258,32 @@ impl VlmNet {
         self.logits(&x.narrow(1, p, t)?)
     }
 
+    /// The training pass of several texts about one image `(3, H, W)`, `ids` `(batch,
+    /// len)`: the visual prefix runs once (batch 1) and every text attends to its keys and
+    /// values, so a step over a key frame's questions pays for the image once. Equal to
+    /// [`VlmNet::forward`] with the image repeated (unit test).
+    pub fn forward_shared(&self, image: &Tensor, ids: &Tensor) -> Result<Tensor> {
+        let mut visual = self.visual_tokens(&image.unsqueeze(0)?)?;
+        let p = visual.dim(1)?;
+        let mut text = self.text_embeddings(ids, 0)?;
+        let (b, t, _) = text.dims3()?;
+        let visual_mask = mask(p, 0, p)?;
+        // Text queries over [visual keys, text keys]: every visual key, text causally.
+        let text_mask = mask(p, p, t)?;
+        let (h, dh) = (self.cfg.n_heads, self.cfg.head_dim());
+        for l in 0..self.cfg.n_layers {
+            let (y, k, v) = self.layer(l, &visual, &visual_mask, None)?;
+            // Copied per text (contiguous): a matmul cannot read a zero batch stride.
+            let past = (
+                k.broadcast_as((b, h, p, dh))?.contiguous()?,
+                v.broadcast_as((b, h, p, dh))?.contiguous()?,
+            );
+            text = self.layer(l, &text, &text_mask, Some(&past))?.0;
+            visual = y;
+        }
+        self.logits(&text)
+    }
+
     fn logits(&self, x: &Tensor) -> Result<Tensor> {
         let x = rms_norm(x, self.var(FINAL_NORM), RMS_EPS)?;
         Ok(x.broadcast_matmul(&self.var(TOK_EMBEDDINGS).t()?)?)
@@ -363,6 +389,19 @@ mod tests {
     }
 
     #[test]
+    fn the_shared_image_pass_equals_the_batched_pass() {
+        let net = VlmNet::new(tiny(), 6).unwrap();
+        let img = image(3);
+        let ids = Tensor::from_slice(&[5u32, 17, 2, 33, 9, 0, 8, 8], (2, 4), &Device::Cpu).unwrap();
+        let batch = Tensor::stack(&[&img, &img], 0).unwrap();
+        let full = net.forward(&batch, &ids).unwrap();
+        let shared = net.forward_shared(&img, &ids).unwrap();
+        assert!(close(&full, &shared) < 1e-5);
+        let grads = shared.sqr().unwrap().sum_all().unwrap().backward().unwrap();
+        assert!(grads.get(net.var(PATCH_W)).is_some());
+    }
+
+    #[test]
     fn every_weight_gets_a_gradient() {
         let net = VlmNet::new(tiny(), 4).unwrap();
         let ids = Tensor::from_slice(&[1u32, 2, 3], (1, 3), &Device::Cpu).unwrap();
@@ -391,13 +430,13 @@ mod tests {
     }
 
     #[test]
-    fn the_shipped_shape_is_a_few_million_parameters() {
+    fn the_shipped_shape_has_one_to_a_few_million_parameters() {
         let cfg = VlmConfig::small(2048);
         let n: usize = tensor_shapes(&cfg)
             .iter()
             .map(|(_, s)| s.iter().product::<usize>())
             .sum();
-        assert!((2_000_000..6_000_000).contains(&n), "{n}");
+        assert!((1_000_000..6_000_000).contains(&n), "{n}");
         assert_eq!(cfg.visual_tokens(), 256);
     }
 }

@@ -11,6 +11,7 @@ use crate::agent::export::teacher_prompts;
 use crate::agent::frame::AgentFrame;
 use crate::agent::prompt::ContextMode;
 use crate::agent::run::ImageResolver;
+use crate::dataset::Stage;
 use crate::motion::net::trainer_rng;
 use anyhow::{Context, Result};
 use candle_core::{DType, Device, Tensor, D};
@@ -31,6 +32,8 @@ pub type Sequence = (Vec<u32>, usize);
 pub struct Example {
     /// Index of the frame's image in [`Examples::images`].
     pub image: usize,
+    /// The QA's stage.
+    pub stage: Stage,
     /// Per mode of [`TRAINED_MODES`]: prompt tokens then answer tokens and `<|end|>`, and
     /// where the answer starts; `None` where the sequence exceeds the model's context.
     pub sequences: Vec<Option<Sequence>>,
@@ -47,40 +50,53 @@ pub struct Examples {
     pub too_long: usize,
 }
 
-/// Tokenizes the QAs of `frames`; a frame without an image is an error naming it.
+/// Tokenizes the QAs of `frames` (frames in parallel); a frame without an image is an
+/// error naming it.
 pub fn examples(
     frames: &[AgentFrame],
     tokenizer: &DriveTokenizer,
     cfg: &VlmConfig,
     images: &ImageResolver,
 ) -> Result<Examples> {
+    use rayon::prelude::*;
     let end = tokenizer.special(Special::End);
-    let mut out = Examples::default();
-    for f in frames {
-        let (_, path) = f
-            .images
-            .first()
-            .with_context(|| format!("{}: the frame has no image (image_paths)", f.id()))?;
-        let image = out.images.len();
-        out.images.push(images.resolve(path));
-        let mut per_qa: Vec<Vec<Option<Sequence>>> = vec![Vec::new(); f.qas.len()];
-        for mode in TRAINED_MODES {
-            for (qa, prompt) in teacher_prompts(f, mode) {
-                let mut ids = tokenizer.encode(&prompt)?;
-                let from = ids.len();
-                ids.extend(tokenizer.encode(&f.qas[qa].truth)?);
-                ids.push(end);
-                // The last token is never an input: it only needs to fit as a target.
-                let fits = ids.len() - 1 <= cfg.max_text;
-                out.too_long += usize::from(!fits);
-                per_qa[qa].push(fits.then_some((ids, from)));
+    type FrameSequences = (PathBuf, Vec<(Stage, Vec<Option<Sequence>>)>, usize);
+    let per_frame: Vec<FrameSequences> = frames
+        .par_iter()
+        .map(|f| {
+            let (_, path) = f
+                .images
+                .first()
+                .with_context(|| format!("{}: the frame has no image (image_paths)", f.id()))?;
+            let mut per_qa: Vec<(Stage, Vec<Option<Sequence>>)> =
+                f.qas.iter().map(|q| (q.stage, Vec::new())).collect();
+            let mut too_long = 0;
+            for mode in TRAINED_MODES {
+                for (qa, prompt) in teacher_prompts(f, mode) {
+                    let mut ids = tokenizer.encode(&prompt)?;
+                    let from = ids.len();
+                    ids.extend(tokenizer.encode(&f.qas[qa].truth)?);
+                    ids.push(end);
+                    // The last token is never an input: it only needs to fit as a target.
+                    let fits = ids.len() - 1 <= cfg.max_text;
+                    too_long += usize::from(!fits);
+                    per_qa[qa].1.push(fits.then_some((ids, from)));
+                }
             }
-        }
-        out.examples.extend(
-            per_qa
-                .into_iter()
-                .map(|sequences| Example { image, sequences }),
-        );
+            Ok((images.resolve(path), per_qa, too_long))
+        })
+        .collect::<Result<_>>()?;
+    let mut out = Examples::default();
+    for (path, per_qa, too_long) in per_frame {
+        let image = out.images.len();
+        out.images.push(path);
+        out.too_long += too_long;
+        out.examples
+            .extend(per_qa.into_iter().map(|(stage, sequences)| Example {
+                image,
+                stage,
+                sequences,
+            }));
     }
     Ok(out)
 }
@@ -90,8 +106,11 @@ pub fn examples(
 pub struct TrainConfig {
     /// Optimizer steps.
     pub steps: usize,
-    /// Sequences per step.
+    /// At most this many sequences per step (all about one key frame).
     pub batch: usize,
+    /// At most this many text positions per step, padding included (sequences x the
+    /// longest): what bounds a step's time and memory.
+    pub tokens: usize,
     /// Peak learning rate.
     pub lr: f64,
     /// Warm-up steps.
@@ -106,7 +125,8 @@ impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
             steps: 2000,
-            batch: 8,
+            batch: 64,
+            tokens: 4096,
             lr: 1e-3,
             warmup: 100,
             weight_decay: 0.01,
@@ -145,8 +165,9 @@ impl ImageCache<'_> {
     }
 }
 
-/// The mean answer-token cross-entropy of a batch of `(image, sequence, answer start)`.
-fn batch_loss(net: &VlmNet, images: &[Tensor], seqs: &[(&[u32], usize)]) -> Result<Tensor> {
+/// The mean answer-token cross-entropy of a batch of `(sequence, answer start)` about one
+/// image.
+fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[(&[u32], usize)]) -> Result<Tensor> {
     let len = seqs.iter().map(|(s, _)| s.len() - 1).max().unwrap_or(0);
     let b = seqs.len();
     // Inputs padded at the end (causal attention: padding never reaches earlier tokens),
@@ -167,7 +188,7 @@ fn batch_loss(net: &VlmNet, images: &[Tensor], seqs: &[(&[u32], usize)]) -> Resu
     let inputs = Tensor::from_vec(inputs, (b, len), &dev)?;
     let targets = Tensor::from_vec(targets, (b, len, 1), &dev)?;
     let weights = Tensor::from_vec(weights, (b, len), &dev)?;
-    let logits = net.forward(&Tensor::stack(images, 0)?, &inputs)?;
+    let logits = net.forward_shared(image, &inputs)?;
     // log-softmax from differentiable ops, then the target's entry.
     let max = logits.max_keepdim(D::Minus1)?.detach();
     let shifted = logits.broadcast_sub(&max)?;
@@ -194,6 +215,52 @@ pub struct CurvePoint {
     pub loss: f64,
 }
 
+/// The examples of each image (key frame), in order; images without a usable sequence
+/// left out.
+fn frame_examples(data: &Examples) -> Vec<Vec<usize>> {
+    let mut by_image = vec![Vec::new(); data.images.len()];
+    for (e, ex) in data.examples.iter().enumerate() {
+        if ex.sequences.iter().any(Option::is_some) {
+            by_image[ex.image].push(e);
+        }
+    }
+    by_image.retain(|v| !v.is_empty());
+    by_image
+}
+
+/// One step's sequences: the frame's QAs in context mode `mode` (an index of
+/// [`TRAINED_MODES`]), its behaviour QA first (one QA in 60 per frame, and the one the
+/// motion stage reads), then the others in a seeded random order while the step's
+/// sequence and padded-token budgets allow.
+fn step_batch<'d>(
+    data: &'d Examples,
+    frame: &[usize],
+    mode: usize,
+    tc: &TrainConfig,
+    rng: &mut impl Rng,
+) -> Vec<(&'d [u32], usize)> {
+    let mut order: Vec<usize> = frame.to_vec();
+    // Fisher-Yates with the trainer's generator, so the order is the seed's.
+    for i in (1..order.len()).rev() {
+        order.swap(i, (rng.next_u32() as usize) % (i + 1));
+    }
+    order.sort_by_key(|&e| data.examples[e].stage != Stage::Behavior);
+    let mut seqs: Vec<(&[u32], usize)> = Vec::new();
+    let mut longest = 0;
+    for e in order {
+        let Some(Some((ids, from))) = data.examples[e].sequences.get(mode) else {
+            continue;
+        };
+        let len = longest.max(ids.len() - 1);
+        if seqs.len() >= tc.batch || (seqs.len() + 1) * len > tc.tokens {
+            continue;
+        }
+        longest = len;
+        seqs.push((ids.as_slice(), *from));
+    }
+    seqs
+}
+
 /// Trains `net` on `data` (its weights are updated in place); `on_step` sees each step's
 /// loss. Returns the loss curve (20 points).
 pub fn train(
@@ -202,20 +269,9 @@ pub fn train(
     tc: &TrainConfig,
     mut on_step: impl FnMut(usize, f64),
 ) -> Result<Vec<CurvePoint>> {
-    let usable: Vec<(usize, usize)> = data
-        .examples
-        .iter()
-        .enumerate()
-        .flat_map(|(e, ex)| {
-            ex.sequences
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| s.is_some())
-                .map(move |(m, _)| (e, m))
-        })
-        .collect();
+    let frames = frame_examples(data);
     anyhow::ensure!(
-        !usable.is_empty(),
+        !frames.is_empty(),
         "no training sequence fits the model's context"
     );
     let mut rng = trainer_rng(tc.seed ^ 0xDA7A);
@@ -237,17 +293,14 @@ pub fn train(
     let every = (tc.steps / 20).max(1);
     for step in 1..=tc.steps {
         opt.set_learning_rate(learning_rate(tc, step));
-        let mut images = Vec::with_capacity(tc.batch);
-        let mut seqs = Vec::with_capacity(tc.batch);
-        for _ in 0..tc.batch {
-            let (e, m) = usable[(rng.next_u32() as usize) % usable.len()];
-            let ex = &data.examples[e];
-            if let Some((ids, from)) = &ex.sequences[m] {
-                images.push(cache.get(ex.image)?);
-                seqs.push((ids.as_slice(), *from));
-            }
+        let frame = &frames[(rng.next_u32() as usize) % frames.len()];
+        let mode = (rng.next_u32() as usize) % TRAINED_MODES.len();
+        let seqs = step_batch(data, frame, mode, tc, &mut rng);
+        if seqs.is_empty() {
+            continue;
         }
-        let loss = batch_loss(net, &images, &seqs)?;
+        let image = cache.get(data.examples[frame[0]].image)?;
+        let loss = batch_loss(net, &image, &seqs)?;
         opt.backward_step(&loss)?;
         let l = f64::from(loss.to_scalar::<f32>()?);
         on_step(step, l);
@@ -359,11 +412,13 @@ mod tests {
             examples: vec![
                 Example {
                     image: 0,
-                    sequences: vec![seq(" Yes.")],
+                    stage: Stage::Perception,
+                    sequences: vec![seq(" Yes."), seq(" Yes."), seq(" Yes.")],
                 },
                 Example {
                     image: 1,
-                    sequences: vec![seq(" No.")],
+                    stage: Stage::Perception,
+                    sequences: vec![seq(" No."), seq(" No."), seq(" No.")],
                 },
             ],
             images: vec![a, b],
@@ -373,6 +428,7 @@ mod tests {
         let tc = TrainConfig {
             steps: 200,
             batch: 4,
+            tokens: 64,
             lr: 1e-2,
             warmup: 10,
             weight_decay: 0.0,

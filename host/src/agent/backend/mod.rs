@@ -5,8 +5,10 @@
 //! - [`oracle`]: the frame's ground truth (the upper bound, and the pipeline's test double);
 //! - [`prior`]: the most frequent training answer of the question's template (a blind
 //!   language-only baseline);
-//! - [`openai`]: any OpenAI-compatible chat-completions server.
+//! - [`openai`]: any OpenAI-compatible chat-completions server;
+//! - [`local`]: the project's own vision-language model on this machine's CPU.
 
+pub mod local;
 pub mod openai;
 pub mod oracle;
 pub mod prior;
