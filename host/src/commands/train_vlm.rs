@@ -7,7 +7,7 @@ use crate::agent::select::{self, Selection};
 use crate::vlm::config::VlmConfig;
 use crate::vlm::net::VlmNet;
 use crate::vlm::tokenizer::DriveTokenizer;
-use crate::vlm::train::{examples, save, train, TrainConfig};
+use crate::vlm::train::{examples, save, train, TrainConfig, Validation};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 
@@ -36,6 +36,10 @@ pub struct TrainVlmArgs {
     /// Seed of the weights and of the example order.
     #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
+    /// A held-out split of the same folder (`DIR/<NAME>.json`, e.g. `val`) whose loss is
+    /// measured now and then (its first frames; never the evaluation's seeds).
+    #[arg(long)]
+    pub val_split: Option<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -57,6 +61,27 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
         prefixes: Vec::new(),
     };
     let set = examples(&frames, &tokenizer, &cfg, &images)?;
+    let held_out = match &a.val_split {
+        Some(name) => {
+            let dir = a
+                .data
+                .data
+                .as_ref()
+                .context("--val-split needs --data DIR (the split is DIR/<NAME>.json)")?;
+            let vfile = dir.join(format!("{name}.json"));
+            let vdata = crate::dataset::read_dataset(&vfile)?;
+            let vframes = select::frames(&vdata, &Selection::All)
+                .with_context(|| format!("{}: key frames", vfile.display()))?;
+            // Only the frames measured are tokenized.
+            let vframes = &vframes[..vframes.len().min(crate::vlm::train::VAL_FRAMES)];
+            let vimages = ImageResolver {
+                root: data_folder(&vfile),
+                prefixes: Vec::new(),
+            };
+            Some(examples(vframes, &tokenizer, &cfg, &vimages)?)
+        }
+        None => None,
+    };
     let tc = TrainConfig {
         steps: a.steps,
         batch: a.batch,
@@ -84,9 +109,20 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
         b
     };
     let started = std::time::Instant::now();
-    let curve = train(&net, &set, &tc, |step, loss| {
+    let mut validation = held_out
+        .as_ref()
+        .map(|v| Validation::new(v, &tc, cfg.image_size));
+    let mut last_val = None;
+    let curve = train(&net, &set, validation.as_mut(), &tc, |step, loss, val| {
+        last_val = val.or(last_val);
         bar.set_position(step as u64);
-        bar.set_message(format!("loss {loss:.3}"));
+        let held = last_val.map_or(String::new(), |v| format!(", held-out {v:.3}"));
+        bar.set_message(format!("loss {loss:.3}{held}"));
+        if bar.is_hidden() {
+            if let Some(v) = val {
+                println!("step {step}: held-out loss {v:.4}");
+            }
+        }
     })?;
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();

@@ -206,6 +206,9 @@ fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[(&[u32], usize)]) -> Result<
             .to_scalar::<f32>()? as f64)?)
 }
 
+/// A borrowed [`Sequence`]: tokens and where the answer starts.
+type SequenceRef<'d> = (&'d [u32], usize);
+
 /// A point of the training curve.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct CurvePoint {
@@ -213,6 +216,63 @@ pub struct CurvePoint {
     pub step: usize,
     /// Mean training loss since the previous point.
     pub loss: f64,
+    /// The held-out loss at this step, where it was measured.
+    pub val_loss: Option<f64>,
+}
+
+/// Points of the training curve.
+const CURVE_POINTS: usize = 20;
+/// Held-out measurements over a run (and one at the end): each costs a forward pass over
+/// [`VAL_FRAMES`] frames in every mode, about a third of a training step each.
+const VALIDATIONS: usize = 5;
+/// Frames of the held-out split measured.
+pub const VAL_FRAMES: usize = 4;
+
+/// Fixed held-out batches: the first [`VAL_FRAMES`] frames of a split, one batch per
+/// trained mode, drawn as training steps are with a fixed seed, so every measurement of a
+/// run (and of runs with the same data) reads the same sequences.
+pub struct Validation<'d> {
+    /// Per batch: the image and the `(sequence, answer start)` pairs.
+    batches: Vec<(usize, Vec<SequenceRef<'d>>)>,
+    cache: ImageCache<'d>,
+}
+
+impl<'d> Validation<'d> {
+    /// The batches of `data` (a held-out split) under the step budgets of `tc`.
+    pub fn new(data: &'d Examples, tc: &TrainConfig, image_size: usize) -> Validation<'d> {
+        let mut rng = trainer_rng(0x5A11D);
+        let mut batches = Vec::new();
+        for frame in frame_examples(data).iter().take(VAL_FRAMES) {
+            for mode in 0..TRAINED_MODES.len() {
+                let seqs = step_batch(data, frame, mode, tc, &mut rng);
+                if !seqs.is_empty() {
+                    batches.push((data.examples[frame[0]].image, seqs));
+                }
+            }
+        }
+        Validation {
+            batches,
+            cache: ImageCache {
+                files: &data.images,
+                size: image_size,
+                loaded: HashMap::new(),
+            },
+        }
+    }
+
+    /// The mean answer-token loss of `net` over the batches.
+    pub fn loss(&mut self, net: &VlmNet) -> Result<f64> {
+        anyhow::ensure!(
+            !self.batches.is_empty(),
+            "the held-out split has no sequence that fits the model's context"
+        );
+        let mut sum = 0.0;
+        for (image, seqs) in &self.batches {
+            let img = self.cache.get(*image)?;
+            sum += f64::from(batch_loss(net, &img, seqs)?.to_scalar::<f32>()?);
+        }
+        Ok(sum / self.batches.len() as f64)
+    }
 }
 
 /// The examples of each image (key frame), in order; images without a usable sequence
@@ -261,13 +321,15 @@ fn step_batch<'d>(
     seqs
 }
 
-/// Trains `net` on `data` (its weights are updated in place); `on_step` sees each step's
-/// loss. Returns the loss curve (20 points).
+/// Trains `net` on `data` (its weights are updated in place), measuring the held-out loss
+/// on `val` now and then; `on_step` sees each step's loss and each held-out measurement.
+/// Returns the loss curve ([`CURVE_POINTS`] points).
 pub fn train(
     net: &VlmNet,
     data: &Examples,
+    mut val: Option<&mut Validation<'_>>,
     tc: &TrainConfig,
-    mut on_step: impl FnMut(usize, f64),
+    mut on_step: impl FnMut(usize, f64, Option<f64>),
 ) -> Result<Vec<CurvePoint>> {
     let frames = frame_examples(data);
     anyhow::ensure!(
@@ -290,26 +352,35 @@ pub fn train(
     };
     let mut curve = Vec::new();
     let (mut sum, mut n) = (0.0, 0usize);
-    let every = (tc.steps / 20).max(1);
+    let every = (tc.steps / CURVE_POINTS).max(1);
+    let validate_every = (tc.steps / VALIDATIONS).max(1);
     for step in 1..=tc.steps {
         opt.set_learning_rate(learning_rate(tc, step));
         let frame = &frames[(rng.next_u32() as usize) % frames.len()];
         let mode = (rng.next_u32() as usize) % TRAINED_MODES.len();
         let seqs = step_batch(data, frame, mode, tc, &mut rng);
-        if seqs.is_empty() {
-            continue;
+        let mut l = None;
+        if !seqs.is_empty() {
+            let image = cache.get(data.examples[frame[0]].image)?;
+            let loss = batch_loss(net, &image, &seqs)?;
+            opt.backward_step(&loss)?;
+            l = Some(f64::from(loss.to_scalar::<f32>()?));
         }
-        let image = cache.get(data.examples[frame[0]].image)?;
-        let loss = batch_loss(net, &image, &seqs)?;
-        opt.backward_step(&loss)?;
-        let l = f64::from(loss.to_scalar::<f32>()?);
-        on_step(step, l);
-        sum += l;
-        n += 1;
-        if step % every == 0 || step == tc.steps {
+        let last = step == tc.steps;
+        let val_loss = match val.as_deref_mut() {
+            Some(v) if step % validate_every == 0 || last => Some(v.loss(net)?),
+            _ => None,
+        };
+        if let Some(l) = l {
+            sum += l;
+            n += 1;
+        }
+        on_step(step, l.unwrap_or(f64::NAN), val_loss);
+        if (step % every == 0 || last) && n > 0 {
             curve.push(CurvePoint {
                 step,
                 loss: sum / n as f64,
+                val_loss,
             });
             (sum, n) = (0.0, 0);
         }
@@ -434,7 +505,11 @@ mod tests {
             weight_decay: 0.0,
             seed: 2,
         };
-        let curve = train(&net, &data, &tc, |_, _| {}).unwrap();
+        let mut val = Validation::new(&data, &tc, 16);
+        let before = val.loss(&net).unwrap();
+        let curve = train(&net, &data, Some(&mut val), &tc, |_, _, _| {}).unwrap();
+        let after = curve.last().unwrap().val_loss.unwrap();
+        assert!(after < before / 5.0, "{before} -> {after}");
         let (first, last) = (curve[0].loss, curve.last().unwrap().loss);
         // Without the image the two answers are equally likely: ln 2 over the three answer
         // tokens (0.23) is the best a model blind to it can do.
