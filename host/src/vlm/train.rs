@@ -14,7 +14,8 @@ use crate::agent::run::ImageResolver;
 use crate::dataset::Stage;
 use crate::motion::net::trainer_rng;
 use anyhow::{Context, Result};
-use candle_core::{DType, Device, Tensor, D};
+use candle_core::backprop::GradStore;
+use candle_core::{Device, Tensor, D};
 use candle_nn::Optimizer;
 use rand_core::Rng;
 use std::collections::HashMap;
@@ -165,9 +166,9 @@ impl ImageCache<'_> {
     }
 }
 
-/// The mean answer-token cross-entropy of a batch of `(sequence, answer start)` about one
-/// image.
-fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[(&[u32], usize)]) -> Result<Tensor> {
+/// The summed answer-token cross-entropy of a batch of `(sequence, answer start)` about
+/// one image, and how many answer positions it sums.
+fn batch_loss_sum(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Result<(Tensor, f64)> {
     let len = seqs.iter().map(|(s, _)| s.len() - 1).max().unwrap_or(0);
     let b = seqs.len();
     // Inputs padded at the end (causal attention: padding never reaches earlier tokens),
@@ -184,6 +185,7 @@ fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[(&[u32], usize)]) -> Result<
             *w = 1.0;
         }
     }
+    let positions = answer_positions(seqs) as f64;
     let dev = Device::Cpu;
     let inputs = Tensor::from_vec(inputs, (b, len), &dev)?;
     let targets = Tensor::from_vec(targets, (b, len, 1), &dev)?;
@@ -198,12 +200,63 @@ fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[(&[u32], usize)]) -> Result<
         .gather(&targets, D::Minus1)?
         .squeeze(D::Minus1)?
         .neg()?;
-    let total = (nll * &weights)?.sum_all()?;
-    Ok((total
-        / weights
-            .sum_all()?
-            .to_dtype(DType::F32)?
-            .to_scalar::<f32>()? as f64)?)
+    Ok(((nll * &weights)?.sum_all()?, positions))
+}
+
+/// Answer positions (answer tokens and `<|end|>`) of a batch: what its loss averages over.
+fn answer_positions(seqs: &[SequenceRef<'_>]) -> usize {
+    seqs.iter()
+        .map(|(s, from)| (s.len() - 1) - from.saturating_sub(1))
+        .sum()
+}
+
+/// The mean answer-token cross-entropy of a batch about one image.
+fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Result<Tensor> {
+    let (sum, positions) = batch_loss_sum(net, image, seqs)?;
+    Ok((sum / positions.max(1.0))?)
+}
+
+/// One step's mean loss and its gradients, the batch cut into `shards` parts of similar
+/// length computed on the rayon pool: most of candle's CPU ops run on one thread, so two
+/// parts keep both cores busy, and each part pads only to its own longest sequence. The
+/// parts' losses are divided by the whole batch's answer positions, so their gradients add
+/// up to the whole batch's (unit test).
+fn step_gradients(
+    net: &VlmNet,
+    image: &Tensor,
+    seqs: &[SequenceRef<'_>],
+    shards: usize,
+) -> Result<(f64, GradStore)> {
+    use rayon::prelude::*;
+    let total = answer_positions(seqs).max(1) as f64;
+    let mut sorted = seqs.to_vec();
+    sorted.sort_by_key(|(s, _)| s.len());
+    let size = sorted.len().div_ceil(shards.max(1)).max(1);
+    let parts: Vec<Result<(f64, GradStore)>> = sorted
+        .par_chunks(size)
+        .map(|part| {
+            let (sum, _) = batch_loss_sum(net, image, part)?;
+            let loss = (sum / total)?;
+            Ok((f64::from(loss.to_scalar::<f32>()?), loss.backward()?))
+        })
+        .collect();
+    let mut parts = parts.into_iter();
+    let (mut loss, mut grads) = parts.next().context("a step without sequences")??;
+    for part in parts {
+        let (l, g) = part?;
+        loss += l;
+        for var in net.vars() {
+            let v = var.as_tensor();
+            if let Some(b) = g.get(v) {
+                let sum = match grads.get(v) {
+                    Some(a) => (a + b)?,
+                    None => b.clone(),
+                };
+                grads.insert(v, sum);
+            }
+        }
+    }
+    Ok((loss, grads))
 }
 
 /// A borrowed [`Sequence`]: tokens and where the answer starts.
@@ -362,9 +415,9 @@ pub fn train(
         let mut l = None;
         if !seqs.is_empty() {
             let image = cache.get(data.examples[frame[0]].image)?;
-            let loss = batch_loss(net, &image, &seqs)?;
-            opt.backward_step(&loss)?;
-            l = Some(f64::from(loss.to_scalar::<f32>()?));
+            let (loss, grads) = step_gradients(net, &image, &seqs, rayon::current_num_threads())?;
+            opt.step(&grads)?;
+            l = Some(loss);
         }
         let last = step == tc.steps;
         let val_loss = match val.as_deref_mut() {
@@ -444,6 +497,52 @@ mod tests {
         e.set_depth(png::BitDepth::Eight);
         let data: Vec<u8> = (0..256).flat_map(|_| rgb).collect();
         e.write_header().unwrap().write_image_data(&data).unwrap();
+    }
+
+    #[test]
+    fn sharded_gradients_add_up_to_the_whole_batch() {
+        let cfg = VlmConfig {
+            image_size: 16,
+            patch: 8,
+            d_model: 16,
+            n_layers: 1,
+            n_heads: 2,
+            d_ff: 32,
+            vocab: 30,
+            max_text: 16,
+        };
+        let net = VlmNet::new(cfg, 3).unwrap();
+        let img = Tensor::ones((3, 16, 16), candle_core::DType::F32, &Device::Cpu).unwrap();
+        let (a, b, c) = (
+            [1u32, 2, 3, 4, 5],
+            [6u32, 7, 8],
+            [9u32, 10, 11, 12, 13, 14, 15],
+        );
+        let seqs: Vec<SequenceRef<'_>> = vec![(&a, 2), (&b, 1), (&c, 4)];
+        let (l1, g1) = step_gradients(&net, &img, &seqs, 1).unwrap();
+        let (l3, g3) = step_gradients(&net, &img, &seqs, 3).unwrap();
+        let whole = batch_loss(&net, &img, &seqs)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert!((l1 - f64::from(whole)).abs() < 1e-5 && (l3 - l1).abs() < 1e-5);
+        for var in net.vars() {
+            let (x, y) = (
+                g1.get(var.as_tensor()).unwrap(),
+                g3.get(var.as_tensor()).unwrap(),
+            );
+            let d: f32 = (x - y)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .max(0)
+                .unwrap()
+                .to_scalar()
+                .unwrap();
+            assert!(d < 1e-5, "{d}");
+        }
     }
 
     #[test]
