@@ -121,39 +121,15 @@ fn last_argmax(logits: &Tensor) -> anyhow::Result<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vlm::config::VlmConfig;
-    use crate::vlm::tokenizer::TokenizerConfig;
+    use crate::vlm::fixtures;
 
     fn png(rgb: [u8; 3], side: u32) -> Vec<u8> {
-        let mut out = Vec::new();
-        let mut e = png::Encoder::new(&mut out, side, side);
-        e.set_color(png::ColorType::Rgb);
-        e.set_depth(png::BitDepth::Eight);
-        let data: Vec<u8> = (0..side * side).flat_map(|_| rgb).collect();
-        e.write_header().unwrap().write_image_data(&data).unwrap();
-        out
+        fixtures::png(side, |_| rgb)
     }
 
     fn model(max_text: usize) -> LocalModel {
-        let texts = vec!["Is the road clear? Yes. No.".to_string(); 4];
-        let tok = DriveTokenizer::train(
-            &texts,
-            TokenizerConfig {
-                vocab_size: 280,
-                min_frequency: 2,
-            },
-        )
-        .unwrap();
-        let cfg = VlmConfig {
-            image_size: 16,
-            patch: 8,
-            d_model: 16,
-            n_layers: 1,
-            n_heads: 2,
-            d_ff: 32,
-            vocab: tok.vocab_size(),
-            max_text,
-        };
+        let tok = fixtures::tokenizer();
+        let cfg = fixtures::config(tok.vocab_size(), 16, 1, max_text);
         LocalModel::new(VlmNet::new(cfg, 5).unwrap(), tok)
     }
 

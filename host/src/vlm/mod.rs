@@ -3,6 +3,8 @@
 //! greedy answering (the agent's `local` backend). docs/vlm.md says what exists.
 
 pub mod config;
+#[cfg(test)]
+pub(crate) mod fixtures;
 pub mod image;
 pub mod infer;
 pub mod net;

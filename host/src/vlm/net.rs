@@ -347,18 +347,7 @@ mod tests {
         Tensor::from_vec(v, (3, 16, 16), &Device::Cpu).unwrap()
     }
 
-    fn close(a: &Tensor, b: &Tensor) -> f32 {
-        (a - b)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .max(0)
-            .unwrap()
-            .to_scalar()
-            .unwrap()
-    }
+    use crate::vlm::fixtures::max_abs_diff as close;
 
     #[test]
     fn cached_decoding_equals_the_training_pass_and_text_is_causal() {

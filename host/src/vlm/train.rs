@@ -488,29 +488,15 @@ pub fn load(path: &Path) -> Result<(VlmNet, DriveTokenizer)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vlm::tokenizer::TokenizerConfig;
+    use crate::vlm::fixtures;
 
     fn png(path: &Path, rgb: [u8; 3]) {
-        let file = std::fs::File::create(path).unwrap();
-        let mut e = png::Encoder::new(std::io::BufWriter::new(file), 16, 16);
-        e.set_color(png::ColorType::Rgb);
-        e.set_depth(png::BitDepth::Eight);
-        let data: Vec<u8> = (0..256).flat_map(|_| rgb).collect();
-        e.write_header().unwrap().write_image_data(&data).unwrap();
+        std::fs::write(path, fixtures::png(16, |_| rgb)).unwrap();
     }
 
     #[test]
     fn sharded_gradients_add_up_to_the_whole_batch() {
-        let cfg = VlmConfig {
-            image_size: 16,
-            patch: 8,
-            d_model: 16,
-            n_layers: 1,
-            n_heads: 2,
-            d_ff: 32,
-            vocab: 30,
-            max_text: 16,
-        };
+        let cfg = fixtures::config(30, 16, 1, 16);
         let net = VlmNet::new(cfg, 3).unwrap();
         let img = Tensor::ones((3, 16, 16), candle_core::DType::F32, &Device::Cpu).unwrap();
         let (a, b, c) = (
@@ -531,41 +517,15 @@ mod tests {
                 g1.get(var.as_tensor()).unwrap(),
                 g3.get(var.as_tensor()).unwrap(),
             );
-            let d: f32 = (x - y)
-                .unwrap()
-                .abs()
-                .unwrap()
-                .flatten_all()
-                .unwrap()
-                .max(0)
-                .unwrap()
-                .to_scalar()
-                .unwrap();
+            let d = fixtures::max_abs_diff(x, y);
             assert!(d < 1e-5, "{d}");
         }
     }
 
     #[test]
     fn the_loss_falls_when_the_answer_depends_on_the_image_and_checkpoints_round_trip() {
-        let texts = vec!["Is the road clear? Yes. No.".to_string(); 4];
-        let tok = DriveTokenizer::train(
-            &texts,
-            TokenizerConfig {
-                vocab_size: 280,
-                min_frequency: 2,
-            },
-        )
-        .unwrap();
-        let cfg = VlmConfig {
-            image_size: 16,
-            patch: 8,
-            d_model: 32,
-            n_layers: 2,
-            n_heads: 2,
-            d_ff: 64,
-            vocab: tok.vocab_size(),
-            max_text: 32,
-        };
+        let tok = fixtures::tokenizer();
+        let cfg = fixtures::config(tok.vocab_size(), 32, 2, 32);
         let dir = tempfile::tempdir().unwrap();
         let (a, b) = (dir.path().join("a.png"), dir.path().join("b.png"));
         png(&a, [250, 10, 10]);

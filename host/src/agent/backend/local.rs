@@ -133,41 +133,20 @@ mod tests {
     use super::*;
     use crate::agent::backend::Image;
     use crate::agent::prompt::Prompt;
-    use crate::vlm::config::VlmConfig;
+    use crate::vlm::fixtures;
     use crate::vlm::net::VlmNet;
-    use crate::vlm::tokenizer::{DriveTokenizer, TokenizerConfig};
     use std::sync::Arc;
 
     fn png(side: u32) -> Arc<[u8]> {
-        let mut out = Vec::new();
-        let mut e = png::Encoder::new(&mut out, side, side);
-        e.set_color(png::ColorType::Rgb);
-        e.set_depth(png::BitDepth::Eight);
-        let data: Vec<u8> = (0..side * side * 3).map(|i| (i * 7) as u8).collect();
-        e.write_header().unwrap().write_image_data(&data).unwrap();
-        Arc::from(out)
+        Arc::from(fixtures::png(side, |i| {
+            let v = (i * 21) as u8;
+            [v, v.wrapping_add(7), v.wrapping_add(14)]
+        }))
     }
 
     fn backend() -> LocalBackend {
-        let texts = vec!["Is the road clear? Yes. No.".to_string(); 4];
-        let tok = DriveTokenizer::train(
-            &texts,
-            TokenizerConfig {
-                vocab_size: 280,
-                min_frequency: 2,
-            },
-        )
-        .unwrap();
-        let cfg = VlmConfig {
-            image_size: 16,
-            patch: 8,
-            d_model: 16,
-            n_layers: 1,
-            n_heads: 2,
-            d_ff: 32,
-            vocab: tok.vocab_size(),
-            max_text: 20,
-        };
+        let tok = fixtures::tokenizer();
+        let cfg = fixtures::config(tok.vocab_size(), 16, 1, 20);
         LocalBackend::new(
             LocalModel::new(VlmNet::new(cfg, 9).unwrap(), tok),
             "local:test",
