@@ -2,8 +2,9 @@
 //! scene, seed 77), the model of `VLM=FILE` (a `drivelm train-vlm` checkpoint; the bench
 //! fails without one, as an untrained model's answers run to the length limit and say
 //! nothing about a trained one's), answering per key frame in `graph` mode (a) the
-//! challenge question subset and (b) the frame's whole graph. Prints seconds per frame
-//! (median and worst) and tokens per second, prompt and generated.
+//! challenge question subset and (b) the frame's whole graph, with the candle-free pass that
+//! answers and, side by side on the same frames, the candle net it replaced. Prints seconds
+//! per frame (median and worst), tokens per second, prompt and generated, and the ratio.
 //!
 //! `VLM=model.safetensors cargo bench -p drivelm --bench vlm_speed` (env `FRAMES`, default 8).
 
@@ -14,6 +15,7 @@ use drivelm::agent::run::{ImageResolver, RunOptions, Runner};
 use drivelm::agent::select::{self, Selection};
 use drivelm::gvqa_gen::generate::generate;
 use drivelm::gvqa_gen::splits::Split;
+use drivelm::vlm::infer::Engine;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -25,6 +27,7 @@ struct Figures {
     prompt_tokens: u64,
     completion_tokens: u64,
     errors: usize,
+    answers: Vec<Option<String>>,
 }
 
 fn measure(runner: &Runner<'_>, frames: &[AgentFrame]) -> Figures {
@@ -33,6 +36,7 @@ fn measure(runner: &Runner<'_>, frames: &[AgentFrame]) -> Figures {
         prompt_tokens: 0,
         completion_tokens: 0,
         errors: 0,
+        answers: Vec::new(),
     };
     for frame in frames {
         let started = Instant::now();
@@ -42,6 +46,7 @@ fn measure(runner: &Runner<'_>, frames: &[AgentFrame]) -> Figures {
             f.prompt_tokens += qa.prompt_tokens;
             f.completion_tokens += qa.completion_tokens;
             f.errors += usize::from(qa.error.is_some());
+            f.answers.push(qa.answer.clone());
         }
     }
     f.seconds.sort_by(f64::total_cmp);
@@ -64,14 +69,22 @@ fn main() {
     let dir = root.join("target/bench-vlm");
     generate(Split::Val, 1, SEED, &dir, |_| {}).expect("generate");
     let data = drivelm::dataset::read_dataset(&dir.join("val.json")).expect("val");
-    let backend = LocalBackend::read(&model).expect("model");
     println!(
         "{}: one core, graph mode, {frames_wanted} key frames of a generated val scene (seed {SEED})",
         model.display()
     );
     println!(
-        "{:<10} {:>6} {:>10} {:>10} {:>12} {:>12} {:>7}",
-        "questions", "QAs", "median s", "worst s", "prompt tok/s", "answer tok/s", "errors"
+        "{:<10} {:<7} {:>6} {:>10} {:>10} {:>12} {:>12} {:>7} {:>9} {:>18}",
+        "questions",
+        "engine",
+        "QAs",
+        "median s",
+        "worst s",
+        "prompt tok/s",
+        "answer tok/s",
+        "errors",
+        "speed-up",
+        "answers != candle"
     );
     for (name, selection) in [
         ("challenge", Selection::Challenge { seed: 0 }),
@@ -80,29 +93,53 @@ fn main() {
         let mut frames = select::frames(&data, &selection).expect("frames");
         frames.truncate(frames_wanted);
         let qas: usize = frames.iter().map(|f| f.qas.len()).sum();
-        let runner = Runner::new(
-            &backend,
-            None,
-            RunOptions {
-                context: ContextMode::Graph,
-                system: None,
-                images: ImageResolver {
-                    root: dir.clone(),
-                    prefixes: Vec::new(),
+        let mut candle: Option<(f64, Vec<Option<String>>)> = None;
+        // The reference first, so the ratio can be printed on the answering pass's row.
+        for engine in [Engine::Candle, Engine::Cpu] {
+            let backend = LocalBackend::read(&model)
+                .expect("model")
+                .with_engine(engine);
+            let runner = Runner::new(
+                &backend,
+                None,
+                RunOptions {
+                    context: ContextMode::Graph,
+                    system: None,
+                    images: ImageResolver {
+                        root: dir.clone(),
+                        prefixes: Vec::new(),
+                    },
                 },
-            },
-        );
-        let f = measure(&runner, &frames);
-        let total: f64 = f.seconds.iter().sum();
-        println!(
-            "{:<10} {:>6} {:>10.3} {:>10.3} {:>12.0} {:>12.0} {:>7}",
-            name,
-            qas / frames.len().max(1),
-            f.seconds[f.seconds.len() / 2],
-            f.seconds.last().copied().unwrap_or(0.0),
-            f.prompt_tokens as f64 / total,
-            f.completion_tokens as f64 / total,
-            f.errors
-        );
+            );
+            let f = measure(&runner, &frames);
+            let total: f64 = f.seconds.iter().sum();
+            // Greedy answers may differ where two tokens' logits tie within rounding.
+            let (ratio, differ) = match &candle {
+                Some((c, answers)) => (
+                    format!("{:.1}x", c / total),
+                    answers
+                        .iter()
+                        .zip(&f.answers)
+                        .filter(|(a, b)| a != b)
+                        .count()
+                        .to_string(),
+                ),
+                None => ("-".to_string(), "-".to_string()),
+            };
+            candle.get_or_insert((total, f.answers.clone()));
+            println!(
+                "{:<10} {:<7} {:>6} {:>10.3} {:>10.3} {:>12.0} {:>12.0} {:>7} {:>9} {:>18}",
+                name,
+                format!("{engine:?}").to_lowercase(),
+                qas / frames.len().max(1),
+                f.seconds[f.seconds.len() / 2],
+                f.seconds.last().copied().unwrap_or(0.0),
+                f.prompt_tokens as f64 / total,
+                f.completion_tokens as f64 / total,
+                f.errors,
+                ratio,
+                differ
+            );
+        }
     }
 }

@@ -7,9 +7,9 @@ use crate::agent::select::{self, Selection};
 use crate::vlm::config::VlmConfig;
 use crate::vlm::net::VlmNet;
 use crate::vlm::tokenizer::DriveTokenizer;
-use crate::vlm::train::{examples, save, train, TrainConfig, Validation};
+use crate::vlm::train::{examples, save, train, Examples, TrainConfig, Validation};
 use anyhow::{Context, Result};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Trains the local model (its shape: `VlmConfig::small`) and writes a checkpoint holding
 /// the weights, the configuration and the tokenizer.
@@ -53,14 +53,7 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
     let file = a.data.file("train")?;
     let tokenizer = DriveTokenizer::load(&a.tokenizer)?;
     let cfg = VlmConfig::small(tokenizer.vocab_size());
-    let data = crate::dataset::read_dataset(&file)?;
-    let frames = select::frames(&data, &Selection::All)
-        .with_context(|| format!("{}: key frames", file.display()))?;
-    let images = ImageResolver {
-        root: data_folder(&file),
-        prefixes: Vec::new(),
-    };
-    let set = examples(&frames, &tokenizer, &cfg, &images)?;
+    let (frames, set) = split_examples(&file, None, &tokenizer, &cfg)?;
     let held_out = match &a.val_split {
         Some(name) => {
             let dir = a
@@ -69,16 +62,9 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
                 .as_ref()
                 .context("--val-split needs --data DIR (the split is DIR/<NAME>.json)")?;
             let vfile = dir.join(format!("{name}.json"));
-            let vdata = crate::dataset::read_dataset(&vfile)?;
-            let vframes = select::frames(&vdata, &Selection::All)
-                .with_context(|| format!("{}: key frames", vfile.display()))?;
             // Only the frames measured are tokenized.
-            let vframes = &vframes[..vframes.len().min(crate::vlm::train::VAL_FRAMES)];
-            let vimages = ImageResolver {
-                root: data_folder(&vfile),
-                prefixes: Vec::new(),
-            };
-            Some(examples(vframes, &tokenizer, &cfg, &vimages)?)
+            let limit = Some(crate::vlm::train::VAL_FRAMES);
+            Some(split_examples(&vfile, limit, &tokenizer, &cfg)?.1)
         }
         None => None,
     };
@@ -93,10 +79,9 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
     };
     let net = VlmNet::new(cfg, tc.seed)?;
     println!(
-        "{} parameters; {} QAs of {} frames ({} sequences longer than the context left out)",
+        "{} parameters; {} QAs of {frames} frames ({} sequences longer than the context left out)",
         net.parameter_count(),
         set.examples.len(),
-        frames.len(),
         set.too_long
     );
     let bar = if a.quiet {
@@ -140,4 +125,23 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+/// Reads a split and tokenizes the QAs of its key frames (the first `limit` of them when
+/// given): the frame count and the examples.
+fn split_examples(
+    file: &Path,
+    limit: Option<usize>,
+    tokenizer: &DriveTokenizer,
+    cfg: &VlmConfig,
+) -> Result<(usize, Examples)> {
+    let data = crate::dataset::read_dataset(file)?;
+    let frames = select::frames(&data, &Selection::All)
+        .with_context(|| format!("{}: key frames", file.display()))?;
+    let frames = &frames[..frames.len().min(limit.unwrap_or(usize::MAX))];
+    let images = ImageResolver {
+        root: data_folder(file),
+        prefixes: Vec::new(),
+    };
+    Ok((frames.len(), examples(frames, tokenizer, cfg, &images)?))
 }

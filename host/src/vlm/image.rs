@@ -27,6 +27,13 @@ pub enum ImageError {
 /// (alpha dropped). Sizes other than `size` x `size` are an error, never resized: the
 /// image's geometry (metres per pixel, the ego's pixel) is what the model learns.
 pub fn bev_tensor(png_bytes: &[u8], size: usize) -> Result<Tensor, ImageError> {
+    let chw = bev_values(png_bytes, size)?;
+    Tensor::from_vec(chw, (3, size, size), &Device::Cpu)
+        .map_err(|e| ImageError::Decode(e.to_string()))
+}
+
+/// The values of [`bev_tensor`], channel by channel, row by row.
+pub fn bev_values(png_bytes: &[u8], size: usize) -> Result<Vec<f32>, ImageError> {
     let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
     let mut reader = decoder
         .read_info()
@@ -62,8 +69,7 @@ pub fn bev_tensor(png_bytes: &[u8], size: usize) -> Result<Tensor, ImageError> {
             chw[c * plane + i] = f32::from(px[c]) / 255.0 - 0.5;
         }
     }
-    Tensor::from_vec(chw, (3, size, size), &Device::Cpu)
-        .map_err(|e| ImageError::Decode(e.to_string()))
+    Ok(chw)
 }
 
 #[cfg(test)]

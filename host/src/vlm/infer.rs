@@ -1,12 +1,13 @@
 //! Answering with the local model: the key frame's image is encoded once into a
-//! [`Session`] (the visual prefix's keys and values), and each question continues from a
-//! copy of it: its prompt fed in one pass, then greedy decoding with the KV cache until
-//! `<|end|>`.
+//! [`FrameState`] (the visual prefix's keys and values), and each question continues from
+//! it: its prompt fed in one pass, then greedy decoding with the KV cache until `<|end|>`.
+//! Two passes compute the same network: the candle-free [`CpuNet`] answers, the candle
+//! [`VlmNet`] (the training pass) is the reference the speed bench sets beside it.
 
-use super::image::{bev_tensor, ImageError};
+use super::cpu::{CpuNet, Prefix};
+use super::image::{bev_tensor, bev_values, ImageError};
 use super::net::{Session, VlmNet};
 use super::tokenizer::{DriveTokenizer, Special};
-use candle_core::{Tensor, D};
 
 /// Longest answer generated, tokens: the generator's longest answers (the "notice, in
 /// which order" lists of five objects) take about 220 tokens with the project's tokenizer.
@@ -45,16 +46,58 @@ pub struct Answer {
     pub truncated: bool,
 }
 
+/// Which pass computes the network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Engine {
+    /// The candle-free pass (what answers).
+    #[default]
+    Cpu,
+    /// The candle net (the training pass; the reference).
+    Candle,
+}
+
+/// A key frame's encoded image, in the form of the engine that encoded it.
+pub enum FrameState {
+    /// The visual prefix of the candle-free pass.
+    Cpu(Prefix),
+    /// The KV-cache session of the candle net.
+    Candle(Session),
+}
+
+impl std::fmt::Debug for FrameState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // The keys and values are megabytes of numbers: the kind says enough.
+        f.write_str(match self {
+            FrameState::Cpu(_) => "FrameState::Cpu",
+            FrameState::Candle(_) => "FrameState::Candle",
+        })
+    }
+}
+
 /// A trained model and its tokenizer, ready to answer.
 pub struct LocalModel {
     net: VlmNet,
+    cpu: CpuNet,
     tokenizer: DriveTokenizer,
+    engine: Engine,
 }
 
 impl LocalModel {
-    /// A model from its network and tokenizer (a checkpoint's, [`super::train::load`]).
-    pub fn new(net: VlmNet, tokenizer: DriveTokenizer) -> LocalModel {
-        LocalModel { net, tokenizer }
+    /// A model from its network and tokenizer (a checkpoint's, [`super::train::load`]),
+    /// answering with the candle-free pass.
+    pub fn new(net: VlmNet, tokenizer: DriveTokenizer) -> anyhow::Result<LocalModel> {
+        Ok(LocalModel {
+            cpu: CpuNet::new(&net)?,
+            net,
+            tokenizer,
+            engine: Engine::Cpu,
+        })
+    }
+
+    /// The same model computed by `engine`.
+    pub fn with_engine(mut self, engine: Engine) -> LocalModel {
+        self.engine = engine;
+        self
     }
 
     /// The network.
@@ -62,16 +105,19 @@ impl LocalModel {
         &self.net
     }
 
-    /// The session of a key frame's image (PNG bytes): what every question of the frame
+    /// The state of a key frame's image (PNG bytes): what every question of the frame
     /// continues from.
-    pub fn encode_image(&self, png: &[u8]) -> Result<Session, InferError> {
-        let image = bev_tensor(png, self.net.config().image_size)?;
-        Ok(self.net.encode_image(&image)?)
+    pub fn encode_image(&self, png: &[u8]) -> Result<FrameState, InferError> {
+        let size = self.net.config().image_size;
+        Ok(match self.engine {
+            Engine::Cpu => FrameState::Cpu(self.cpu.encode_image(&bev_values(png, size)?)?),
+            Engine::Candle => FrameState::Candle(self.net.encode_image(&bev_tensor(png, size)?)?),
+        })
     }
 
-    /// Answers one prompt (the bytes of [`crate::agent::prompt::Prompt::render`]) from a
-    /// copy of the frame's session, greedily.
-    pub fn answer(&self, frame: &Session, prompt: &str) -> Result<Answer, InferError> {
+    /// Answers one prompt (the bytes of [`crate::agent::prompt::Prompt::render`]) after the
+    /// frame's image, greedily.
+    pub fn answer(&self, frame: &FrameState, prompt: &str) -> Result<Answer, InferError> {
         let context = self.net.config().max_text;
         let ids = self.tokenizer.encode(prompt)?;
         // The prompt and at least the answer's first token must fit.
@@ -81,23 +127,19 @@ impl LocalModel {
                 context,
             });
         }
-        let mut session = frame.clone();
-        let mut logits = self.net.feed(&mut session, &ids)?;
-        let end = self.tokenizer.special(Special::End);
-        let mut out = Vec::new();
-        let mut truncated = true;
-        while out.len() < MAX_ANSWER_TOKENS {
-            let next = last_argmax(&logits)?;
-            if next == end {
-                truncated = false;
-                break;
+        let (out, truncated) = match frame {
+            FrameState::Cpu(prefix) => {
+                let mut cache = self.cpu.start(prefix);
+                self.greedy(&ids, |t| self.cpu.feed(&mut cache, t))?
             }
-            out.push(next);
-            if session.text_len() >= context {
-                break;
+            FrameState::Candle(session) => {
+                let mut session = session.clone();
+                self.greedy(&ids, |t| {
+                    let logits = self.net.feed(&mut session, t)?;
+                    Ok(logits.get(t.len() - 1)?.to_vec1::<f32>()?)
+                })?
             }
-            logits = self.net.feed(&mut session, &[next])?;
-        }
+        };
         let completion_tokens = out.len() + usize::from(!truncated);
         Ok(Answer {
             text: self.tokenizer.decode(&out)?,
@@ -106,16 +148,43 @@ impl LocalModel {
             truncated,
         })
     }
+
+    /// Greedy decoding after the prompt `ids`: `feed` takes tokens and gives the logits
+    /// after the last of them. Returns the answer's tokens and whether it stopped short of
+    /// `<|end|>` (the context's end or [`MAX_ANSWER_TOKENS`]).
+    fn greedy(
+        &self,
+        ids: &[u32],
+        mut feed: impl FnMut(&[u32]) -> anyhow::Result<Vec<f32>>,
+    ) -> anyhow::Result<(Vec<u32>, bool)> {
+        let context = self.net.config().max_text;
+        let end = self.tokenizer.special(Special::End);
+        let mut logits = feed(ids)?;
+        let mut out = Vec::new();
+        while out.len() < MAX_ANSWER_TOKENS {
+            let next = argmax(&logits);
+            if next == end {
+                return Ok((out, false));
+            }
+            out.push(next);
+            if ids.len() + out.len() >= context {
+                break;
+            }
+            logits = feed(&[next])?;
+        }
+        Ok((out, true))
+    }
 }
 
-/// The most likely next token after the last position of `logits` `(len, vocab)`.
-fn last_argmax(logits: &Tensor) -> anyhow::Result<u32> {
-    let len = logits.dim(0)?;
-    Ok(logits
-        .narrow(0, len - 1, 1)?
-        .squeeze(0)?
-        .argmax(D::Minus1)?
-        .to_scalar::<u32>()?)
+/// The first most likely token.
+fn argmax(logits: &[f32]) -> u32 {
+    let mut best = 0;
+    for (i, v) in logits.iter().enumerate() {
+        if *v > logits[best] {
+            best = i;
+        }
+    }
+    best as u32
 }
 
 #[cfg(test)]
@@ -130,7 +199,7 @@ mod tests {
     fn model(max_text: usize) -> LocalModel {
         let tok = fixtures::tokenizer();
         let cfg = fixtures::config(tok.vocab_size(), 16, 1, max_text);
-        LocalModel::new(VlmNet::new(cfg, 5).unwrap(), tok)
+        LocalModel::new(VlmNet::new(cfg, 5).unwrap(), tok).unwrap()
     }
 
     #[test]
@@ -143,8 +212,14 @@ mod tests {
         // An untrained model rarely says `<|end|>`: decoding stops at the context's end.
         assert!(a.prompt_tokens + a.completion_tokens <= 24 + 1, "{a:?}");
         assert!(a.truncated || a.completion_tokens >= 1);
-        // The session itself is not consumed.
-        assert_eq!(s.text_len(), 0);
+        // The candle net gives the same answer.
+        let m = m.with_engine(Engine::Candle);
+        let c = m.encode_image(&png([200, 30, 30], 16)).unwrap();
+        assert_eq!(m.answer(&c, "Is the road clear?").unwrap(), a);
+        match c {
+            FrameState::Candle(session) => assert_eq!(session.text_len(), 0),
+            FrameState::Cpu(_) => panic!("a candle state was asked for"),
+        }
     }
 
     #[test]

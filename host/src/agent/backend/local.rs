@@ -4,8 +4,7 @@
 //! frame continues from it; frames are answered in parallel.
 
 use super::{Backend, BackendError, Query, Reply};
-use crate::vlm::infer::LocalModel;
-use crate::vlm::net::Session;
+use crate::vlm::infer::{Engine, FrameState, LocalModel};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
@@ -24,9 +23,15 @@ impl LocalBackend {
             .file_stem()
             .map_or_else(|| "model".into(), |s| s.to_string_lossy());
         Ok(LocalBackend {
-            model: LocalModel::new(net, tokenizer),
+            model: LocalModel::new(net, tokenizer)?,
             name: format!("local:{stem}"),
         })
+    }
+
+    /// The same model computed by another pass (the speed bench's candle reference).
+    pub fn with_engine(mut self, engine: Engine) -> LocalBackend {
+        self.model = self.model.with_engine(engine);
+        self
     }
 
     /// A backend over a model already in memory.
@@ -38,7 +43,7 @@ impl LocalBackend {
     }
 
     /// The frame's session, or why there is none.
-    fn encode(&self, q: &Query<'_>) -> Result<Session, BackendError> {
+    fn encode(&self, q: &Query<'_>) -> Result<FrameState, BackendError> {
         let image = q.images.first().ok_or_else(|| {
             BackendError::Permanent(format!(
                 "{}: the local model needs the frame's bird's-eye image, and the query has none",
@@ -148,7 +153,7 @@ mod tests {
         let tok = fixtures::tokenizer();
         let cfg = fixtures::config(tok.vocab_size(), 16, 1, 20);
         LocalBackend::new(
-            LocalModel::new(VlmNet::new(cfg, 9).unwrap(), tok),
+            LocalModel::new(VlmNet::new(cfg, 9).unwrap(), tok).unwrap(),
             "local:test",
         )
     }

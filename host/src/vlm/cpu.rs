@@ -1,0 +1,592 @@
+//! The local model's answering pass without candle: the network of a [`VlmNet`], its weights
+//! copied into contiguous `f32` buffers, run as `gemm` products and plain loops.
+//!
+//! Why a second pass: a decoding step of this model is about a million multiply-accumulates,
+//! which a core does in well under a millisecond, but candle's CPU backend spent about 10 ms
+//! per step allocating and dispatching the step's ~60 ops and copying the KV cache
+//! (`Tensor::cat`) for every token. Here the keys and values grow in place, the visual
+//! prefix is shared by reference by every question of a key frame, and a step costs its
+//! arithmetic. The candle net stays the training pass and the reference: the tests hold this
+//! pass to its logits.
+//!
+//! Layout: every activation is row-major `(tokens, width)`; a weight is `(out, in)` as in
+//! the checkpoint, so a product is `x . W^T`.
+
+use super::config::{VlmConfig, RMS_EPS};
+use super::net::{tensor_shapes, VlmNet};
+use anyhow::{bail, Context, Result};
+use drivelm_core::motion::config::{layer_tensor_name, LayerTensor};
+
+/// Queries whose attention scores are computed at once: a block of 64 rows over the
+/// longest context (2,560 keys) is 640 KB of scores, which stays in the L2 cache.
+const QUERY_BLOCK: usize = 64;
+
+/// `sqrt(2 / pi)`, of the tanh form of GELU (candle's `gelu`, which training used).
+const SQRT_TWO_OVER_PI: f32 = 0.797_884_6;
+/// The cubic coefficient of that form (Hendrycks and Gimpel, 2016).
+const GELU_CUBIC: f32 = 0.044_715;
+
+/// One decoder layer's weights.
+struct Layer {
+    attn_norm: Vec<f32>,
+    /// `(3 d, d)`: queries, keys, values.
+    wqkv: Vec<f32>,
+    wo: Vec<f32>,
+    mlp_norm: Vec<f32>,
+    w1: Vec<f32>,
+    w2: Vec<f32>,
+}
+
+/// The model's weights, ready to answer.
+pub struct CpuNet {
+    cfg: VlmConfig,
+    patch_w: Vec<f32>,
+    patch_b: Vec<f32>,
+    visual_pos: Vec<f32>,
+    projector: Vec<f32>,
+    tok_embeddings: Vec<f32>,
+    text_pos: Vec<f32>,
+    layers: Vec<Layer>,
+    norm: Vec<f32>,
+}
+
+/// The keys and values of a key frame's visual prefix, per layer `(visual_tokens, d)`:
+/// read by every question of the frame, never copied.
+pub struct Prefix {
+    keys: Vec<Vec<f32>>,
+    values: Vec<Vec<f32>>,
+}
+
+/// One question's state: the keys and values of the text fed so far, per layer
+/// `(len, d)`, after its frame's prefix.
+pub struct TextCache<'p> {
+    prefix: &'p Prefix,
+    keys: Vec<Vec<f32>>,
+    values: Vec<Vec<f32>>,
+    len: usize,
+}
+
+impl TextCache<'_> {
+    /// Text tokens fed so far.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether no text was fed yet.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// `out (rows, n) [+]= x (rows, k) . w^T` for a weight `w` `(n, k)`.
+fn matmul_t(x: &[f32], rows: usize, w: &[f32], n: usize, k: usize, out: &mut [f32], add: bool) {
+    assert!(x.len() >= rows * k && w.len() >= n * k && out.len() >= rows * n);
+    if rows == 0 {
+        return;
+    }
+    // SAFETY: the three buffers hold the extents asserted above, read and written through
+    // the strides given (dst row-major, lhs row-major, rhs = w^T read column by column).
+    unsafe {
+        gemm::gemm(
+            rows,
+            n,
+            k,
+            out.as_mut_ptr(),
+            1,
+            n as isize,
+            add,
+            x.as_ptr(),
+            1,
+            k as isize,
+            w.as_ptr(),
+            k as isize,
+            1,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// One head's slice of a keys or values buffer `(keys, d)`, as `gemm` strides.
+struct HeadView<'a> {
+    data: &'a [f32],
+    keys: usize,
+}
+
+/// Scaled dot-product attention of `rows` queries `q` `(rows, d)` over the keys and values
+/// of `segments` (read in order as one sequence), each query `i` seeing the first
+/// `visible(i)` keys; adds nothing, writes `out` `(rows, d)`.
+fn attend(
+    cfg: &VlmConfig,
+    q: &[f32],
+    rows: usize,
+    segments: &[(&[f32], &[f32], usize)],
+    visible: impl Fn(usize) -> usize,
+    out: &mut [f32],
+) {
+    let (d, h, dh) = (cfg.d_model, cfg.n_heads, cfg.head_dim());
+    let total: usize = segments.iter().map(|s| s.2).sum();
+    let scale = 1.0 / (dh as f32).sqrt();
+    let block = QUERY_BLOCK.min(rows.max(1));
+    let mut scores = vec![0f32; block * total];
+    for head in 0..h {
+        for start in (0..rows).step_by(QUERY_BLOCK) {
+            let bt = QUERY_BLOCK.min(rows - start);
+            let qh = &q[start * d + head * dh..];
+            // Scores of the block against each segment's keys.
+            let mut col = 0;
+            for &(keys, _, n) in segments {
+                let kh = HeadView {
+                    data: &keys[head * dh..],
+                    keys: n,
+                };
+                scores_block(qh, bt, d, dh, &kh, &mut scores[col..], total, scale);
+                col += n;
+            }
+            for i in 0..bt {
+                let row = &mut scores[i * total..(i + 1) * total];
+                softmax_prefix(row, visible(start + i).min(total));
+            }
+            // Weighted values, segment by segment, into the block's output rows.
+            let oh = &mut out[start * d + head * dh..];
+            let mut col = 0;
+            for (s, &(_, values, n)) in segments.iter().enumerate() {
+                let vh = HeadView {
+                    data: &values[head * dh..],
+                    keys: n,
+                };
+                values_block(&scores[col..], bt, total, &vh, d, dh, oh, s > 0);
+                col += n;
+            }
+        }
+    }
+}
+
+/// `scores (bt, ..total) = scale * q_h (bt, dh) . k_h^T` for one head's keys.
+#[allow(clippy::too_many_arguments)]
+fn scores_block(
+    qh: &[f32],
+    bt: usize,
+    d: usize,
+    dh: usize,
+    kh: &HeadView<'_>,
+    scores: &mut [f32],
+    total: usize,
+    scale: f32,
+) {
+    if kh.keys == 0 || bt == 0 {
+        return;
+    }
+    assert!(qh.len() >= (bt - 1) * d + dh && kh.data.len() >= (kh.keys - 1) * d + dh);
+    assert!(scores.len() >= (bt - 1) * total + kh.keys);
+    // SAFETY: extents asserted above; lhs rows of the head at stride d, rhs (dh, keys) read
+    // from key rows at stride d, dst rows at stride `total`.
+    unsafe {
+        gemm::gemm(
+            bt,
+            kh.keys,
+            dh,
+            scores.as_mut_ptr(),
+            1,
+            total as isize,
+            false,
+            qh.as_ptr(),
+            1,
+            d as isize,
+            kh.data.as_ptr(),
+            d as isize,
+            1,
+            1.0,
+            scale,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// `out_h (bt, dh) [+]= p (bt, keys) . v_h (keys, dh)` for one head's values.
+#[allow(clippy::too_many_arguments)]
+fn values_block(
+    p: &[f32],
+    bt: usize,
+    total: usize,
+    vh: &HeadView<'_>,
+    d: usize,
+    dh: usize,
+    oh: &mut [f32],
+    add: bool,
+) {
+    if bt == 0 {
+        return;
+    }
+    if vh.keys == 0 {
+        if !add {
+            for i in 0..bt {
+                oh[i * d..i * d + dh].fill(0.0);
+            }
+        }
+        return;
+    }
+    assert!(p.len() >= (bt - 1) * total + vh.keys && vh.data.len() >= (vh.keys - 1) * d + dh);
+    assert!(oh.len() >= (bt - 1) * d + dh);
+    // SAFETY: extents asserted above; lhs rows at stride `total`, rhs value rows at stride
+    // d, dst rows of the head at stride d.
+    unsafe {
+        gemm::gemm(
+            bt,
+            dh,
+            vh.keys,
+            oh.as_mut_ptr(),
+            1,
+            d as isize,
+            add,
+            p.as_ptr(),
+            1,
+            total as isize,
+            vh.data.as_ptr(),
+            1,
+            d as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// Softmax over the first `n` scores of a row; the rest (keys the query may not see) are
+/// set to zero weight.
+fn softmax_prefix(row: &mut [f32], n: usize) {
+    let (seen, hidden) = row.split_at_mut(n);
+    hidden.fill(0.0);
+    let max = seen.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut sum = 0.0;
+    for s in seen.iter_mut() {
+        *s = (*s - max).exp();
+        sum += *s;
+    }
+    for s in seen.iter_mut() {
+        *s /= sum;
+    }
+}
+
+/// RMS norm of each row of `x` `(rows, d)` into `out`, scaled by `w`.
+fn rms_norm(x: &[f32], w: &[f32], out: &mut [f32]) {
+    let d = w.len();
+    for (row, o) in x.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+        let ms = row.iter().map(|v| v * v).sum::<f32>() / d as f32;
+        let norm = (ms + RMS_EPS).sqrt();
+        for ((o, v), w) in o.iter_mut().zip(row).zip(w) {
+            *o = v / norm * w;
+        }
+    }
+}
+
+/// GELU in its tanh form, in place.
+fn gelu(x: &mut [f32]) {
+    for v in x {
+        let u = *v;
+        *v = 0.5 * u * (1.0 + (SQRT_TWO_OVER_PI * u * (1.0 + GELU_CUBIC * u * u)).tanh());
+    }
+}
+
+/// The attention keys of one decoder pass: the frame's prefix (and the text before) for
+/// text tokens, the visual tokens themselves for the prefix.
+enum Keys<'a, 'p> {
+    /// The visual prefix attends to itself in both directions.
+    Visual,
+    /// Text after the cache's tokens attends to the prefix and causally to the text.
+    Text(&'a mut TextCache<'p>),
+}
+
+impl CpuNet {
+    /// The weights of a candle net, copied.
+    pub fn new(net: &VlmNet) -> Result<CpuNet> {
+        let cfg = *net.config();
+        let tensors = net.tensors();
+        let take = |name: &str| -> Result<Vec<f32>> {
+            let t = tensors
+                .get(name)
+                .with_context(|| format!("the model has no tensor {name}"))?;
+            Ok(t.flatten_all()?.to_vec1::<f32>()?)
+        };
+        // The names and their order are the net's; a shape mismatch would be its bug.
+        for (name, shape) in tensor_shapes(&cfg) {
+            let n: usize = shape.iter().product();
+            let got = tensors.get(&name).map(|t| t.elem_count());
+            if got != Some(n) {
+                bail!("tensor {name}: {got:?} values, the configuration asks for {n}");
+            }
+        }
+        let layer = |l: usize| -> Result<Layer> {
+            let t = |tt: LayerTensor| take(&layer_tensor_name(l, tt));
+            Ok(Layer {
+                attn_norm: t(LayerTensor::AttnNorm)?,
+                wqkv: t(LayerTensor::Wqkv)?,
+                wo: t(LayerTensor::Wo)?,
+                mlp_norm: t(LayerTensor::MlpNorm)?,
+                w1: t(LayerTensor::W1)?,
+                w2: t(LayerTensor::W2)?,
+            })
+        };
+        Ok(CpuNet {
+            cfg,
+            patch_w: take("vision.patch.weight")?,
+            patch_b: take("vision.patch.bias")?,
+            visual_pos: take("vision.positions")?,
+            projector: take("projector.weight")?,
+            tok_embeddings: take("tok_embeddings")?,
+            text_pos: take("text.positions")?,
+            layers: (0..cfg.n_layers).map(layer).collect::<Result<_>>()?,
+            norm: take("norm")?,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &VlmConfig {
+        &self.cfg
+    }
+
+    /// The visual tokens of one image `(3, H, W)` (as [`super::image::bev_tensor`] gives it,
+    /// flattened): `(visual_tokens, d)`.
+    fn visual_tokens(&self, image: &[f32]) -> Result<Vec<f32>> {
+        let cfg = &self.cfg;
+        let (g, p, side) = (cfg.grid(), cfg.patch, cfg.image_size);
+        if image.len() != 3 * side * side {
+            bail!(
+                "image of {} values, the model reads 3 x {side} x {side}",
+                image.len()
+            );
+        }
+        // Patch `gy * g + gx` holds channel-major rows of the patch: value c p^2 + dy p + dx.
+        let pv = cfg.patch_values();
+        let mut patches = vec![0f32; g * g * pv];
+        for gy in 0..g {
+            for gx in 0..g {
+                let patch = &mut patches[(gy * g + gx) * pv..][..pv];
+                for c in 0..3 {
+                    for dy in 0..p {
+                        let src = &image[(c * side + gy * p + dy) * side + gx * p..][..p];
+                        patch[(c * p + dy) * p..][..p].copy_from_slice(src);
+                    }
+                }
+            }
+        }
+        let (n, d) = (g * g, cfg.d_model);
+        let mut x = vec![0f32; n * d];
+        for row in x.chunks_exact_mut(d) {
+            row.copy_from_slice(&self.patch_b);
+        }
+        matmul_t(&patches, n, &self.patch_w, d, pv, &mut x, true);
+        gelu(&mut x);
+        x.iter_mut()
+            .zip(&self.visual_pos)
+            .for_each(|(v, p)| *v += p);
+        let mut out = vec![0f32; n * d];
+        matmul_t(&x, n, &self.projector, d, d, &mut out, false);
+        Ok(out)
+    }
+
+    /// The visual prefix of one image: the keys and values every question of the key frame
+    /// reads.
+    pub fn encode_image(&self, image: &[f32]) -> Result<Prefix> {
+        let mut x = self.visual_tokens(image)?;
+        let mut prefix = Prefix {
+            keys: Vec::with_capacity(self.cfg.n_layers),
+            values: Vec::with_capacity(self.cfg.n_layers),
+        };
+        for l in 0..self.cfg.n_layers {
+            let (k, v) = self.layer(l, &mut x, Keys::Visual);
+            prefix.keys.push(k);
+            prefix.values.push(v);
+        }
+        Ok(prefix)
+    }
+
+    /// A question's state at the start of its text, after `prefix`.
+    pub fn start<'p>(&self, prefix: &'p Prefix) -> TextCache<'p> {
+        let layers = self.cfg.n_layers;
+        TextCache {
+            prefix,
+            keys: vec![Vec::new(); layers],
+            values: vec![Vec::new(); layers],
+            len: 0,
+        }
+    }
+
+    /// Feeds text tokens; returns the next-token logits after the last of them `(vocab)`.
+    pub fn feed(&self, cache: &mut TextCache<'_>, ids: &[u32]) -> Result<Vec<f32>> {
+        let cfg = &self.cfg;
+        let (t, d) = (ids.len(), cfg.d_model);
+        if t == 0 {
+            bail!("no tokens to feed");
+        }
+        if cache.len + t > cfg.max_text {
+            bail!(
+                "{} text tokens exceed the model's context of {} after the image",
+                cache.len + t,
+                cfg.max_text
+            );
+        }
+        if let Some(bad) = ids.iter().find(|&&i| i as usize >= cfg.vocab) {
+            bail!(
+                "token id {bad} is outside the vocabulary ({} tokens)",
+                cfg.vocab
+            );
+        }
+        let mut x = vec![0f32; t * d];
+        for (i, (row, &id)) in x.chunks_exact_mut(d).zip(ids).enumerate() {
+            let tok = &self.tok_embeddings[id as usize * d..][..d];
+            let pos = &self.text_pos[(cache.len + i) * d..][..d];
+            for ((o, a), b) in row.iter_mut().zip(tok).zip(pos) {
+                *o = a + b;
+            }
+        }
+        for l in 0..cfg.n_layers {
+            self.layer(l, &mut x, Keys::Text(&mut *cache));
+        }
+        cache.len += t;
+        // Only the last position's logits are read (greedy decoding).
+        let last = &x[(t - 1) * d..];
+        let mut hn = vec![0f32; d];
+        rms_norm(last, &self.norm, &mut hn);
+        let mut logits = vec![0f32; cfg.vocab];
+        matmul_t(
+            &hn,
+            1,
+            &self.tok_embeddings,
+            cfg.vocab,
+            d,
+            &mut logits,
+            false,
+        );
+        Ok(logits)
+    }
+
+    /// Decoder layer `l` over `x` `(rows, d)` in place. For the visual prefix it returns the
+    /// layer's keys and values; for text it appends them to the cache (whose length the
+    /// caller advances after the last layer) and returns empty ones.
+    fn layer(&self, l: usize, x: &mut [f32], keys: Keys<'_, '_>) -> (Vec<f32>, Vec<f32>) {
+        let cfg = &self.cfg;
+        let w = &self.layers[l];
+        let d = cfg.d_model;
+        let rows = x.len() / d;
+        let mut hn = vec![0f32; rows * d];
+        rms_norm(x, &w.attn_norm, &mut hn);
+        let mut qkv = vec![0f32; rows * 3 * d];
+        matmul_t(&hn, rows, &w.wqkv, 3 * d, d, &mut qkv, false);
+        let mut q = vec![0f32; rows * d];
+        let mut k = vec![0f32; rows * d];
+        let mut v = vec![0f32; rows * d];
+        for (r, row) in qkv.chunks_exact(3 * d).enumerate() {
+            q[r * d..][..d].copy_from_slice(&row[..d]);
+            k[r * d..][..d].copy_from_slice(&row[d..2 * d]);
+            v[r * d..][..d].copy_from_slice(&row[2 * d..]);
+        }
+        let mut att = vec![0f32; rows * d];
+        let returned = match keys {
+            Keys::Visual => {
+                attend(cfg, &q, rows, &[(&k, &v, rows)], |_| rows, &mut att);
+                (k, v)
+            }
+            Keys::Text(cache) => {
+                let from = cache.len;
+                cache.keys[l].extend_from_slice(&k);
+                cache.values[l].extend_from_slice(&v);
+                let prefix = cache.prefix;
+                let p = prefix.keys[l].len() / d;
+                let segments = [
+                    (&prefix.keys[l][..], &prefix.values[l][..], p),
+                    (&cache.keys[l][..], &cache.values[l][..], from + rows),
+                ];
+                attend(cfg, &q, rows, &segments, |i| p + from + i + 1, &mut att);
+                (Vec::new(), Vec::new())
+            }
+        };
+        matmul_t(&att, rows, &w.wo, d, d, x, true);
+        rms_norm(x, &w.mlp_norm, &mut hn);
+        let mut ff = vec![0f32; rows * cfg.d_ff];
+        matmul_t(&hn, rows, &w.w1, cfg.d_ff, d, &mut ff, false);
+        gelu(&mut ff);
+        matmul_t(&ff, rows, &w.w2, d, cfg.d_ff, x, true);
+        returned
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vlm::fixtures;
+    use candle_core::{Device, Tensor};
+
+    fn image(cfg: &VlmConfig, seed: u32) -> Vec<f32> {
+        let n = 3 * cfg.image_size * cfg.image_size;
+        (0..n)
+            .map(|i| {
+                let h = (i as u32 ^ seed).wrapping_mul(2_654_435_761);
+                (h >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+            })
+            .collect()
+    }
+
+    #[test]
+    fn logits_equal_the_candle_nets_for_prompts_and_decoding_steps() {
+        let tok = fixtures::tokenizer();
+        let mut cfg = fixtures::config(tok.vocab_size(), 32, 2, 200);
+        cfg.image_size = 32;
+        cfg.patch = 8;
+        let net = VlmNet::new(cfg, 11).unwrap();
+        let cpu = CpuNet::new(&net).unwrap();
+        let pixels = image(&cfg, 3);
+        let img = Tensor::from_vec(
+            pixels.clone(),
+            (3, cfg.image_size, cfg.image_size),
+            &Device::Cpu,
+        )
+        .unwrap();
+        let mut reference = net.encode_image(&img).unwrap();
+        let prefix = cpu.encode_image(&pixels).unwrap();
+        let mut cache = cpu.start(&prefix);
+        // A prompt longer than one query block, then single tokens.
+        let prompt: Vec<u32> = (0..150).map(|i| (i * 7 % cfg.vocab) as u32).collect();
+        let mut feeds: Vec<Vec<u32>> = vec![prompt];
+        feeds.extend((0..5).map(|i| vec![(i * 13 % cfg.vocab) as u32]));
+        for ids in feeds {
+            let want = net.feed(&mut reference, &ids).unwrap();
+            let want: Vec<f32> = want.get(ids.len() - 1).unwrap().to_vec1().unwrap();
+            let got = cpu.feed(&mut cache, &ids).unwrap();
+            let diff = want
+                .iter()
+                .zip(&got)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0f32, f32::max);
+            assert!(diff < 1e-4, "logits differ by {diff}");
+        }
+        assert_eq!(cache.len(), reference.text_len());
+    }
+
+    #[test]
+    fn bad_feeds_are_errors() {
+        let tok = fixtures::tokenizer();
+        let cfg = fixtures::config(tok.vocab_size(), 16, 1, 8);
+        let net = VlmNet::new(cfg, 1).unwrap();
+        let cpu = CpuNet::new(&net).unwrap();
+        let prefix = cpu.encode_image(&image(&cfg, 1)).unwrap();
+        let mut cache = cpu.start(&prefix);
+        assert!(cpu.feed(&mut cache, &[]).is_err());
+        let e = cpu.feed(&mut cache, &[cfg.vocab as u32]).unwrap_err();
+        assert!(e.to_string().contains("outside the vocabulary"), "{e}");
+        let e = cpu.feed(&mut cache, &[1; 9]).unwrap_err();
+        assert!(e.to_string().contains("context of 8"), "{e}");
+        assert!(cache.is_empty());
+        assert!(cpu.encode_image(&[0.0; 5]).is_err());
+    }
+}
