@@ -26,6 +26,22 @@ const SQRT_TWO_OVER_PI: f32 = 0.797_884_6;
 /// The cubic coefficient of that form (Hendrycks and Gimpel, 2016).
 const GELU_CUBIC: f32 = 0.044_715;
 
+/// `log2(e)` and `ln(2)` in two parts (Cody and Waite's range reduction: the high part has
+/// few mantissa bits, so `n * LN2_HI` is exact), as in Cephes' `expf`.
+const LOG2_E: f32 = std::f32::consts::LOG2_E;
+const LN2_HI: f32 = 0.693_359_4;
+const LN2_LO: f32 = -2.121_944_4e-4;
+/// 1.5 * 2^23: adding and subtracting it rounds an f32 of magnitude below 2^22 to the
+/// nearest integer without a call (`f32::round` is one on baseline x86-64, and stops the
+/// loops from vectorizing).
+const ROUNDER: f32 = 12_582_912.0;
+/// The range where `e^x` is a normal f32.
+const EXP_MIN: f32 = -87.0;
+const EXP_MAX: f32 = 88.0;
+/// Partial sums of a reduction: independent chains the CPU overlaps (one add's latency is
+/// several cycles).
+const LANES: usize = 8;
+
 /// One decoder layer's weights.
 struct Layer {
     attn_norm: Vec<f32>,
@@ -262,19 +278,63 @@ fn values_block(
     }
 }
 
+/// `e^x`, written to vectorize (the softmax of a long prompt's attention takes tens of
+/// millions): `x = n ln 2 + r` with `|r| <= ln(2) / 2`, `e^r` by its Taylor polynomial to
+/// degree 6 (truncation below 1.2e-7 relative), `2^n` built in the exponent bits. Clamped
+/// to the normal range, so far below zero it gives about 1e-38 rather than 0.
+#[inline]
+fn exp(x: f32) -> f32 {
+    let x = x.clamp(EXP_MIN, EXP_MAX);
+    let n = (x * LOG2_E + ROUNDER) - ROUNDER;
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (1.0 / 2.0
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    p * f32::from_bits(((n as i32 + 127) as u32) << 23)
+}
+
+/// The largest value of a slice (`-inf` when empty), in [`LANES`] chains.
+fn max(v: &[f32]) -> f32 {
+    let mut acc = [f32::NEG_INFINITY; LANES];
+    let chunks = v.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a = a.max(*x);
+        }
+    }
+    rest.iter()
+        .chain(&acc)
+        .copied()
+        .fold(f32::NEG_INFINITY, f32::max)
+}
+
+/// The sum of a slice, in [`LANES`] chains.
+fn sum(v: &[f32]) -> f32 {
+    let mut acc = [0f32; LANES];
+    let chunks = v.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x;
+        }
+    }
+    rest.iter().chain(&acc).sum()
+}
+
 /// Softmax over the first `n` scores of a row; the rest (keys the query may not see) are
 /// set to zero weight.
 fn softmax_prefix(row: &mut [f32], n: usize) {
     let (seen, hidden) = row.split_at_mut(n);
     hidden.fill(0.0);
-    let max = seen.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let mut sum = 0.0;
+    let top = max(seen);
     for s in seen.iter_mut() {
-        *s = (*s - max).exp();
-        sum += *s;
+        *s = exp(*s - top);
     }
+    let inv = 1.0 / sum(seen);
     for s in seen.iter_mut() {
-        *s /= sum;
+        *s *= inv;
     }
 }
 
@@ -290,11 +350,13 @@ fn rms_norm(x: &[f32], w: &[f32], out: &mut [f32]) {
     }
 }
 
-/// GELU in its tanh form, in place.
+/// GELU in its tanh form, in place; `tanh(y) = 1 - 2 / (e^(2y) + 1)` through [`exp`].
 fn gelu(x: &mut [f32]) {
     for v in x {
         let u = *v;
-        *v = 0.5 * u * (1.0 + (SQRT_TWO_OVER_PI * u * (1.0 + GELU_CUBIC * u * u)).tanh());
+        let y = SQRT_TWO_OVER_PI * u * (1.0 + GELU_CUBIC * u * u);
+        let tanh = 1.0 - 2.0 / (exp(2.0 * y) + 1.0);
+        *v = 0.5 * u * (1.0 + tanh);
     }
 }
 
@@ -571,6 +633,21 @@ mod tests {
             assert!(diff < 1e-4, "logits differ by {diff}");
         }
         assert_eq!(cache.len(), reference.text_len());
+    }
+
+    #[test]
+    fn exp_is_within_rounding_of_libm_over_the_range_used() {
+        let mut worst = 0f32;
+        for i in -8_700..=8_790 {
+            let x = i as f32 / 100.0 + 0.003;
+            let want = x.exp();
+            worst = worst.max(((exp(x) - want) / want).abs());
+        }
+        assert!(worst < 4e-7, "relative error {worst}");
+        assert!(exp(-1e4) < 1e-37 && exp(-1e4) >= 0.0);
+        assert_eq!(max(&[]), f32::NEG_INFINITY);
+        let v: Vec<f32> = (0..21).map(|i| i as f32).collect();
+        assert_eq!((max(&v), sum(&v)), (20.0, 210.0));
     }
 
     #[test]
