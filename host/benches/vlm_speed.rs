@@ -95,10 +95,11 @@ fn main() {
         let qas: usize = frames.iter().map(|f| f.qas.len()).sum();
         let mut candle: Option<(f64, Vec<Option<String>>)> = None;
         // The reference first, so the ratio can be printed on the answering pass's row.
-        for engine in [Engine::Candle, Engine::Cpu] {
+        for engine in Engine::ALL {
             let backend = LocalBackend::read(&model)
                 .expect("model")
-                .with_engine(engine);
+                .with_engine(engine)
+                .expect("engine");
             let runner = Runner::new(
                 &backend,
                 None,
@@ -130,7 +131,7 @@ fn main() {
             println!(
                 "{:<10} {:<7} {:>6} {:>10.3} {:>10.3} {:>12.0} {:>12.0} {:>7} {:>9} {:>18}",
                 name,
-                format!("{engine:?}").to_lowercase(),
+                engine.name(),
                 qas / frames.len().max(1),
                 f.seconds[f.seconds.len() / 2],
                 f.seconds.last().copied().unwrap_or(0.0),

@@ -16,6 +16,7 @@ use super::config::{VlmConfig, RMS_EPS};
 use super::net::{tensor_shapes, VlmNet};
 use anyhow::{bail, Context, Result};
 use drivelm_core::motion::config::{layer_tensor_name, LayerTensor};
+use drivelm_core::quant::{q4_0, q8_0, DType, MatrixView};
 
 /// Queries whose attention scores are computed at once: a block of 64 rows over the
 /// longest context (2,560 keys) is 640 KB of scores, which stays in the L2 cache.
@@ -42,15 +43,96 @@ const EXP_MAX: f32 = 88.0;
 /// several cycles).
 const LANES: usize = 8;
 
+/// A weight matrix `(out, in)`: f32 products through `gemm`, or ggml Q8_0 / Q4_0 bytes
+/// whose products are the core's kernels (the input quantized to Q8_0 per token, as ggml
+/// and the onboard motion stage do).
+enum Linear {
+    F32(Vec<f32>),
+    Quantized {
+        dtype: DType,
+        rows: usize,
+        cols: usize,
+        bytes: Vec<u8>,
+    },
+}
+
+impl Linear {
+    /// The matrix `(rows, cols)` of `values` in `dtype` (F32 keeps the values).
+    fn new(values: Vec<f32>, rows: usize, cols: usize, dtype: DType) -> Result<Linear> {
+        let quantize = match dtype {
+            DType::F32 => return Ok(Linear::F32(values)),
+            DType::Q8_0 => q8_0::quantize_into,
+            DType::Q4_0 => q4_0::quantize_into,
+            other => bail!("the local model's weights are f32, Q8_0 or Q4_0, not {other:?}"),
+        };
+        let n = dtype
+            .bytes_for(values.len())
+            .with_context(|| format!("{rows} x {cols}: not whole {dtype:?} blocks per row"))?;
+        let mut bytes = vec![0u8; n];
+        quantize(&values, &mut bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
+        Ok(Linear::Quantized {
+            dtype,
+            rows,
+            cols,
+            bytes,
+        })
+    }
+
+    /// `out (tokens, rows) [+]= x (tokens, cols) . W^T`; `scratch` holds a quantized input.
+    fn apply(
+        &self,
+        x: &[f32],
+        tokens: usize,
+        out: &mut [f32],
+        add: bool,
+        scratch: &mut Scratch,
+    ) -> Result<()> {
+        match self {
+            Linear::F32(w) => {
+                let n = out.len() / tokens.max(1);
+                matmul_t(x, tokens, w, n, x.len() / tokens.max(1), out, add);
+            }
+            Linear::Quantized {
+                dtype,
+                rows,
+                cols,
+                bytes,
+            } => {
+                let m = MatrixView::new(*dtype, *rows, *cols, bytes)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                scratch.bytes.resize(m.scratch_bytes(), 0);
+                scratch.row.resize(*rows, 0.0);
+                for (xi, oi) in x.chunks_exact(*cols).zip(out.chunks_exact_mut(*rows)) {
+                    m.matvec(xi, &mut scratch.bytes, &mut scratch.row)
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    if add {
+                        oi.iter_mut().zip(&scratch.row).for_each(|(o, v)| *o += v);
+                    } else {
+                        oi.copy_from_slice(&scratch.row);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Buffers of the quantized products, reused across them.
+#[derive(Default)]
+struct Scratch {
+    bytes: Vec<u8>,
+    row: Vec<f32>,
+}
+
 /// One decoder layer's weights.
 struct Layer {
     attn_norm: Vec<f32>,
     /// `(3 d, d)`: queries, keys, values.
-    wqkv: Vec<f32>,
-    wo: Vec<f32>,
+    wqkv: Linear,
+    wo: Linear,
     mlp_norm: Vec<f32>,
-    w1: Vec<f32>,
-    w2: Vec<f32>,
+    w1: Linear,
+    w2: Linear,
 }
 
 /// The model's weights, ready to answer.
@@ -59,11 +141,17 @@ pub struct CpuNet {
     patch_w: Vec<f32>,
     patch_b: Vec<f32>,
     visual_pos: Vec<f32>,
-    projector: Vec<f32>,
+    projector: Linear,
+    /// The token embeddings, read by id.
     tok_embeddings: Vec<f32>,
+    /// The same matrix as the tied output head.
+    head: Linear,
     text_pos: Vec<f32>,
     layers: Vec<Layer>,
     norm: Vec<f32>,
+    /// The type of the matrices above (the image's patch embedding, run once per key
+    /// frame, stays f32, as do the embeddings, positions and norms).
+    dtype: DType,
 }
 
 /// The keys and values of a key frame's visual prefix, per layer `(visual_tokens, d)`:
@@ -372,6 +460,12 @@ enum Keys<'a, 'p> {
 impl CpuNet {
     /// The weights of a candle net, copied.
     pub fn new(net: &VlmNet) -> Result<CpuNet> {
+        CpuNet::with_weights(net, DType::F32)
+    }
+
+    /// The weights of a candle net with its matrices quantized to `dtype` (F32, Q8_0 or
+    /// Q4_0).
+    pub fn with_weights(net: &VlmNet, dtype: DType) -> Result<CpuNet> {
         let cfg = *net.config();
         let tensors = net.tensors();
         let take = |name: &str| -> Result<Vec<f32>> {
@@ -388,15 +482,19 @@ impl CpuNet {
                 bail!("tensor {name}: {got:?} values, the configuration asks for {n}");
             }
         }
+        let (d, ff) = (cfg.d_model, cfg.d_ff);
+        let linear = |name: &str, rows: usize, cols: usize| -> Result<Linear> {
+            Linear::new(take(name)?, rows, cols, dtype).with_context(|| format!("tensor {name}"))
+        };
         let layer = |l: usize| -> Result<Layer> {
-            let t = |tt: LayerTensor| take(&layer_tensor_name(l, tt));
+            let name = |tt: LayerTensor| layer_tensor_name(l, tt);
             Ok(Layer {
-                attn_norm: t(LayerTensor::AttnNorm)?,
-                wqkv: t(LayerTensor::Wqkv)?,
-                wo: t(LayerTensor::Wo)?,
-                mlp_norm: t(LayerTensor::MlpNorm)?,
-                w1: t(LayerTensor::W1)?,
-                w2: t(LayerTensor::W2)?,
+                attn_norm: take(&name(LayerTensor::AttnNorm))?,
+                wqkv: linear(&name(LayerTensor::Wqkv), 3 * d, d)?,
+                wo: linear(&name(LayerTensor::Wo), d, d)?,
+                mlp_norm: take(&name(LayerTensor::MlpNorm))?,
+                w1: linear(&name(LayerTensor::W1), ff, d)?,
+                w2: linear(&name(LayerTensor::W2), d, ff)?,
             })
         };
         Ok(CpuNet {
@@ -404,17 +502,24 @@ impl CpuNet {
             patch_w: take("vision.patch.weight")?,
             patch_b: take("vision.patch.bias")?,
             visual_pos: take("vision.positions")?,
-            projector: take("projector.weight")?,
+            projector: linear("projector.weight", d, d)?,
             tok_embeddings: take("tok_embeddings")?,
+            head: linear("tok_embeddings", cfg.vocab, d)?,
             text_pos: take("text.positions")?,
             layers: (0..cfg.n_layers).map(layer).collect::<Result<_>>()?,
             norm: take("norm")?,
+            dtype,
         })
     }
 
     /// The configuration.
     pub fn config(&self) -> &VlmConfig {
         &self.cfg
+    }
+
+    /// The type of the weight matrices.
+    pub fn dtype(&self) -> DType {
+        self.dtype
     }
 
     /// The visual tokens of one image `(3, H, W)` (as [`super::image::bev_tensor`] gives it,
@@ -453,7 +558,8 @@ impl CpuNet {
             .zip(&self.visual_pos)
             .for_each(|(v, p)| *v += p);
         let mut out = vec![0f32; n * d];
-        matmul_t(&x, n, &self.projector, d, d, &mut out, false);
+        self.projector
+            .apply(&x, n, &mut out, false, &mut Scratch::default())?;
         Ok(out)
     }
 
@@ -466,7 +572,7 @@ impl CpuNet {
             values: Vec::with_capacity(self.cfg.n_layers),
         };
         for l in 0..self.cfg.n_layers {
-            let (k, v) = self.layer(l, &mut x, Keys::Visual);
+            let (k, v) = self.layer(l, &mut x, Keys::Visual)?;
             prefix.keys.push(k);
             prefix.values.push(v);
         }
@@ -513,7 +619,7 @@ impl CpuNet {
             }
         }
         for l in 0..cfg.n_layers {
-            self.layer(l, &mut x, Keys::Text(&mut *cache));
+            self.layer(l, &mut x, Keys::Text(&mut *cache))?;
         }
         cache.len += t;
         // Only the last position's logits are read (greedy decoding).
@@ -521,30 +627,24 @@ impl CpuNet {
         let mut hn = vec![0f32; d];
         rms_norm(last, &self.norm, &mut hn);
         let mut logits = vec![0f32; cfg.vocab];
-        matmul_t(
-            &hn,
-            1,
-            &self.tok_embeddings,
-            cfg.vocab,
-            d,
-            &mut logits,
-            false,
-        );
+        self.head
+            .apply(&hn, 1, &mut logits, false, &mut Scratch::default())?;
         Ok(logits)
     }
 
     /// Decoder layer `l` over `x` `(rows, d)` in place. For the visual prefix it returns the
     /// layer's keys and values; for text it appends them to the cache (whose length the
     /// caller advances after the last layer) and returns empty ones.
-    fn layer(&self, l: usize, x: &mut [f32], keys: Keys<'_, '_>) -> (Vec<f32>, Vec<f32>) {
+    fn layer(&self, l: usize, x: &mut [f32], keys: Keys<'_, '_>) -> Result<(Vec<f32>, Vec<f32>)> {
         let cfg = &self.cfg;
         let w = &self.layers[l];
         let d = cfg.d_model;
         let rows = x.len() / d;
         let mut hn = vec![0f32; rows * d];
         rms_norm(x, &w.attn_norm, &mut hn);
+        let mut scratch = Scratch::default();
         let mut qkv = vec![0f32; rows * 3 * d];
-        matmul_t(&hn, rows, &w.wqkv, 3 * d, d, &mut qkv, false);
+        w.wqkv.apply(&hn, rows, &mut qkv, false, &mut scratch)?;
         let mut q = vec![0f32; rows * d];
         let mut k = vec![0f32; rows * d];
         let mut v = vec![0f32; rows * d];
@@ -573,13 +673,13 @@ impl CpuNet {
                 (Vec::new(), Vec::new())
             }
         };
-        matmul_t(&att, rows, &w.wo, d, d, x, true);
+        w.wo.apply(&att, rows, x, true, &mut scratch)?;
         rms_norm(x, &w.mlp_norm, &mut hn);
         let mut ff = vec![0f32; rows * cfg.d_ff];
-        matmul_t(&hn, rows, &w.w1, cfg.d_ff, d, &mut ff, false);
+        w.w1.apply(&hn, rows, &mut ff, false, &mut scratch)?;
         gelu(&mut ff);
-        matmul_t(&ff, rows, &w.w2, d, cfg.d_ff, x, true);
-        returned
+        w.w2.apply(&ff, rows, x, true, &mut scratch)?;
+        Ok(returned)
     }
 }
 
@@ -633,6 +733,37 @@ mod tests {
             assert!(diff < 1e-4, "logits differ by {diff}");
         }
         assert_eq!(cache.len(), reference.text_len());
+    }
+
+    #[test]
+    fn quantized_weights_stay_near_the_float_logits() {
+        let tok = fixtures::tokenizer();
+        let cfg = fixtures::config(tok.vocab_size(), 64, 2, 40);
+        let net = VlmNet::new(cfg, 4).unwrap();
+        let pixels = image(&cfg, 9);
+        let ids: Vec<u32> = (0..30).map(|i| (i * 11 % cfg.vocab) as u32).collect();
+        let logits = |dtype| {
+            let cpu = CpuNet::with_weights(&net, dtype).unwrap();
+            assert_eq!(cpu.dtype(), dtype);
+            let prefix = cpu.encode_image(&pixels).unwrap();
+            cpu.feed(&mut cpu.start(&prefix), &ids).unwrap()
+        };
+        let float = logits(DType::F32);
+        let spread = max(&float) - float.iter().copied().fold(f32::INFINITY, f32::min);
+        for (dtype, bound) in [(DType::Q8_0, 0.05), (DType::Q4_0, 0.3)] {
+            let q = logits(dtype);
+            let diff = q
+                .iter()
+                .zip(&float)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0f32, f32::max);
+            // Not equal (the products are quantized), and near in the logits' own scale.
+            assert!(
+                diff > 0.0 && diff < bound * spread,
+                "{dtype:?}: {diff} of {spread}"
+            );
+        }
+        assert!(CpuNet::with_weights(&net, DType::F16).is_err());
     }
 
     #[test]

@@ -8,6 +8,7 @@ use super::cpu::{CpuNet, Prefix};
 use super::image::{bev_tensor, bev_values, ImageError};
 use super::net::{Session, VlmNet};
 use super::tokenizer::{DriveTokenizer, Special};
+use drivelm_core::quant::DType;
 
 /// Longest answer generated, tokens: the generator's longest answers (the "notice, in
 /// which order" lists of five objects) take about 220 tokens with the project's tokenizer.
@@ -49,11 +50,45 @@ pub struct Answer {
 /// Which pass computes the network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Engine {
-    /// The candle-free pass (what answers).
+    /// The candle-free pass with f32 weights (what answers).
     #[default]
     Cpu,
+    /// The candle-free pass with Q8_0 matrices through the core's kernels.
+    CpuQ8_0,
+    /// The candle-free pass with Q4_0 matrices through the core's kernels.
+    CpuQ4_0,
     /// The candle net (the training pass; the reference).
     Candle,
+}
+
+impl Engine {
+    /// Every engine, the reference first.
+    pub const ALL: [Engine; 4] = [
+        Engine::Candle,
+        Engine::Cpu,
+        Engine::CpuQ8_0,
+        Engine::CpuQ4_0,
+    ];
+
+    /// A short name (`candle`, `f32`, `q8_0`, `q4_0`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Candle => "candle",
+            Engine::Cpu => "f32",
+            Engine::CpuQ8_0 => "q8_0",
+            Engine::CpuQ4_0 => "q4_0",
+        }
+    }
+
+    /// The weight type of the candle-free pass (`None` for candle).
+    fn dtype(self) -> Option<DType> {
+        match self {
+            Engine::Candle => None,
+            Engine::Cpu => Some(DType::F32),
+            Engine::CpuQ8_0 => Some(DType::Q8_0),
+            Engine::CpuQ4_0 => Some(DType::Q4_0),
+        }
+    }
 }
 
 /// A key frame's encoded image, in the form of the engine that encoded it.
@@ -94,10 +129,14 @@ impl LocalModel {
         })
     }
 
-    /// The same model computed by `engine`.
-    pub fn with_engine(mut self, engine: Engine) -> LocalModel {
+    /// The same model computed by `engine` (its matrices quantized for the quantized
+    /// engines).
+    pub fn with_engine(mut self, engine: Engine) -> anyhow::Result<LocalModel> {
+        if let Some(dtype) = engine.dtype().filter(|d| *d != self.cpu.dtype()) {
+            self.cpu = CpuNet::with_weights(&self.net, dtype)?;
+        }
         self.engine = engine;
-        self
+        Ok(self)
     }
 
     /// The network.
@@ -110,8 +149,10 @@ impl LocalModel {
     pub fn encode_image(&self, png: &[u8]) -> Result<FrameState, InferError> {
         let size = self.net.config().image_size;
         Ok(match self.engine {
-            Engine::Cpu => FrameState::Cpu(self.cpu.encode_image(&bev_values(png, size)?)?),
             Engine::Candle => FrameState::Candle(self.net.encode_image(&bev_tensor(png, size)?)?),
+            Engine::Cpu | Engine::CpuQ8_0 | Engine::CpuQ4_0 => {
+                FrameState::Cpu(self.cpu.encode_image(&bev_values(png, size)?)?)
+            }
         })
     }
 
@@ -213,7 +254,7 @@ mod tests {
         assert!(a.prompt_tokens + a.completion_tokens <= 24 + 1, "{a:?}");
         assert!(a.truncated || a.completion_tokens >= 1);
         // The candle net gives the same answer.
-        let m = m.with_engine(Engine::Candle);
+        let m = m.with_engine(Engine::Candle).unwrap();
         let c = m.encode_image(&png([200, 30, 30], 16)).unwrap();
         assert_eq!(m.answer(&c, "Is the road clear?").unwrap(), a);
         match c {

@@ -28,10 +28,14 @@ impl LocalBackend {
         })
     }
 
-    /// The same model computed by another pass (the speed bench's candle reference).
-    pub fn with_engine(mut self, engine: Engine) -> LocalBackend {
-        self.model = self.model.with_engine(engine);
-        self
+    /// The same model computed by another pass (quantized weights, or the candle
+    /// reference of the speed bench).
+    pub fn with_engine(mut self, engine: Engine) -> anyhow::Result<LocalBackend> {
+        self.model = self.model.with_engine(engine)?;
+        if engine != Engine::default() {
+            self.name = format!("{}:{}", self.name, engine.name());
+        }
+        Ok(self)
     }
 
     /// A backend over a model already in memory.
