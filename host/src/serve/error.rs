@@ -114,6 +114,12 @@ impl ApiError {
         }
     }
 
+    /// 400: the backend cannot take this request as posed (an image it cannot read, a
+    /// prompt beyond its context).
+    pub fn rejected(message: String) -> ApiError {
+        ApiError::new(400, INVALID, "unanswerable_request", message)
+    }
+
     /// 500: the backend could not answer this request.
     pub fn backend_failed(message: String) -> ApiError {
         ApiError::new(500, SERVER, "backend_error", message)

@@ -155,6 +155,7 @@ impl Service {
             Some(Ok(reply)) => Ok(reply),
             Some(Err(BackendError::Transient(m))) => Err(ApiError::backend_unavailable(m)),
             Some(Err(BackendError::Permanent(m))) => Err(ApiError::backend_failed(m)),
+            Some(Err(BackendError::Rejected(m))) => Err(ApiError::rejected(m)),
             None => Err(ApiError::internal(format!(
                 "{}: the backend gave no answer",
                 self.backend.name()
@@ -220,6 +221,43 @@ mod tests {
             matches!(route(&Method::Post, "/v1/models"), Route::WrongMethod(e, "GET") if e.status == 405)
         );
         assert!(matches!(route(&Method::Get, "/"), Route::NotFound(e) if e.status == 404));
+    }
+
+    /// A backend failing every query with the error it was given.
+    struct Failing(BackendError);
+
+    impl Backend for Failing {
+        fn name(&self) -> String {
+            "failing".into()
+        }
+
+        fn needs_images(&self) -> bool {
+            false
+        }
+
+        fn answer(&self, queries: &[Query<'_>]) -> Vec<Result<Reply, BackendError>> {
+            queries.iter().map(|_| Err(self.0.clone())).collect()
+        }
+    }
+
+    #[test]
+    fn backend_errors_map_to_the_asker_or_the_server() {
+        let asked = Asked {
+            model: None,
+            system: None,
+            prompt: "Is the road clear?".into(),
+            images: Vec::new(),
+            stream: false,
+        };
+        for (error, status) in [
+            (BackendError::Rejected("no image".into()), 400),
+            (BackendError::Permanent("broken".into()), 500),
+            (BackendError::Transient("busy".into()), 503),
+        ] {
+            let service = Service::new(Arc::new(Failing(error)), "m".into(), 1 << 20);
+            let e = service.ask("q", &asked).unwrap_err();
+            assert_eq!(e.status, status, "{e:?}");
+        }
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! frame continues from it; frames are answered in parallel.
 
 use super::{Backend, BackendError, Query, Reply};
-use crate::vlm::infer::{Engine, FrameState, LocalModel};
+use crate::vlm::infer::{Engine, FrameState, InferError, LocalModel};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
@@ -49,14 +49,17 @@ impl LocalBackend {
     /// The frame's session, or why there is none.
     fn encode(&self, q: &Query<'_>) -> Result<FrameState, BackendError> {
         let image = q.images.first().ok_or_else(|| {
-            BackendError::Permanent(format!(
+            BackendError::Rejected(format!(
                 "{}: the local model needs the frame's bird's-eye image, and the query has none",
                 q.id
             ))
         })?;
-        self.model
-            .encode_image(&image.bytes)
-            .map_err(|e| BackendError::Permanent(format!("{}: image {}: {e}", q.id, image.camera)))
+        self.model.encode_image(&image.bytes).map_err(|e| match e {
+            InferError::Image(_) => {
+                BackendError::Rejected(format!("{}: image {}: {e}", q.id, image.camera))
+            }
+            _ => BackendError::Permanent(format!("{}: image {}: {e}", q.id, image.camera)),
+        })
     }
 
     /// Answers the queries of one key frame, in order.
@@ -76,7 +79,12 @@ impl LocalBackend {
                 let a = self
                     .model
                     .answer(&session, &q.prompt.render())
-                    .map_err(|e| BackendError::Permanent(format!("{}: {e}", q.id)))?;
+                    .map_err(|e| match e {
+                        InferError::PromptTooLong { .. } => {
+                            BackendError::Rejected(format!("{}: {e}", q.id))
+                        }
+                        _ => BackendError::Permanent(format!("{}: {e}", q.id)),
+                    })?;
                 Ok(Reply {
                     text: a.text,
                     prompt_tokens: a.prompt_tokens as u64,
@@ -213,6 +221,10 @@ mod tests {
             "{}",
             err(3)
         );
+        // Each is the asker's to mend.
+        for bad in &r[1..4] {
+            assert!(matches!(bad, Err(BackendError::Rejected(_))), "{bad:?}");
+        }
         // The same answers one query at a time.
         let alone = b.answer(&qs[4..]);
         assert_eq!(alone[0].as_ref().unwrap().text, a0.text);

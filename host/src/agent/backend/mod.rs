@@ -95,9 +95,14 @@ pub enum BackendError {
     /// malformed reply): the runner redoes the frame when the run is resumed.
     #[error("{0}")]
     Transient(String),
-    /// A failure that another attempt would repeat (the request itself is wrong).
+    /// A failure that another attempt would repeat.
     #[error("{0}")]
     Permanent(String),
+    /// A query this backend cannot take as posed (no image for a model that reads one, an
+    /// image it cannot read, a prompt longer than its context): permanent, and the asker's
+    /// to mend (`drivelm serve` answers HTTP 400).
+    #[error("{0}")]
+    Rejected(String),
 }
 
 impl BackendError {
