@@ -83,6 +83,7 @@ fn main() {
                     root: dir.clone(),
                     prefixes: Vec::new(),
                 },
+                ego_state: false,
             },
         );
         round(&runner, &frames);

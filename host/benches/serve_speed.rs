@@ -135,6 +135,7 @@ fn agent_queries(
                 root: dir.to_path_buf(),
                 prefixes: Vec::new(),
             },
+            ego_state: false,
         },
     );
     let refs: Vec<&AgentFrame> = frames.iter().collect();

@@ -110,6 +110,7 @@ fn main() {
                         root: dir.clone(),
                         prefixes: Vec::new(),
                     },
+                    ego_state: false,
                 },
             );
             let f = measure(&runner, &frames);

@@ -88,6 +88,7 @@ fn options(mode: ContextMode) -> RunOptions {
             root: std::env::temp_dir(),
             prefixes: Vec::new(),
         },
+        ego_state: false,
     }
 }
 
@@ -286,4 +287,34 @@ fn missing_images_and_malformed_c_tags_are_reported() {
         .iter()
         .filter(|e| e.child == 2)
         .all(|e| e.kind == drivelm::agent::graph::EdgeKind::Link));
+}
+
+#[test]
+fn a_frame_without_a_motion_record_is_asked_without_the_ego_state() {
+    let f = frames();
+    let backend = Recorder::default();
+    let options = RunOptions {
+        ego_state: true,
+        ..options(ContextMode::None)
+    };
+    let (records, _) = Runner::new(&backend, None, options).run_chunk(&[&f[0]]);
+    assert!(
+        records[0]
+            .issues
+            .iter()
+            .any(|i| i.contains("no motion record")),
+        "{:?}",
+        records[0].issues
+    );
+    let mut seen: Vec<String> = backend
+        .seen
+        .into_inner()
+        .unwrap()
+        .into_iter()
+        .map(|(_, _, p)| p)
+        .collect();
+    seen.sort();
+    let mut want = vec![Q0, Q1, Q2, Q3, Q4];
+    want.sort();
+    assert_eq!(seen, want);
 }

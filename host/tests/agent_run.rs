@@ -379,3 +379,91 @@ fn the_openai_backend_through_drivelm_serve_gives_the_priors_answers_and_resumes
     assert!(a.len() > 100);
     assert_eq!(a, b);
 }
+
+/// A backend that answers "ok" and keeps every prompt it was sent, by QA id.
+#[derive(Default)]
+struct Prompts(std::sync::Mutex<Vec<(String, String)>>);
+
+impl drivelm::agent::backend::Backend for Prompts {
+    fn name(&self) -> String {
+        "prompts".into()
+    }
+
+    fn needs_images(&self) -> bool {
+        false
+    }
+
+    fn answer(
+        &self,
+        queries: &[drivelm::agent::backend::Query<'_>],
+    ) -> Vec<Result<drivelm::agent::backend::Reply, drivelm::agent::backend::BackendError>> {
+        let mut seen = self.0.lock().unwrap();
+        queries
+            .iter()
+            .map(|q| {
+                seen.push((q.id.to_string(), q.prompt.render()));
+                Ok(drivelm::agent::backend::Reply {
+                    text: "ok".into(),
+                    prompt_tokens: 0,
+                    completion_tokens: 0,
+                    seconds: 0.0,
+                    cached: false,
+                })
+            })
+            .collect()
+    }
+}
+
+#[test]
+fn the_ego_state_comes_first_in_every_prompt_when_asked_for() {
+    use drivelm::agent::prompt::ContextMode;
+    use drivelm::agent::run::{ImageResolver, RunOptions, Runner};
+    let frames = frames(&Selection::All);
+    let f = &frames[3];
+    let ego = &f.motion.as_ref().unwrap().ego;
+    let pair = format!(
+        "Context: Q: What are the speed and acceleration of the ego vehicle? A: The ego vehicle \
+         drives at {:.1} m/s with an acceleration of {:.1} m/s^2.\n",
+        ego.speed, ego.acceleration
+    );
+    for (ego_state, mode) in [
+        (true, ContextMode::None),
+        (true, ContextMode::Graph),
+        (false, ContextMode::None),
+    ] {
+        let backend = Prompts::default();
+        let options = RunOptions {
+            context: mode,
+            system: None,
+            images: ImageResolver {
+                root: data().out.clone(),
+                prefixes: Vec::new(),
+            },
+            ego_state,
+        };
+        let (records, _) = Runner::new(&backend, None, options).run_chunk(&[f]);
+        assert!(records[0].complete && records[0].issues.is_empty());
+        let seen = backend.0.into_inner().unwrap();
+        assert_eq!(seen.len(), f.qas.len());
+        for (id, prompt) in &seen {
+            let qa = f.qas.iter().find(|q| &*q.id == id).unwrap();
+            if !ego_state {
+                assert_eq!(prompt, &*qa.question);
+            } else if mode == ContextMode::None {
+                assert_eq!(*prompt, format!("{pair}Question: {}", qa.question));
+            } else {
+                assert!(prompt.starts_with(&pair), "{prompt}");
+                assert!(prompt.ends_with(&format!("Question: {}", qa.question)));
+            }
+        }
+        // Training reads the same bytes (with ground truth as the parents' answers).
+        let teacher = drivelm::agent::export::teacher_prompts(f, mode, ego_state);
+        if mode == ContextMode::None {
+            let by_id: std::collections::HashMap<&str, &str> =
+                seen.iter().map(|(i, p)| (i.as_str(), p.as_str())).collect();
+            for (qa, prompt) in teacher {
+                assert_eq!(by_id[&*f.qas[qa].id], prompt);
+            }
+        }
+    }
+}

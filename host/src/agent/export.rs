@@ -8,6 +8,7 @@
 //!  "answer": "...", "images": [{"camera": "CAM_FRONT", "path": "data/train/s/f.png"}]}
 //! ```
 
+use super::ego::{ego_answer, ego_pair};
 use super::frame::AgentFrame;
 use super::graph::QaGraph;
 use super::prompt::{self, ContextMode, ContextPair};
@@ -33,8 +34,9 @@ struct Image {
 }
 
 /// The teacher-forcing prompts of a frame under `mode`, in answering order: each QA's
-/// position and its prompt with the ground-truth answers of its context parents.
-pub fn teacher_prompts(f: &AgentFrame, mode: ContextMode) -> Vec<(usize, String)> {
+/// position and its prompt with the ground-truth answers of its context parents, after the
+/// ego-state pair when `ego_state` is set and the frame has a motion record.
+pub fn teacher_prompts(f: &AgentFrame, mode: ContextMode, ego_state: bool) -> Vec<(usize, String)> {
     // Parents always contribute their ground truth here, whatever the mode's own answers.
     let parents_mode = if mode == ContextMode::Gt {
         ContextMode::Graph
@@ -43,16 +45,19 @@ pub fn teacher_prompts(f: &AgentFrame, mode: ContextMode) -> Vec<(usize, String)
     };
     let graph = QaGraph::build(f);
     let context = graph.context(f, parents_mode);
+    let ego = ego_state.then(|| ego_answer(f)).flatten();
     graph
         .order
         .iter()
         .map(|&qa| {
-            let pairs: Vec<ContextPair<'_>> = context[qa]
-                .iter()
-                .map(|&p| ContextPair {
+            let pairs: Vec<ContextPair<'_>> = ego
+                .as_deref()
+                .map(ego_pair)
+                .into_iter()
+                .chain(context[qa].iter().map(|&p| ContextPair {
                     question: &f.qas[p].question,
                     answer: &f.qas[p].truth,
-                })
+                }))
                 .collect();
             (qa, prompt::build(&pairs, &f.qas[qa].question))
         })
@@ -77,7 +82,7 @@ pub fn write_pairs(
                     path: images.resolve(p).display().to_string(),
                 })
                 .collect();
-            for (qa, prompt) in teacher_prompts(f, mode) {
+            for (qa, prompt) in teacher_prompts(f, mode, false) {
                 let q = &f.qas[qa];
                 let line = Pair {
                     id: f.qa_id(q.index),

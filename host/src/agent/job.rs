@@ -79,6 +79,7 @@ impl Job<'_> {
                 self.options.images.root.display(),
                 self.options.images.prefixes
             ),
+            ego_state: self.options.ego_state,
         }
     }
 

@@ -17,6 +17,7 @@
 pub mod backend;
 pub mod behavior;
 pub mod ctag;
+pub mod ego;
 pub mod export;
 pub mod frame;
 pub mod graph;

@@ -9,6 +9,7 @@
 
 use super::backend::{Backend, BackendError, Image, Query, Reply};
 use super::behavior;
+use super::ego::{ego_answer, ego_pair};
 use super::frame::AgentFrame;
 use super::graph::QaGraph;
 use super::motion::MotionStage;
@@ -61,6 +62,9 @@ pub struct RunOptions {
     pub system: Option<String>,
     /// Image paths.
     pub images: ImageResolver,
+    /// Give every question the ego's speed and acceleration as a first context pair
+    /// ([`super::ego`]; an extra input beyond the paper's setting).
+    pub ego_state: bool,
 }
 
 /// Time spent in one chunk, seconds: in backend calls, in planning, and in all the rest
@@ -112,6 +116,8 @@ struct Work<'f> {
     wave_starts: Vec<usize>,
     images: Vec<Image>,
     image_records: Vec<ImageRecord>,
+    /// The answer of the ego-state pair, when the run gives it.
+    ego: Option<String>,
     issues: Vec<String>,
     /// Why the frame's QAs are not asked at all, and whether a resume should retry.
     blocked: Option<(String, bool)>,
@@ -226,6 +232,18 @@ impl<'a> Runner<'a> {
                 issues.push(problem);
             }
         }
+        let ego = if self.options.ego_state {
+            let answer = ego_answer(frame);
+            if answer.is_none() {
+                issues.push(format!(
+                    "{}: no motion record, so the questions are asked without the ego state",
+                    frame.id()
+                ));
+            }
+            answer
+        } else {
+            None
+        };
         let n = frame.qas.len();
         let (by_wave, wave_starts) = wave_buckets(&graph.order, &waves);
         Work {
@@ -238,6 +256,7 @@ impl<'a> Runner<'a> {
             waves,
             images,
             image_records,
+            ego,
             issues,
             blocked,
             results: vec![None; n],
@@ -355,6 +374,7 @@ impl<'a> Runner<'a> {
         };
         for &qa in &w.by_wave[start..end] {
             let from = plan.pairs.len();
+            plan.pairs.extend(w.ego.as_deref().map(ego_pair));
             let mut missing = None;
             for &p in &w.context[qa] {
                 let parent = &frame.qas[p];

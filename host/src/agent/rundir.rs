@@ -45,6 +45,9 @@ pub struct RunConfig {
     pub system: Option<String>,
     /// How image paths are resolved.
     pub images: String,
+    /// Whether every question had the ego-state pair (absent in runs without it).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub ego_state: bool,
 }
 
 /// An open run folder.

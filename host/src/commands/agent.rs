@@ -54,6 +54,11 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Give every question the ego's speed and acceleration as a first context pair (an
+    /// extra input beyond the paper's setting, for a model trained with
+    /// `drivelm train-vlm --ego-state`).
+    #[arg(long)]
+    pub ego_state: bool,
 }
 
 fn parse_prefix(s: &str) -> Result<(String, String), String> {
@@ -137,6 +142,7 @@ pub fn run_job(
                     .unwrap_or_else(|| data_folder(&data.file)),
                 prefixes: run.image_prefixes.clone(),
             },
+            ego_state: run.ego_state,
         },
         out,
         chunk: run.chunk,

@@ -40,6 +40,10 @@ pub struct TrainVlmArgs {
     /// measured now and then (its first frames; never the evaluation's seeds).
     #[arg(long)]
     pub val_split: Option<String>,
+    /// Give every prompt the ego's speed and acceleration as a first context pair (an extra
+    /// input beyond the paper's image and questions: `drivelm agent --ego-state` must match).
+    #[arg(long)]
+    pub ego_state: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -53,7 +57,7 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
     let file = a.data.file("train")?;
     let tokenizer = DriveTokenizer::load(&a.tokenizer)?;
     let cfg = VlmConfig::small(tokenizer.vocab_size());
-    let (frames, set) = split_examples(&file, None, &tokenizer, &cfg)?;
+    let (frames, set) = split_examples(&file, None, &tokenizer, &cfg, a.ego_state)?;
     let held_out = match &a.val_split {
         Some(name) => {
             let dir = a
@@ -64,7 +68,7 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
             let vfile = dir.join(format!("{name}.json"));
             // Only the frames measured are tokenized.
             let limit = Some(crate::vlm::train::VAL_FRAMES);
-            Some(split_examples(&vfile, limit, &tokenizer, &cfg)?.1)
+            Some(split_examples(&vfile, limit, &tokenizer, &cfg, a.ego_state)?.1)
         }
         None => None,
     };
@@ -114,6 +118,7 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
     let record = serde_json::json!({
         "data": file.display().to_string(),
         "config": tc,
+        "ego_state": a.ego_state,
         "curve": curve,
         "seconds": seconds,
     });
@@ -134,6 +139,7 @@ fn split_examples(
     limit: Option<usize>,
     tokenizer: &DriveTokenizer,
     cfg: &VlmConfig,
+    ego_state: bool,
 ) -> Result<(usize, Examples)> {
     let data = crate::dataset::read_dataset(file)?;
     let frames = select::frames(&data, &Selection::All)
@@ -143,5 +149,8 @@ fn split_examples(
         root: data_folder(file),
         prefixes: Vec::new(),
     };
-    Ok((frames.len(), examples(frames, tokenizer, cfg, &images)?))
+    Ok((
+        frames.len(),
+        examples(frames, tokenizer, cfg, &images, ego_state)?,
+    ))
 }

@@ -65,6 +65,7 @@ impl<'a> AgentSource<'a> {
                     root: images.clone(),
                     prefixes: Vec::new(),
                 },
+                ego_state: false,
             },
         );
         AgentSource {

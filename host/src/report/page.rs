@@ -187,6 +187,7 @@ mod tests {
                 container: None,
                 system: None,
                 images: "root .".to_string(),
+                ego_state: false,
             },
             records,
             summary,

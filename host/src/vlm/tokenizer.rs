@@ -109,7 +109,7 @@ pub fn corpus(frames: &[AgentFrame]) -> Vec<String> {
     for f in frames {
         texts.extend(f.qas.iter().map(|q| q.truth.to_string()));
         for mode in [ContextMode::None, ContextMode::Graph] {
-            texts.extend(teacher_prompts(f, mode).into_iter().map(|(_, p)| p));
+            texts.extend(teacher_prompts(f, mode, false).into_iter().map(|(_, p)| p));
         }
     }
     texts

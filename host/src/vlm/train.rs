@@ -51,13 +51,14 @@ pub struct Examples {
     pub too_long: usize,
 }
 
-/// Tokenizes the QAs of `frames` (frames in parallel); a frame without an image is an
-/// error naming it.
+/// Tokenizes the QAs of `frames` (frames in parallel), with the ego-state pair first in
+/// every prompt when `ego_state` is set; a frame without an image is an error naming it.
 pub fn examples(
     frames: &[AgentFrame],
     tokenizer: &DriveTokenizer,
     cfg: &VlmConfig,
     images: &ImageResolver,
+    ego_state: bool,
 ) -> Result<Examples> {
     use rayon::prelude::*;
     let end = tokenizer.special(Special::End);
@@ -73,7 +74,7 @@ pub fn examples(
                 f.qas.iter().map(|q| (q.stage, Vec::new())).collect();
             let mut too_long = 0;
             for mode in TRAINED_MODES {
-                for (qa, prompt) in teacher_prompts(f, mode) {
+                for (qa, prompt) in teacher_prompts(f, mode, ego_state) {
                     let mut ids = tokenizer.encode(&prompt)?;
                     let from = ids.len();
                     ids.extend(tokenizer.encode(&f.qas[qa].truth)?);
