@@ -6,6 +6,7 @@ use crate::agent::backend::openai::{self, OpenAiBackend, OpenAiConfig};
 use crate::agent::backend::oracle::Oracle;
 use crate::agent::backend::prior::Prior;
 use crate::agent::backend::Backend;
+use crate::vlm::infer::Engine;
 use anyhow::{bail, Result};
 use std::path::{Path, PathBuf};
 
@@ -22,6 +23,32 @@ pub enum BackendKind {
     Local,
 }
 
+/// `--vlm-engine`: the local model's pass ([`Engine`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum VlmEngine {
+    /// The candle-free pass, f32 weights.
+    F32,
+    /// Its matrices in Q8_0.
+    #[value(name = "q8_0")]
+    Q8_0,
+    /// Its matrices in Q4_0.
+    #[value(name = "q4_0")]
+    Q4_0,
+    /// The candle net.
+    Candle,
+}
+
+impl VlmEngine {
+    fn engine(self) -> Engine {
+        match self {
+            VlmEngine::F32 => Engine::Cpu,
+            VlmEngine::Q8_0 => Engine::CpuQ8_0,
+            VlmEngine::Q4_0 => Engine::CpuQ4_0,
+            VlmEngine::Candle => Engine::Candle,
+        }
+    }
+}
+
 /// Backend options.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BackendArgs {
@@ -34,6 +61,10 @@ pub struct BackendArgs {
     /// The local model's checkpoint (from `drivelm train-vlm`) for `--backend local`.
     #[arg(long)]
     pub vlm: Option<PathBuf>,
+    /// How the local model computes: the f32 pass, its matrices in Q8_0 or Q4_0 through the
+    /// core's kernels, or the candle net (the reference).
+    #[arg(long, value_enum, default_value_t = VlmEngine::F32)]
+    pub vlm_engine: VlmEngine,
     /// Base URL of the OpenAI-compatible API (`--backend openai`).
     #[arg(
         long,
@@ -91,7 +122,7 @@ impl BackendArgs {
             },
             BackendKind::Openai => Box::new(OpenAiBackend::new(self.openai_config()?)?),
             BackendKind::Local => match &self.vlm {
-                Some(m) => Box::new(LocalBackend::read(m)?),
+                Some(m) => Box::new(LocalBackend::read(m)?.with_engine(self.vlm_engine.engine())?),
                 None => {
                     bail!("--backend local needs --vlm FILE (write one with `drivelm train-vlm`)")
                 }
