@@ -84,6 +84,7 @@ fn main() {
                     prefixes: Vec::new(),
                 },
                 ego_state: false,
+                behavior_context: None,
             },
         );
         round(&runner, &frames);

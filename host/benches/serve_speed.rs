@@ -136,6 +136,7 @@ fn agent_queries(
                 prefixes: Vec::new(),
             },
             ego_state: false,
+            behavior_context: None,
         },
     );
     let refs: Vec<&AgentFrame> = frames.iter().collect();

@@ -111,6 +111,7 @@ fn main() {
                         prefixes: Vec::new(),
                     },
                     ego_state: false,
+                    behavior_context: None,
                 },
             );
             let f = measure(&runner, &frames);

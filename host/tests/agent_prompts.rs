@@ -89,14 +89,20 @@ fn options(mode: ContextMode) -> RunOptions {
             prefixes: Vec::new(),
         },
         ego_state: false,
+        behavior_context: None,
     }
 }
 
 /// The prompt of each QA (by index) under `mode`.
 fn prompts(mode: ContextMode) -> Vec<String> {
+    prompts_with(options(mode))
+}
+
+/// The prompt of each QA (by index) under `options`.
+fn prompts_with(options: RunOptions) -> Vec<String> {
     let f = frames();
     let backend = Recorder::default();
-    let runner = Runner::new(&backend, None, options(mode));
+    let runner = Runner::new(&backend, None, options);
     let (records, _) = runner.run_chunk(&[&f[0]]);
     assert!(records[0].complete);
     let mut seen = backend.seen.into_inner().unwrap();
@@ -163,6 +169,32 @@ fn golden_prompts_gt() {
             ),
         ]
     );
+}
+
+#[test]
+fn golden_prompts_with_the_behaviour_context_limited_by_stage() {
+    use drivelm::agent::prompt::QuestionWise;
+    let limited = |limit| {
+        prompts_with(RunOptions {
+            behavior_context: Some(limit),
+            ..options(ContextMode::Gt)
+        })
+    };
+    let b = |lines: &str| format!("Context: {lines}Question: {Q4}");
+    // Q0 and Q1 are perception, Q2 prediction, Q3 planning; only B's context changes.
+    let p1 = limited(QuestionWise::P1);
+    assert_eq!(p1[..4], prompts(ContextMode::Gt)[..4]);
+    assert_eq!(
+        p1[4],
+        b(&format!("Q: {Q0} A: Going ahead.\nQ: {Q1} A: No.\n"))
+    );
+    assert_eq!(
+        limited(QuestionWise::P2)[4],
+        b(&format!(
+            "Q: {Q0} A: Going ahead.\nQ: {Q1} A: No.\nQ: {Q2_FLAT} A: Yes.\n"
+        ))
+    );
+    assert_eq!(limited(QuestionWise::P3), prompts(ContextMode::Gt));
 }
 
 #[test]

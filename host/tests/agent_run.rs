@@ -440,6 +440,7 @@ fn the_ego_state_comes_first_in_every_prompt_when_asked_for() {
                 prefixes: Vec::new(),
             },
             ego_state,
+            behavior_context: None,
         };
         let (records, _) = Runner::new(&backend, None, options).run_chunk(&[f]);
         assert!(records[0].complete && records[0].issues.is_empty());

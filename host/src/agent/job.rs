@@ -80,6 +80,7 @@ impl Job<'_> {
                 self.options.images.prefixes
             ),
             ego_state: self.options.ego_state,
+            behavior_context: self.options.behavior_context,
         }
     }
 

@@ -69,6 +69,43 @@ impl ContextMode {
     }
 }
 
+/// The latest stage whose QAs the behaviour question may have as context: the paper's
+/// question-wise ablation (its Table 3: behaviour from P1, P1 + P2, P1 + P2 + P3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum QuestionWise {
+    /// Perception QAs only.
+    P1,
+    /// Perception and prediction QAs.
+    P2,
+    /// Every earlier QA (the same as no limit).
+    P3,
+}
+
+impl QuestionWise {
+    /// Every limit, in the table's order.
+    pub const ALL: [QuestionWise; 3] = [QuestionWise::P1, QuestionWise::P2, QuestionWise::P3];
+
+    /// The latest stage it admits.
+    pub fn last_stage(self) -> crate::dataset::Stage {
+        use crate::dataset::Stage;
+        match self {
+            QuestionWise::P1 => Stage::Perception,
+            QuestionWise::P2 => Stage::Prediction,
+            QuestionWise::P3 => Stage::Planning,
+        }
+    }
+
+    /// How the table names it (`P1`, `P1+P2`, `P1+P2+P3`).
+    pub fn label(self) -> &'static str {
+        match self {
+            QuestionWise::P1 => "P1",
+            QuestionWise::P2 => "P1+P2",
+            QuestionWise::P3 => "P1+P2+P3",
+        }
+    }
+}
+
 /// One parent's question and answer, as the context shows them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ContextPair<'a> {

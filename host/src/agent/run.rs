@@ -13,7 +13,7 @@ use super::ego::{ego_answer, ego_pair};
 use super::frame::AgentFrame;
 use super::graph::QaGraph;
 use super::motion::MotionStage;
-use super::prompt::{ContextMode, ContextPair, Prompt};
+use super::prompt::{ContextMode, ContextPair, Prompt, QuestionWise};
 use super::record::{
     BehaviorRecord, ErrorKind, FrameRecord, ImageRecord, ObjectRecord, QaError, QaRecord,
     StageSeconds, StageTokens,
@@ -65,6 +65,9 @@ pub struct RunOptions {
     /// Give every question the ego's speed and acceleration as a first context pair
     /// ([`super::ego`]; an extra input beyond the paper's setting).
     pub ego_state: bool,
+    /// The latest stage the behaviour question's context may hold (the question-wise
+    /// ablation); `None`: every context parent the mode gives.
+    pub behavior_context: Option<QuestionWise>,
 }
 
 /// Time spent in one chunk, seconds: in backend calls, in planning, and in all the rest
@@ -217,7 +220,15 @@ impl<'a> Runner<'a> {
         let graph = QaGraph::build(frame);
         let mode = self.options.context;
         let acyclic = graph.is_acyclic();
-        let context = graph.context(frame, mode);
+        let mut context = graph.context(frame, mode);
+        if let Some(limit) = self.options.behavior_context {
+            let last = limit.last_stage();
+            for (qa, parents) in frame.qas.iter().zip(&mut context) {
+                if qa.stage == Stage::Behavior {
+                    parents.retain(|&p| frame.qas[p].stage <= last);
+                }
+            }
+        }
         let waves = graph.waves(&context, mode);
         let mut issues: Vec<String> = frame.input_errors.clone();
         issues.extend(graph.issues.into_iter().map(|i| i.message));

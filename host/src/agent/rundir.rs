@@ -48,6 +48,9 @@ pub struct RunConfig {
     /// Whether every question had the ego-state pair (absent in runs without it).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub ego_state: bool,
+    /// The limit of the behaviour question's context (absent without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub behavior_context: Option<crate::agent::prompt::QuestionWise>,
 }
 
 /// An open run folder.

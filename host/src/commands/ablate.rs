@@ -6,7 +6,7 @@
 
 use super::agent::{load_frames, read_container, run_job, RunArgs};
 use super::backend::{BackendArgs, DataArgs};
-use crate::agent::prompt::ContextMode;
+use crate::agent::prompt::{ContextMode, QuestionWise};
 use crate::motion::baselines::CommandMeans;
 use crate::motion::data::read_split;
 use crate::motion::evaluate::{container_plans, score};
@@ -36,6 +36,11 @@ pub struct AblateArgs {
     /// The float motion checkpoint whose training record holds the Command Mean baseline.
     #[arg(long, default_value = "models/motion.safetensors")]
     pub model: PathBuf,
+    /// Also the paper's question-wise ablation (its Table 3): `graph` mode with the
+    /// behaviour question's context limited to P1, then P1 + P2 (P1 + P2 + P3 is the
+    /// `graph` row).
+    #[arg(long)]
+    pub question_wise: bool,
     /// Folder of the runs (`<split>-<mode>` each, resumable) and `ablation.json`.
     #[arg(long, default_value = "target/ablate")]
     pub out: PathBuf,
@@ -108,7 +113,7 @@ pub fn render(rows: &[AblationRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<5} {:<30} {:<7} {:>7} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8}",
+        "{:<5} {:<30} {:<14} {:>7} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6} {:>8} {:>8}",
         "split",
         "method",
         "context",
@@ -128,7 +133,7 @@ pub fn render(rows: &[AblationRow]) -> String {
         let p = &r.planning;
         let _ = writeln!(
             s,
-            "{:<5} {:<30} {:<7} {:>7} {:>7} {:>7} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.2}% {:>7.2}%",
+            "{:<5} {:<30} {:<14} {:>7} {:>7} {:>7} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.2}% {:>7.2}%",
             r.split,
             r.method,
             r.context,
@@ -163,13 +168,36 @@ pub fn run(a: &AblateArgs) -> Result<()> {
         }
         let loaded = load_frames(&file, &a.run)?;
         let mut split_rows = baselines(dir, split, &means, container.as_deref())?;
-        for mode in ContextMode::ALL {
-            let out = a.out.join(format!("{split}-{}", mode.name()));
+        // Every mode, then the question-wise rows (graph mode, B's context limited).
+        let mut runs: Vec<(ContextMode, Option<QuestionWise>)> =
+            ContextMode::ALL.iter().map(|&m| (m, None)).collect();
+        if a.question_wise {
+            runs.extend(
+                [QuestionWise::P1, QuestionWise::P2].map(|l| (ContextMode::Graph, Some(l))),
+            );
+        }
+        for (mode, limit) in runs {
+            let (name, context) = match limit {
+                None => (mode.name().to_string(), mode.name().to_string()),
+                Some(l) => (
+                    format!(
+                        "{}-b-{}",
+                        mode.name(),
+                        l.label().to_lowercase().replace('+', "")
+                    ),
+                    format!("{} B<-{}", mode.name(), l.label()),
+                ),
+            };
+            let out = a.out.join(format!("{split}-{name}"));
+            let run = RunArgs {
+                behavior_context: limit.or(a.run.behavior_context),
+                ..a.run.clone()
+            };
             let o = run_job(
                 &loaded,
                 backend.as_ref(),
                 mode,
-                &a.run,
+                &run,
                 out,
                 container.as_deref(),
             )?;
@@ -185,7 +213,7 @@ pub fn run(a: &AblateArgs) -> Result<()> {
                 AblationRow {
                     split: split.clone(),
                     method: backend.name(),
-                    context: mode.name().to_string(),
+                    context,
                     behavior: sum.behavior.accuracy,
                     planning: m.planning,
                     behavior_consistency: m.behavior_consistency,

@@ -59,6 +59,10 @@ pub struct RunArgs {
     /// `drivelm train-vlm --ego-state`).
     #[arg(long)]
     pub ego_state: bool,
+    /// The latest stage the behaviour question's context may hold (the question-wise
+    /// ablation: `p1`, `p2` = P1 + P2, `p3` = P1 + P2 + P3); every context parent without it.
+    #[arg(long, value_enum)]
+    pub behavior_context: Option<crate::agent::prompt::QuestionWise>,
 }
 
 fn parse_prefix(s: &str) -> Result<(String, String), String> {
@@ -143,6 +147,7 @@ pub fn run_job(
                 prefixes: run.image_prefixes.clone(),
             },
             ego_state: run.ego_state,
+            behavior_context: run.behavior_context,
         },
         out,
         chunk: run.chunk,

@@ -147,6 +147,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         backend: backend.clone(),
         run: run_args(&["--container", &container_arg, "--quiet"])?,
         model: model.clone(),
+        question_wise: false,
         out: ablate_dir.clone(),
     })?;
 

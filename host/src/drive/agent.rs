@@ -66,6 +66,7 @@ impl<'a> AgentSource<'a> {
                     prefixes: Vec::new(),
                 },
                 ego_state: false,
+                behavior_context: None,
             },
         );
         AgentSource {

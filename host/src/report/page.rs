@@ -188,6 +188,7 @@ mod tests {
                 system: None,
                 images: "root .".to_string(),
                 ego_state: false,
+                behavior_context: None,
             },
             records,
             summary,
