@@ -76,16 +76,13 @@ fn main() {
         let runner = Runner::new(
             &prior,
             Some(&stage),
-            RunOptions {
-                context: mode,
-                system: None,
-                images: ImageResolver {
+            RunOptions::new(
+                mode,
+                ImageResolver {
                     root: dir.clone(),
                     prefixes: Vec::new(),
                 },
-                ego_state: false,
-                behavior_context: None,
-            },
+            ),
         );
         round(&runner, &frames);
         let mut all: Vec<ChunkTiming> = (0..rounds).map(|_| round(&runner, &frames)).collect();

@@ -128,16 +128,13 @@ fn agent_queries(
     let runner = Runner::new(
         &recorder,
         None,
-        RunOptions {
-            context: mode,
-            system: None,
-            images: ImageResolver {
+        RunOptions::new(
+            mode,
+            ImageResolver {
                 root: dir.to_path_buf(),
                 prefixes: Vec::new(),
             },
-            ego_state: false,
-            behavior_context: None,
-        },
+        ),
     );
     let refs: Vec<&AgentFrame> = frames.iter().collect();
     for chunk in refs.chunks(CHUNK) {

@@ -103,16 +103,13 @@ fn main() {
             let runner = Runner::new(
                 &backend,
                 None,
-                RunOptions {
-                    context: ContextMode::Graph,
-                    system: None,
-                    images: ImageResolver {
+                RunOptions::new(
+                    ContextMode::Graph,
+                    ImageResolver {
                         root: dir.clone(),
                         prefixes: Vec::new(),
                     },
-                    ego_state: false,
-                    behavior_context: None,
-                },
+                ),
             );
             let f = measure(&runner, &frames);
             let total: f64 = f.seconds.iter().sum();

@@ -81,16 +81,13 @@ fn frames() -> Vec<AgentFrame> {
 }
 
 fn options(mode: ContextMode) -> RunOptions {
-    RunOptions {
-        context: mode,
-        system: None,
-        images: ImageResolver {
+    RunOptions::new(
+        mode,
+        ImageResolver {
             root: std::env::temp_dir(),
             prefixes: Vec::new(),
         },
-        ego_state: false,
-        behavior_context: None,
-    }
+    )
 }
 
 /// The prompt of each QA (by index) under `mode`.

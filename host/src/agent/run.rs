@@ -70,6 +70,20 @@ pub struct RunOptions {
     pub behavior_context: Option<QuestionWise>,
 }
 
+impl RunOptions {
+    /// Options for `context` reading images through `images`, without a system message,
+    /// the ego state or a limit on the behaviour's context.
+    pub fn new(context: ContextMode, images: ImageResolver) -> RunOptions {
+        RunOptions {
+            context,
+            system: None,
+            images,
+            ego_state: false,
+            behavior_context: None,
+        }
+    }
+}
+
 /// Time spent in one chunk, seconds: in backend calls, in planning, and in all the rest
 /// (graph, prompts, reading answers, records): the runner's own overhead.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

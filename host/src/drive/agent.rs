@@ -58,16 +58,13 @@ impl<'a> AgentSource<'a> {
         let runner = Runner::new(
             backend,
             None,
-            RunOptions {
+            RunOptions::new(
                 context,
-                system: None,
-                images: ImageResolver {
+                ImageResolver {
                     root: images.clone(),
                     prefixes: Vec::new(),
                 },
-                ego_state: false,
-                behavior_context: None,
-            },
+            ),
         );
         AgentSource {
             runner,

@@ -182,37 +182,82 @@ impl TextCache<'_> {
     }
 }
 
-/// `out (rows, n) [+]= x (rows, k) . w^T` for a weight `w` `(n, k)`.
-fn matmul_t(x: &[f32], rows: usize, w: &[f32], n: usize, k: usize, out: &mut [f32], add: bool) {
-    assert!(x.len() >= rows * k && w.len() >= n * k && out.len() >= rows * n);
-    if rows == 0 {
+/// A matrix operand of [`gemm_into`]: element `(r, c)` is `data[r * row + c * col]`.
+#[derive(Clone, Copy)]
+struct Strided<'a> {
+    data: &'a [f32],
+    row: usize,
+    col: usize,
+}
+
+impl Strided<'_> {
+    /// Whether every element of a `(rows, cols)` matrix lies inside `data`.
+    fn holds(&self, rows: usize, cols: usize) -> bool {
+        rows == 0 || cols == 0 || (rows - 1) * self.row + (cols - 1) * self.col < self.data.len()
+    }
+}
+
+/// `dst (m, n) = [dst +] beta * lhs (m, k) . rhs (k, n)` on one thread, `dst` row-major
+/// with rows `dst_row` apart. The one place `gemm` is called: its extents are checked here.
+fn gemm_into(
+    (m, n, k): (usize, usize, usize),
+    dst: &mut [f32],
+    dst_row: usize,
+    add: bool,
+    lhs: Strided<'_>,
+    rhs: Strided<'_>,
+    beta: f32,
+) {
+    if m == 0 || n == 0 {
         return;
     }
-    // SAFETY: the three buffers hold the extents asserted above, read and written through
-    // the strides given (dst row-major, lhs row-major, rhs = w^T read column by column).
+    let out = Strided {
+        data: dst,
+        row: dst_row,
+        col: 1,
+    };
+    assert!(out.holds(m, n) && lhs.holds(m, k) && rhs.holds(k, n));
+    // SAFETY: every element gemm reads or writes lies inside its slice (asserted above);
+    // `dst` is borrowed mutably, so nothing else aliases it.
     unsafe {
         gemm::gemm(
-            rows,
+            m,
             n,
             k,
-            out.as_mut_ptr(),
+            dst.as_mut_ptr(),
             1,
-            n as isize,
+            dst_row as isize,
             add,
-            x.as_ptr(),
-            1,
-            k as isize,
-            w.as_ptr(),
-            k as isize,
-            1,
+            lhs.data.as_ptr(),
+            lhs.col as isize,
+            lhs.row as isize,
+            rhs.data.as_ptr(),
+            rhs.col as isize,
+            rhs.row as isize,
             1.0,
-            1.0,
+            beta,
             false,
             false,
             false,
             gemm::Parallelism::None,
         );
     }
+}
+
+/// `out (rows, n) [+]= x (rows, k) . w^T` for a weight `w` `(n, k)`.
+fn matmul_t(x: &[f32], rows: usize, w: &[f32], n: usize, k: usize, out: &mut [f32], add: bool) {
+    let lhs = Strided {
+        data: x,
+        row: k,
+        col: 1,
+    };
+    // w^T (k, n): element (c, j) is w[j k + c].
+    let rhs = Strided {
+        data: w,
+        row: 1,
+        col: k,
+    };
+    gemm_into((rows, n, k), out, n, add, lhs, rhs, 1.0);
 }
 
 /// One head's slice of a keys or values buffer `(keys, d)`, as `gemm` strides.
@@ -282,36 +327,18 @@ fn scores_block(
     total: usize,
     scale: f32,
 ) {
-    if kh.keys == 0 || bt == 0 {
-        return;
-    }
-    assert!(qh.len() >= (bt - 1) * d + dh && kh.data.len() >= (kh.keys - 1) * d + dh);
-    assert!(scores.len() >= (bt - 1) * total + kh.keys);
-    // SAFETY: extents asserted above; lhs rows of the head at stride d, rhs (dh, keys) read
-    // from key rows at stride d, dst rows at stride `total`.
-    unsafe {
-        gemm::gemm(
-            bt,
-            kh.keys,
-            dh,
-            scores.as_mut_ptr(),
-            1,
-            total as isize,
-            false,
-            qh.as_ptr(),
-            1,
-            d as isize,
-            kh.data.as_ptr(),
-            d as isize,
-            1,
-            1.0,
-            scale,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
-        );
-    }
+    let q = Strided {
+        data: qh,
+        row: d,
+        col: 1,
+    };
+    // k_h^T (dh, keys): element (c, j) is the head's c-th value of key row j.
+    let kt = Strided {
+        data: kh.data,
+        row: 1,
+        col: d,
+    };
+    gemm_into((bt, kh.keys, dh), scores, total, false, q, kt, scale);
 }
 
 /// `out_h (bt, dh) [+]= p (bt, keys) . v_h (keys, dh)` for one head's values.
@@ -326,44 +353,24 @@ fn values_block(
     oh: &mut [f32],
     add: bool,
 ) {
-    if bt == 0 {
-        return;
-    }
-    if vh.keys == 0 {
-        if !add {
-            for i in 0..bt {
-                oh[i * d..i * d + dh].fill(0.0);
-            }
+    if vh.keys == 0 && !add {
+        // No keys: a zero weighted sum (gemm would not write it).
+        for i in 0..bt {
+            oh[i * d..i * d + dh].fill(0.0);
         }
         return;
     }
-    assert!(p.len() >= (bt - 1) * total + vh.keys && vh.data.len() >= (vh.keys - 1) * d + dh);
-    assert!(oh.len() >= (bt - 1) * d + dh);
-    // SAFETY: extents asserted above; lhs rows at stride `total`, rhs value rows at stride
-    // d, dst rows of the head at stride d.
-    unsafe {
-        gemm::gemm(
-            bt,
-            dh,
-            vh.keys,
-            oh.as_mut_ptr(),
-            1,
-            d as isize,
-            add,
-            p.as_ptr(),
-            1,
-            total as isize,
-            vh.data.as_ptr(),
-            1,
-            d as isize,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
-        );
-    }
+    let weights = Strided {
+        data: p,
+        row: total,
+        col: 1,
+    };
+    let v = Strided {
+        data: vh.data,
+        row: d,
+        col: 1,
+    };
+    gemm_into((bt, dh, vh.keys), oh, d, add, weights, v, 1.0);
 }
 
 /// `e^x`, written to vectorize (the softmax of a long prompt's attention takes tens of
