@@ -742,6 +742,36 @@ mod tests {
         assert_eq!(cache.len(), reference.text_len());
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(16))]
+        /// The KV cache makes feeding a text in pieces the same as feeding it at once.
+        #[test]
+        fn feeding_in_pieces_equals_feeding_at_once(
+            ids in proptest::collection::vec(0u32..200, 2..90),
+            cuts in proptest::collection::vec(1usize..89, 0..4),
+        ) {
+            let tok = fixtures::tokenizer();
+            let cfg = fixtures::config(tok.vocab_size(), 32, 2, 100);
+            let net = VlmNet::new(cfg, 2).unwrap();
+            let cpu = CpuNet::new(&net).unwrap();
+            let prefix = cpu.encode_image(&image(&cfg, 5)).unwrap();
+            let whole = cpu.feed(&mut cpu.start(&prefix), &ids).unwrap();
+            let mut bounds: Vec<usize> = cuts.into_iter().filter(|&c| c < ids.len()).collect();
+            bounds.push(0);
+            bounds.push(ids.len());
+            bounds.sort_unstable();
+            bounds.dedup();
+            let mut cache = cpu.start(&prefix);
+            let mut last = Vec::new();
+            for w in bounds.windows(2) {
+                last = cpu.feed(&mut cache, &ids[w[0]..w[1]]).unwrap();
+            }
+            let diff = whole.iter().zip(&last).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+            proptest::prop_assert!(diff < 1e-4, "differ by {}", diff);
+            proptest::prop_assert_eq!(cache.len(), ids.len());
+        }
+    }
+
     #[test]
     fn quantized_weights_stay_near_the_float_logits() {
         let tok = fixtures::tokenizer();
