@@ -235,7 +235,12 @@ impl<'a> Runner<'a> {
         let mode = self.options.context;
         let acyclic = graph.is_acyclic();
         let mut context = graph.context(frame, mode);
-        if let Some(limit) = self.options.behavior_context {
+        // P1 + P2 + P3 is every parent the graph gives the behaviour question: no limit.
+        if let Some(limit) = self
+            .options
+            .behavior_context
+            .filter(|l| *l != QuestionWise::P3)
+        {
             let last = limit.last_stage();
             for (qa, parents) in frame.qas.iter().zip(&mut context) {
                 if qa.stage == Stage::Behavior {

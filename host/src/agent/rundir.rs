@@ -152,12 +152,13 @@ fn differences(old: &RunConfig, new: &RunConfig) -> String {
     );
     let mut out = Vec::new();
     if let (Some(a), Some(b)) = (a.as_object(), b.as_object()) {
-        for (k, v) in a {
-            if b.get(k) != Some(v) {
-                out.push(format!(
-                    "{k}: {v} there, {} now",
-                    b.get(k).unwrap_or(&serde_json::Value::Null)
-                ));
+        let null = serde_json::Value::Null;
+        // Settings left out when off appear on one side only.
+        let keys = a.keys().chain(b.keys().filter(|k| !a.contains_key(*k)));
+        for k in keys {
+            let (there, now) = (a.get(k).unwrap_or(&null), b.get(k).unwrap_or(&null));
+            if there != now {
+                out.push(format!("{k}: {there} there, {now} now"));
             }
         }
     }
@@ -213,4 +214,33 @@ pub fn read_records(path: &Path) -> Result<Recorded> {
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn differences_name_settings_that_are_left_out_when_off() {
+        let old = RunConfig {
+            format: FORMAT.into(),
+            version: VERSION,
+            data: "val.json".into(),
+            backend: "prior".into(),
+            context: ContextMode::Graph,
+            questions: "all".into(),
+            container: None,
+            system: None,
+            images: "root .".into(),
+            ego_state: false,
+            behavior_context: None,
+        };
+        let new = RunConfig {
+            ego_state: true,
+            ..old.clone()
+        };
+        assert_eq!(differences(&old, &old), "");
+        assert_eq!(differences(&old, &new), "ego_state: null there, true now");
+        assert_eq!(differences(&new, &old), "ego_state: true there, null now");
+    }
 }

@@ -157,6 +157,9 @@ pub fn run(a: &AblateArgs) -> Result<()> {
     let Some(dir) = &a.data.data else {
         bail!("drivelm ablate reads a generated data folder: give --data DIR");
     };
+    if a.run.behavior_context.is_some() {
+        bail!("drivelm ablate runs every context mode: for the question-wise rows, give --question-wise instead of --behavior-context");
+    }
     let backend = a.backend.build()?;
     let container = read_container(&a.run)?;
     let means = command_means(&a.model)?;
@@ -190,7 +193,7 @@ pub fn run(a: &AblateArgs) -> Result<()> {
             };
             let out = a.out.join(format!("{split}-{name}"));
             let run = RunArgs {
-                behavior_context: limit.or(a.run.behavior_context),
+                behavior_context: limit,
                 ..a.run.clone()
             };
             let o = run_job(

@@ -130,6 +130,13 @@ pub fn run_job(
     out: PathBuf,
     container: Option<&[u8]>,
 ) -> Result<Outcome> {
+    if run.behavior_context.is_some() && !matches!(context, ContextMode::Graph | ContextMode::Gt) {
+        bail!(
+            "--behavior-context limits the graph parents of the behaviour question: use it with \
+             --context graph or gt (it is {})",
+            context.name()
+        );
+    }
     Job {
         data: data.file.clone(),
         frames: &data.frames,

@@ -16,7 +16,7 @@ use super::config::{VlmConfig, RMS_EPS};
 use super::net::{tensor_shapes, VlmNet};
 use anyhow::{bail, Context, Result};
 use drivelm_core::motion::config::{layer_tensor_name, LayerTensor};
-use drivelm_core::quant::{q4_0, q8_0, DType, MatrixView};
+use drivelm_core::quant::{q4_0, q8_0, DType, MatrixView, BLOCK};
 
 /// Queries whose attention scores are computed at once: a block of 64 rows over the
 /// longest context (2,560 keys) is 640 KB of scores, which stays in the L2 cache.
@@ -65,9 +65,13 @@ impl Linear {
             DType::Q4_0 => q4_0::quantize_into,
             other => bail!("the local model's weights are f32, Q8_0 or Q4_0, not {other:?}"),
         };
+        // Blocks must not straddle rows: the kernels read a row as whole blocks.
+        if !cols.is_multiple_of(BLOCK) || values.len() != rows * cols {
+            bail!("{rows} x {cols}: not whole {dtype:?} blocks of {BLOCK} per row");
+        }
         let n = dtype
             .bytes_for(values.len())
-            .with_context(|| format!("{rows} x {cols}: not whole {dtype:?} blocks per row"))?;
+            .with_context(|| format!("{rows} x {cols}: too large for {dtype:?}"))?;
         let mut bytes = vec![0u8; n];
         quantize(&values, &mut bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
         Ok(Linear::Quantized {
@@ -598,6 +602,8 @@ impl CpuNet {
     }
 
     /// Feeds text tokens; returns the next-token logits after the last of them `(vocab)`.
+    /// The tokens are checked before anything is computed; a cache whose feed failed after
+    /// that (a product's error) is not to be fed again.
     pub fn feed(&self, cache: &mut TextCache<'_>, ids: &[u32]) -> Result<Vec<f32>> {
         let cfg = &self.cfg;
         let (t, d) = (ids.len(), cfg.d_model);
@@ -801,6 +807,11 @@ mod tests {
             );
         }
         assert!(CpuNet::with_weights(&net, DType::F16).is_err());
+        // Rows of 16 values are not whole 32-value blocks: refused when the model is built,
+        // not at every product.
+        let narrow = VlmNet::new(fixtures::config(tok.vocab_size(), 16, 1, 8), 1).unwrap();
+        let e = CpuNet::with_weights(&narrow, DType::Q8_0).err().unwrap();
+        assert!(format!("{e:#}").contains("per row"), "{e:#}");
     }
 
     #[test]

@@ -208,7 +208,8 @@ impl LocalModel {
                 return Ok((out, false));
             }
             out.push(next);
-            if ids.len() + out.len() >= context {
+            // `next` is fed only if it fits: the text then holds the prompt and `out`.
+            if ids.len() + out.len() > context {
                 break;
             }
             logits = feed(&[next])?;
@@ -253,6 +254,11 @@ mod tests {
         // An untrained model rarely says `<|end|>`: decoding stops at the context's end.
         assert!(a.prompt_tokens + a.completion_tokens <= 24 + 1, "{a:?}");
         assert!(a.truncated || a.completion_tokens >= 1);
+        // Cut by the context, the answer uses every position: the last token generated is
+        // the one that no longer fits.
+        if a.truncated {
+            assert_eq!(a.prompt_tokens + a.completion_tokens, 24 + 1, "{a:?}");
+        }
         // The candle net gives the same answer.
         let m = m.with_engine(Engine::Candle).unwrap();
         let c = m.encode_image(&png([200, 30, 30], 16)).unwrap();
