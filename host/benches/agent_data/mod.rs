@@ -7,6 +7,10 @@ use drivelm::gvqa_gen::generate::generate;
 use drivelm::gvqa_gen::splits::Split;
 use std::path::{Path, PathBuf};
 
+/// The `drivelm` command's allocator, so that the benches measure what the command runs.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Scenes of each split.
 const TRAIN_SCENES: u64 = 4;
 const VAL_SCENES: u64 = 4;

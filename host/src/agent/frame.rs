@@ -1,9 +1,10 @@
 //! What the agent answers for one key frame: the selected QAs (as asked, with their ground
 //! truth and graph metadata), the camera images, the c-tagged objects and the motion record.
 
+use super::record::ObjectRecord;
 use super::text::SharedStr;
 use crate::dataset::motion::MotionFrame;
-use crate::dataset::{KeyFrame, ObjectInfo, Qa, Stage};
+use crate::dataset::{KeyFrame, Qa, Stage};
 use serde_json::Value;
 use std::sync::Arc;
 
@@ -69,8 +70,9 @@ pub struct AgentFrame {
     pub qas: Vec<AgentQa>,
     /// Camera -> image path as the data gives it (cameras without an image left out).
     pub images: Vec<(String, String)>,
-    /// c-tag -> object, in file order.
-    pub objects: Vec<(String, ObjectInfo)>,
+    /// The c-tagged objects in file order, in the form a run records them (shared by the
+    /// records of every run over the frame).
+    pub objects: Arc<[ObjectRecord]>,
     /// The motion-stage record (generated data only).
     pub motion: Option<MotionFrame>,
     /// Problems found while reading the frame (its motion record), reported in the run.
@@ -234,7 +236,12 @@ impl AgentFrame {
             .key_object_infos
             .iter()
             .flatten()
-            .map(|(t, o)| (t.clone(), o.clone()))
+            .map(|(tag, o)| ObjectRecord {
+                tag: tag.clone(),
+                category: o.category.clone(),
+                description: o.visual_description.clone(),
+                bbox: o.bbox_2d.clone(),
+            })
             .collect();
         let mut input_errors = Vec::new();
         let motion = match crate::dataset::motion::motion_of(source) {

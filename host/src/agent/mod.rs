@@ -25,7 +25,6 @@ pub mod job;
 pub mod motion;
 pub mod outputs;
 pub mod prompt;
-mod qa_bits;
 pub mod record;
 pub mod run;
 pub mod rundir;

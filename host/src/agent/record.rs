@@ -136,8 +136,8 @@ pub struct FrameRecord {
     pub complete: bool,
     /// Images.
     pub images: Vec<ImageRecord>,
-    /// c-tagged objects.
-    pub objects: Vec<ObjectRecord>,
+    /// c-tagged objects (shared with the frame the run read).
+    pub objects: Arc<[ObjectRecord]>,
     /// The QAs in challenge order.
     pub qas: Vec<QaRecord>,
     /// The graph's edges.

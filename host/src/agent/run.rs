@@ -15,8 +15,8 @@ use super::graph::QaGraph;
 use super::motion::MotionStage;
 use super::prompt::{ContextMode, ContextPair, Prompt, QuestionWise};
 use super::record::{
-    BehaviorRecord, ErrorKind, FrameRecord, ImageRecord, ObjectRecord, QaError, QaRecord,
-    StageSeconds, StageTokens,
+    BehaviorRecord, ErrorKind, FrameRecord, ImageRecord, QaError, QaRecord, StageSeconds,
+    StageTokens,
 };
 use crate::dataset::Stage;
 use rayon::prelude::*;
@@ -146,7 +146,21 @@ impl Work<'_> {
     fn answer(&self, qa: usize) -> Option<&str> {
         answer_of(&self.results, qa)
     }
+
+    /// The QAs of `wave` to ask, in answering order (none when the frame is blocked).
+    fn wave(&self, wave: usize) -> &[usize] {
+        if self.blocked.is_some() {
+            return &[];
+        }
+        match (self.wave_starts.get(wave), self.wave_starts.get(wave + 1)) {
+            (Some(&start), Some(&end)) => &self.by_wave[start..end],
+            _ => &[],
+        }
+    }
 }
+
+/// Waves of at least this many QAs across a chunk are gathered on the rayon pool.
+const PARALLEL_WAVE: usize = 512;
 
 /// The answer QA `qa` got, if any.
 fn answer_of(results: &[Option<Result<Reply, BackendError>>], qa: usize) -> Option<&str> {
@@ -233,7 +247,7 @@ impl<'a> Runner<'a> {
     fn prepare<'f>(&self, frame: &'f AgentFrame) -> Work<'f> {
         let graph = QaGraph::build(frame);
         let mode = self.options.context;
-        let acyclic = graph.is_acyclic();
+        let not_asked = graph.not_asked();
         let mut context = graph.context(frame, mode);
         // P1 + P2 + P3 is every parent the graph gives the behaviour question: no limit.
         if let Some(limit) = self
@@ -251,8 +265,7 @@ impl<'a> Runner<'a> {
         let waves = graph.waves(&context, mode);
         let mut issues: Vec<String> = frame.input_errors.clone();
         issues.extend(graph.issues.into_iter().map(|i| i.message));
-        let mut blocked =
-            (!acyclic).then(|| (format!("{}: the QA links form a cycle", frame.id()), false));
+        let mut blocked = not_asked.map(|why| (format!("{}: {why}", frame.id()), false));
         let (images, image_records, image_problem) = self.load_images(frame);
         if let Some(problem) = image_problem {
             if self.backend.needs_images() && blocked.is_none() {
@@ -340,28 +353,31 @@ impl<'a> Runner<'a> {
     /// Asks every QA of `wave` across the chunk in one backend call; returns the call's time.
     fn ask_wave(&self, work: &mut [Work<'_>], wave: usize) -> f64 {
         // Prompts are parts that borrow the frame's texts and answers, so no parent's text
-        // is copied per child, and gathering a wave is a few pointers per QA: on one
-        // thread, as starting rayon tasks per wave cost more (measured, `agent_speed`).
-        let plans: Vec<WavePlan<'_>> = work.iter().map(|w| self.wave_plan(w, wave)).collect();
-        let queries: Vec<Query<'_>> = work
-            .iter()
-            .zip(&plans)
-            .flat_map(|(w, plan)| {
-                plan.asks.asked.iter().map(move |(qa, pairs)| {
-                    let q = &w.frame.qas[*qa];
-                    Query {
-                        id: &q.id,
-                        system: self.options.system.as_deref(),
-                        prompt: Prompt {
-                            context: &plan.pairs[pairs.clone()],
-                            question: &q.question,
-                        },
-                        images: &w.images,
-                        truth: Some(&q.truth),
-                    }
-                })
-            })
-            .collect();
+        // is copied per child, and gathering a wave is a few pointers per QA. A large wave
+        // is gathered on the rayon pool, a small one on this thread: starting tasks costs
+        // more than gathering a few hundred QAs (measured, `agent_speed`).
+        let size: usize = work.iter().map(|w| w.wave(wave).len()).sum();
+        let parallel = size >= PARALLEL_WAVE;
+        let plans: Vec<WavePlan<'_>> = if parallel {
+            work.par_iter().map(|w| self.wave_plan(w, wave)).collect()
+        } else {
+            work.iter().map(|w| self.wave_plan(w, wave)).collect()
+        };
+        let asked: usize = plans.iter().map(|p| p.asks.asked.len()).sum();
+        let mut queries: Vec<Query<'_>> = Vec::with_capacity(asked);
+        if parallel {
+            queries.par_extend(
+                work.par_iter()
+                    .zip(&plans)
+                    .flat_map_iter(|(w, plan)| self.queries(w, plan)),
+            );
+        } else {
+            queries.extend(
+                work.iter()
+                    .zip(&plans)
+                    .flat_map(|(w, plan)| self.queries(w, plan)),
+            );
+        }
         let mut seconds = 0.0;
         let mut replies = Vec::new();
         if !queries.is_empty() {
@@ -389,20 +405,43 @@ impl<'a> Runner<'a> {
         seconds
     }
 
+    /// The queries of a frame's share of a wave.
+    fn queries<'w>(
+        &'w self,
+        w: &'w Work<'_>,
+        plan: &'w WavePlan<'w>,
+    ) -> impl Iterator<Item = Query<'w>> + 'w {
+        plan.asks.asked.iter().map(move |(qa, pairs)| {
+            let q = &w.frame.qas[*qa];
+            Query {
+                id: &q.id,
+                system: self.options.system.as_deref(),
+                prompt: Prompt {
+                    context: &plan.pairs[pairs.clone()],
+                    question: &q.question,
+                },
+                images: &w.images,
+                truth: Some(&q.truth),
+            }
+        })
+    }
+
     /// A frame's QAs in `wave`, in answering order, with their context pairs; a QA whose
     /// context parent has no answer is marked not asked instead.
     fn wave_plan<'w>(&self, w: &'w Work<'_>, wave: usize) -> WavePlan<'w> {
         let mode = self.options.context;
-        let mut plan = WavePlan::default();
-        if w.blocked.is_some() {
-            return plan;
-        }
-        let frame: &'w AgentFrame = w.frame;
-        let (Some(&start), Some(&end)) = (w.wave_starts.get(wave), w.wave_starts.get(wave + 1))
-        else {
-            return plan;
+        let qas = w.wave(wave);
+        let ego = usize::from(w.ego.is_some());
+        let pairs: usize = qas.iter().map(|&qa| ego + w.context[qa].len()).sum();
+        let mut plan = WavePlan {
+            asks: WaveAsks {
+                asked: Vec::with_capacity(qas.len()),
+                not_asked: Vec::new(),
+            },
+            pairs: Vec::with_capacity(pairs),
         };
-        for &qa in &w.by_wave[start..end] {
+        let frame: &'w AgentFrame = w.frame;
+        for &qa in qas {
             let from = plan.pairs.len();
             plan.pairs.extend(w.ego.as_deref().map(ego_pair));
             let mut missing = None;
@@ -508,12 +547,10 @@ fn wave_buckets(order: &[usize], waves: &[usize]) -> (Vec<usize>, Vec<usize>) {
 }
 
 /// The graph's answering order with the QAs it could not order (a cycle) appended.
-fn complete_order(order: &[usize], frame: &AgentFrame) -> Vec<usize> {
-    let mut out = order.to_vec();
+fn complete_order(order: Vec<usize>, frame: &AgentFrame) -> Vec<usize> {
+    let mut out = order;
     if out.len() < frame.qas.len() {
-        let mut rest: Vec<usize> = (0..frame.qas.len())
-            .filter(|q| !order.contains(q))
-            .collect();
+        let mut rest: Vec<usize> = (0..frame.qas.len()).filter(|q| !out.contains(q)).collect();
         rest.sort_by_key(|&q| (frame.qas[q].stage, frame.qas[q].index));
         out.extend(rest);
     }
@@ -606,17 +643,8 @@ fn finish(w: Work<'_>, read: Read) -> FrameRecord {
         frame: frame.frame.clone(),
         complete,
         images: w.image_records,
-        objects: frame
-            .objects
-            .iter()
-            .map(|(tag, o)| ObjectRecord {
-                tag: tag.clone(),
-                category: o.category.clone(),
-                description: o.visual_description.clone(),
-                bbox: o.bbox_2d.clone(),
-            })
-            .collect(),
-        order: complete_order(&w.order, frame),
+        objects: frame.objects.clone(),
+        order: complete_order(w.order, frame),
         qas,
         edges: w.edges,
         behavior: read.behavior,

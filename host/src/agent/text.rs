@@ -14,8 +14,8 @@ use std::sync::Arc;
 pub struct SharedStr {
     buf: Arc<str>,
     /// Byte offsets of the slice in `buf`, always on character boundaries.
-    start: u32,
-    end: u32,
+    start: usize,
+    end: usize,
 }
 
 impl SharedStr {
@@ -39,26 +39,26 @@ impl SharedStr {
             .collect()
     }
 
-    /// The part `range` of `buf` (a frame's buffers stay far below 4 GiB; a larger one is
-    /// copied out rather than sliced).
+    /// The part `range` of `buf`: the bounds of whole parts of it, or all of it.
     fn slice(buf: &Arc<str>, range: Range<usize>) -> SharedStr {
-        match (u32::try_from(range.start), u32::try_from(range.end)) {
-            (Ok(start), Ok(end)) => SharedStr {
-                buf: buf.clone(),
-                start,
-                end,
-            },
-            _ => SharedStr::from(&buf[range]),
+        SharedStr {
+            buf: buf.clone(),
+            start: range.start,
+            end: range.end,
         }
     }
 
     /// The text.
     pub fn as_str(&self) -> &str {
-        // Offsets come from `join` or cover a whole buffer: always in range and on
-        // character boundaries, so the checked slice never fails.
-        self.buf
-            .get(self.start as usize..self.end as usize)
-            .unwrap_or_default()
+        let range = self.start..self.end;
+        debug_assert!(self.buf.get(range.clone()).is_some());
+        // SAFETY: the fields are private and set only by `slice`, whose ranges come from
+        // `join` (the bounds of whole parts pushed into the buffer) or cover a whole
+        // buffer: always in range and on character boundaries. The checked slice would
+        // read the text's first and last bytes to test the boundaries: a cache miss per
+        // text where the runner only passes texts on (a third of gathering a wave's
+        // queries, measured with the `agent_speed` bench).
+        unsafe { self.buf.get_unchecked(range) }
     }
 }
 

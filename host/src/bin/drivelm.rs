@@ -4,6 +4,11 @@ use clap::{Parser, Subcommand};
 use drivelm::commands;
 use std::process::ExitCode;
 
+/// mimalloc: the runner and the backends allocate many small blocks on rayon threads
+/// (the `agent_speed` bench runs with the same allocator).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// DriveLM-RS: graph visual question answering for driving, with an onboard motion stage.
 #[derive(Debug, Parser)]
 #[command(name = "drivelm", version, about)]

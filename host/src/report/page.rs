@@ -160,7 +160,7 @@ mod tests {
                 camera: "CAM_FRONT".to_string(),
                 path: "/nonexistent/drivelm-report-test.png".to_string(),
             }],
-            objects: Vec::new(),
+            objects: std::sync::Arc::from([]),
             qas: vec![qa(0, Stage::Perception), qa(1, Stage::Behavior)],
             edges: Vec::new(),
             order: vec![0, 1],

@@ -285,7 +285,7 @@ fn objects(out: &mut String, r: &FrameRecord) {
         "<h3>Objects ({})</h3><ul class=\"objects\">",
         r.objects.len()
     );
-    for o in &r.objects {
+    for o in r.objects.iter() {
         let name = overlay::parse_tag(&o.tag).map_or(o.tag.as_str(), |t| t.name);
         let _ = write!(
             out,
