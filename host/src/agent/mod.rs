@@ -8,7 +8,7 @@
 //! - [`ctag`], [`graph`]: object references and the question graph with its answering order;
 //! - [`prompt`]: context modes and the exact prompt bytes; [`export`]: teacher-forcing pairs;
 //! - [`backend`]: the question-answering backends (oracle, prior, OpenAI-compatible);
-//! - [`run`]: answering chunks of frames wave by wave; [`behavior`]: reading the B answer;
+//! - [`run`]: answering chunks of frames wave by wave ([`file_index`]: which images exist); [`behavior`]: reading the B answer;
 //!   [`motion`]: the M stage on the quantized container;
 //! - [`record`], [`rundir`], [`job`]: what a run records, its folder, resuming; [`text`]:
 //!   the frame's texts in one shared buffer;
@@ -19,6 +19,7 @@ pub mod behavior;
 pub mod ctag;
 pub mod ego;
 pub mod export;
+pub mod file_index;
 pub mod frame;
 pub mod graph;
 pub mod job;

@@ -10,6 +10,7 @@
 use super::backend::{Backend, BackendError, Image, Query, Reply};
 use super::behavior;
 use super::ego::{ego_answer, ego_pair};
+use super::file_index::FileIndex;
 use super::frame::AgentFrame;
 use super::graph::QaGraph;
 use super::motion::MotionStage;
@@ -159,9 +160,6 @@ impl Work<'_> {
     }
 }
 
-/// Waves of at least this many QAs across a chunk are gathered on the rayon pool.
-const PARALLEL_WAVE: usize = 512;
-
 /// The answer QA `qa` got, if any.
 fn answer_of(results: &[Option<Result<Reply, BackendError>>], qa: usize) -> Option<&str> {
     match results.get(qa) {
@@ -190,6 +188,8 @@ pub struct Runner<'a> {
     backend: &'a dyn Backend,
     motion: Option<&'a MotionStage<'a>>,
     options: RunOptions,
+    /// Which image files exist (for backends that do not read them).
+    files: FileIndex,
 }
 
 impl<'a> Runner<'a> {
@@ -203,6 +203,7 @@ impl<'a> Runner<'a> {
             backend,
             motion,
             options,
+            files: FileIndex::new(),
         }
     }
 
@@ -328,7 +329,7 @@ impl<'a> Runner<'a> {
                 path: file.display().to_string(),
             });
             if !self.backend.needs_images() {
-                if problem.is_none() && !file.is_file() {
+                if problem.is_none() && !self.files.is_file(&file) {
                     problem = Some(format!(
                         "{}: image_paths.{camera}: {} not found",
                         frame.id(),
@@ -353,31 +354,17 @@ impl<'a> Runner<'a> {
     /// Asks every QA of `wave` across the chunk in one backend call; returns the call's time.
     fn ask_wave(&self, work: &mut [Work<'_>], wave: usize) -> f64 {
         // Prompts are parts that borrow the frame's texts and answers, so no parent's text
-        // is copied per child, and gathering a wave is a few pointers per QA. A large wave
-        // is gathered on the rayon pool, a small one on this thread: starting tasks costs
-        // more than gathering a few hundred QAs (measured, `agent_speed`).
-        let size: usize = work.iter().map(|w| w.wave(wave).len()).sum();
-        let parallel = size >= PARALLEL_WAVE;
-        let plans: Vec<WavePlan<'_>> = if parallel {
-            work.par_iter().map(|w| self.wave_plan(w, wave)).collect()
-        } else {
-            work.iter().map(|w| self.wave_plan(w, wave)).collect()
-        };
+        // is copied per child, and gathering a wave is a few pointers per QA: on one
+        // thread, as gathering on the rayon pool took longer, even for waves of thousands
+        // of QAs (measured, `agent_speed`).
+        let plans: Vec<WavePlan<'_>> = work.iter().map(|w| self.wave_plan(w, wave)).collect();
         let asked: usize = plans.iter().map(|p| p.asks.asked.len()).sum();
         let mut queries: Vec<Query<'_>> = Vec::with_capacity(asked);
-        if parallel {
-            queries.par_extend(
-                work.par_iter()
-                    .zip(&plans)
-                    .flat_map_iter(|(w, plan)| self.queries(w, plan)),
-            );
-        } else {
-            queries.extend(
-                work.iter()
-                    .zip(&plans)
-                    .flat_map(|(w, plan)| self.queries(w, plan)),
-            );
-        }
+        queries.extend(
+            work.iter()
+                .zip(&plans)
+                .flat_map(|(w, plan)| self.queries(w, plan)),
+        );
         let mut seconds = 0.0;
         let mut replies = Vec::new();
         if !queries.is_empty() {

@@ -1,0 +1,95 @@
+//! Which image files exist, from one listing per folder. A run whose backend never opens
+//! the images still reports the missing ones; a `stat` per image was half of preparing a
+//! frame with the `prior` backend (the `agent_speed` bench), where one listing serves a
+//! whole scene's folder.
+
+use rustc_hash::{FxHashMap, FxHashSet};
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// The regular files of each folder asked about, listed on first use and kept for the
+/// index's life (one run): a file that appears in a folder after it was listed is taken
+/// for missing until the next run, which lists again.
+#[derive(Debug, Default)]
+pub struct FileIndex {
+    folders: Mutex<FxHashMap<PathBuf, Arc<FxHashSet<OsString>>>>,
+}
+
+impl FileIndex {
+    /// An index that has listed nothing yet.
+    pub fn new() -> FileIndex {
+        FileIndex::default()
+    }
+
+    /// Whether `file` is a regular file (or a link to one) in its folder's listing.
+    pub fn is_file(&self, file: &Path) -> bool {
+        match (file.parent(), file.file_name()) {
+            (Some(folder), Some(name)) => self.listing(folder).contains(name),
+            _ => file.is_file(),
+        }
+    }
+
+    fn listing(&self, folder: &Path) -> Arc<FxHashSet<OsString>> {
+        // A thread that panicked while holding the lock left the map whole: keep using it.
+        let cached = self
+            .folders
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(folder)
+            .cloned();
+        if let Some(listing) = cached {
+            return listing;
+        }
+        // Listed outside the lock; two threads listing one folder at once keep the first.
+        let listing = Arc::new(regular_files(folder));
+        self.folders
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .entry(folder.to_path_buf())
+            .or_insert(listing)
+            .clone()
+    }
+}
+
+/// The names of the regular files in `folder` (none when it cannot be read).
+fn regular_files(folder: &Path) -> FxHashSet<OsString> {
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return FxHashSet::default();
+    };
+    entries
+        .flatten()
+        .filter(|e| match e.file_type() {
+            Ok(t) if t.is_symlink() => e.path().is_file(),
+            Ok(t) => t.is_file(),
+            Err(_) => e.path().is_file(),
+        })
+        .map(|e| e.file_name())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn files_folders_and_links_are_told_apart() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a.png");
+        std::fs::write(&file, b"x").unwrap();
+        std::fs::create_dir(dir.path().join("sub.png")).unwrap();
+        #[cfg(unix)]
+        std::os::unix::fs::symlink(&file, dir.path().join("link.png")).unwrap();
+        let index = FileIndex::new();
+        assert!(index.is_file(&file));
+        assert!(!index.is_file(&dir.path().join("sub.png")));
+        assert!(!index.is_file(&dir.path().join("b.png")));
+        assert!(!index.is_file(&dir.path().join("nowhere/a.png")));
+        #[cfg(unix)]
+        assert!(index.is_file(&dir.path().join("link.png")));
+        // The listing is the folder as first seen: a later file waits for a new index.
+        std::fs::write(dir.path().join("b.png"), b"x").unwrap();
+        assert!(!index.is_file(&dir.path().join("b.png")));
+        assert!(FileIndex::new().is_file(&dir.path().join("b.png")));
+    }
+}
