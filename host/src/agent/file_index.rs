@@ -1,7 +1,9 @@
 //! Which image files exist, from one listing per folder. A run whose backend never opens
 //! the images still reports the missing ones; a `stat` per image was half of preparing a
 //! frame with the `prior` backend (the `agent_speed` bench), where one listing serves a
-//! whole scene's folder.
+//! whole scene's folder. Only a listing's yes is taken: a name it lacks (a file made after
+//! the listing, a folder that cannot be listed, another letter case on a case-insensitive
+//! file system) is asked of the file system itself, and missing files are rare.
 
 use rustc_hash::{FxHashMap, FxHashSet};
 use std::ffi::OsString;
@@ -9,8 +11,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 /// The regular files of each folder asked about, listed on first use and kept for the
-/// index's life (one run): a file that appears in a folder after it was listed is taken
-/// for missing until the next run, which lists again.
+/// index's life (one run).
 #[derive(Debug, Default)]
 pub struct FileIndex {
     folders: Mutex<FxHashMap<PathBuf, Arc<FxHashSet<OsString>>>>,
@@ -22,12 +23,18 @@ impl FileIndex {
         FileIndex::default()
     }
 
-    /// Whether `file` is a regular file (or a link to one) in its folder's listing.
+    /// Whether `file` is a regular file (or a link to one): in its folder's listing, or
+    /// else as the file system says now.
     pub fn is_file(&self, file: &Path) -> bool {
-        match (file.parent(), file.file_name()) {
-            (Some(folder), Some(name)) => self.listing(folder).contains(name),
-            _ => file.is_file(),
-        }
+        let listed = match (file.parent(), file.file_name()) {
+            // `a.png/` and `a.png/.` also end in the name `a.png`: only a path that is its
+            // folder and name is looked up.
+            (Some(folder), Some(name)) if folder.join(name).as_os_str() == file.as_os_str() => {
+                self.listing(folder).contains(name)
+            }
+            _ => false,
+        };
+        listed || file.is_file()
     }
 
     fn listing(&self, folder: &Path) -> Arc<FxHashSet<OsString>> {
@@ -87,9 +94,12 @@ mod tests {
         assert!(!index.is_file(&dir.path().join("nowhere/a.png")));
         #[cfg(unix)]
         assert!(index.is_file(&dir.path().join("link.png")));
-        // The listing is the folder as first seen: a later file waits for a new index.
+        // Not a file: a path through a file, or one that ends in a separator or a dot.
+        let through = format!("{}/", file.display());
+        assert!(!index.is_file(Path::new(&through)));
+        assert!(!index.is_file(Path::new(&format!("{through}."))));
+        // A file made after its folder was listed is still found.
         std::fs::write(dir.path().join("b.png"), b"x").unwrap();
-        assert!(!index.is_file(&dir.path().join("b.png")));
-        assert!(FileIndex::new().is_file(&dir.path().join("b.png")));
+        assert!(index.is_file(&dir.path().join("b.png")));
     }
 }
