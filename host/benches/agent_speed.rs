@@ -1,9 +1,10 @@
 //! The agent runner's own overhead beside its backend, in one run: generated train and val
 //! splits (generated afresh into `target/bench-agent`), the prior fitted on train, then the runner over
 //! every val key frame in each context mode, several rounds. Prints, per mode, the median
-//! round's wall time split into backend calls, the motion stage (Q4_0 container, guard on)
-//! and the runner's own work (graphs, prompts, reading behaviours, records), and the share
-//! of the runner's own work in the whole.
+//! round's wall time split into backend calls, the motion stage (the onboard planner:
+//! Q4_0 container, guard on) and the runner's own work (graphs, prompts, reading the
+//! behaviours and building the planner's requests, records), and the share of the runner's
+//! own work in the whole.
 //!
 //! `cargo bench -p drivelm --bench agent_speed` (env `ROUNDS`, default 7; `THREADS` to size
 //! the rayon pool, default all cores).
@@ -60,7 +61,7 @@ fn main() {
         rayon::current_num_threads()
     );
     println!(
-        "{:<6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>11}",
+        "{:<6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>11}",
         "mode",
         "total ms",
         "backend",
@@ -68,6 +69,7 @@ fn main() {
         "runner",
         "graphs",
         "prompts",
+        "reading",
         "records",
         "runner %",
         "runner/QA"
@@ -90,7 +92,7 @@ fn main() {
         let t = all[all.len() / 2];
         let ms = |s: f64| 1e3 * s;
         println!(
-            "{:<6} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7.2}% {:>8.0} ns",
+            "{:<6} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7.2}% {:>8.0} ns",
             mode.name(),
             ms(t.total),
             ms(t.backend),
@@ -98,6 +100,7 @@ fn main() {
             ms(t.overhead()),
             ms(t.prepare),
             ms(t.prompts),
+            ms(t.reading),
             ms(t.records),
             100.0 * t.overhead() / t.total,
             1e9 * t.overhead() / qas as f64

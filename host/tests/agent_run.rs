@@ -108,6 +108,24 @@ fn the_graph_reproduces_every_generated_link_and_orders_parents_first() {
     assert!(links > 10 * frames.len(), "{links} links");
 }
 
+/// The agent's lean request (no metric boxes) is the evaluation's request, bit for bit,
+/// with and without a behaviour.
+#[test]
+fn the_agents_motion_requests_are_the_evaluations() {
+    use drivelm::motion::data::{request_of, sample_of};
+    let frames = frames(&Selection::All);
+    let mut planned = 0;
+    for f in &frames {
+        let Some(m) = &f.motion else { continue };
+        let sample = sample_of(f.id(), m).unwrap();
+        for b in [None, Some(m.ego.behavior)] {
+            assert_eq!(request_of(m, b).unwrap(), sample.request_with(b).unwrap());
+        }
+        planned += 1;
+    }
+    assert!(planned > 10, "{planned} frames with a motion record");
+}
+
 #[test]
 fn the_oracle_scores_everything_and_drives_like_the_true_behaviour() {
     let dir = tempfile::tempdir().unwrap();

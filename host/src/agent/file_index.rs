@@ -6,15 +6,16 @@
 //! file system) is asked of the file system itself, and missing files are rare.
 
 use rustc_hash::{FxHashMap, FxHashSet};
-use std::ffi::OsString;
-use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::ffi::{OsStr, OsString};
+use std::path::Path;
+use std::sync::Mutex;
 
 /// The regular files of each folder asked about, listed on first use and kept for the
-/// index's life (one run).
+/// index's life (one run). Keyed by the folder's bytes: hashing a `Path` walks its
+/// components, which cost more than the look-up itself.
 #[derive(Debug, Default)]
 pub struct FileIndex {
-    folders: Mutex<FxHashMap<PathBuf, Arc<FxHashSet<OsString>>>>,
+    folders: Mutex<FxHashMap<OsString, FxHashSet<OsString>>>,
 }
 
 impl FileIndex {
@@ -29,34 +30,46 @@ impl FileIndex {
         let listed = match (file.parent(), file.file_name()) {
             // `a.png/` and `a.png/.` also end in the name `a.png`: only a path that is its
             // folder and name is looked up.
-            (Some(folder), Some(name)) if folder.join(name).as_os_str() == file.as_os_str() => {
-                self.listing(folder).contains(name)
+            (Some(folder), Some(name)) if is_folder_and_name(file, folder, name) => {
+                self.listed(folder, name)
             }
             _ => false,
         };
         listed || file.is_file()
     }
 
-    fn listing(&self, folder: &Path) -> Arc<FxHashSet<OsString>> {
+    /// Whether `name` is in `folder`'s listing (listed now if it was not yet).
+    fn listed(&self, folder: &Path, name: &OsStr) -> bool {
         // A thread that panicked while holding the lock left the map whole: keep using it.
-        let cached = self
-            .folders
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .get(folder)
-            .cloned();
-        if let Some(listing) = cached {
-            return listing;
+        let lock = || self.folders.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(names) = lock().get(folder.as_os_str()) {
+            return names.contains(name);
         }
         // Listed outside the lock; two threads listing one folder at once keep the first.
-        let listing = Arc::new(regular_files(folder));
-        self.folders
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .entry(folder.to_path_buf())
-            .or_insert(listing)
-            .clone()
+        let names = regular_files(folder);
+        lock()
+            .entry(folder.as_os_str().to_os_string())
+            .or_insert(names)
+            .contains(name)
     }
+}
+
+/// Whether `file` is exactly `folder`, one separator and `name` (the pieces `parent` and
+/// `file_name` gave), the same test as `folder.join(name) == file` without building it.
+fn is_folder_and_name(file: &Path, folder: &Path, name: &OsStr) -> bool {
+    let (file, folder, name) = (
+        file.as_os_str().as_encoded_bytes(),
+        folder.as_os_str().as_encoded_bytes(),
+        name.as_encoded_bytes(),
+    );
+    if folder.is_empty() {
+        return file == name;
+    }
+    let sep = usize::from(!folder.ends_with(std::path::MAIN_SEPARATOR_STR.as_bytes()));
+    file.len() == folder.len() + sep + name.len()
+        && file.starts_with(folder)
+        && file.ends_with(name)
+        && (sep == 0 || file[folder.len()] == std::path::MAIN_SEPARATOR as u8)
 }
 
 /// The names of the regular files in `folder` (none when it cannot be read).
@@ -101,5 +114,20 @@ mod tests {
         // A file made after its folder was listed is still found.
         std::fs::write(dir.path().join("b.png"), b"x").unwrap();
         assert!(index.is_file(&dir.path().join("b.png")));
+    }
+
+    proptest::proptest! {
+        // Paths over a small alphabet reach every shape: separators doubled, leading or
+        // trailing, `.` and `..` components, names with dots.
+        #[test]
+        fn folder_and_name_test_is_the_join_test(path in "[a./]{0,10}") {
+            let file = Path::new(&path);
+            if let (Some(folder), Some(name)) = (file.parent(), file.file_name()) {
+                proptest::prop_assert_eq!(
+                    is_folder_and_name(file, folder, name),
+                    folder.join(name).as_os_str() == file.as_os_str()
+                );
+            }
+        }
     }
 }

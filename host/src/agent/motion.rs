@@ -3,11 +3,10 @@
 //! runs the container (so with the oracle's behaviour the figures equal its B* row).
 
 use crate::dataset::motion::MotionFrame;
-use crate::motion::data::sample_of;
-use crate::motion::sample::MotionSample;
-use anyhow::{anyhow, Result};
+use crate::motion::data::request_of;
+use anyhow::Result;
 use drivelm_core::behavior::Behavior;
-use drivelm_core::motion::{Arena, GuardFlags, MotionPlanner};
+use drivelm_core::motion::{Arena, GuardFlags, MotionPlanner, MotionRequest};
 use drivelm_core::quant::Kernel;
 use drivelm_core::{Trajectory, HORIZON};
 use serde::{Deserialize, Serialize};
@@ -44,34 +43,40 @@ impl<'a> MotionStage<'a> {
         Ok(MotionStage { planner, arena })
     }
 
-    /// Scratch memory for one planning thread.
+    /// Scratch memory for one planning thread (reused from frame to frame).
     pub fn scratch(&self) -> (Vec<f32>, Vec<u8>) {
         (vec![0.0; self.arena.0], vec![0; self.arena.1])
     }
 
-    /// Plans a frame's motion record when told `behavior`.
-    pub fn plan(
+    /// The request for a frame's motion record when told `behavior`, as `eval-motion`
+    /// builds it.
+    pub fn request(
         &self,
-        id: &str,
         motion: &MotionFrame,
         behavior: Option<Behavior>,
+    ) -> Result<MotionRequest> {
+        request_of(motion, behavior)
+    }
+
+    /// Runs the onboard planner (model and guard) on `req`; `truth` is the frame's
+    /// ground-truth future, kept beside the plan.
+    pub fn run(
+        &self,
+        req: &MotionRequest,
+        truth: Trajectory<HORIZON>,
         scratch: &mut (Vec<f32>, Vec<u8>),
     ) -> Result<MotionRecord> {
-        let sample: MotionSample = sample_of(id.to_string(), motion)?;
-        let req = sample
-            .request_with(behavior)
-            .map_err(|e| anyhow!("{id}: motion request: {e}"))?;
         let p = self
             .planner
-            .plan(&req, &mut Arena::new(&mut scratch.0, &mut scratch.1))
-            .map_err(|e| anyhow!("{id}: {e}"))?;
+            .plan(req, &mut Arena::new(&mut scratch.0, &mut scratch.1))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         Ok(MotionRecord {
-            behavior,
+            behavior: req.behavior,
             plan: p.trajectory,
             model_plan: p.model_trajectory,
             plan_behavior: p.behavior,
             guard: p.flags,
-            truth: sample.future,
+            truth,
         })
     }
 }

@@ -20,6 +20,8 @@ use super::record::{
     StageTokens,
 };
 use crate::dataset::Stage;
+use drivelm_core::motion::MotionRequest;
+use drivelm_core::{Trajectory, HORIZON};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -37,20 +39,20 @@ pub struct ImageResolver {
 impl ImageResolver {
     /// The file an image path of the data names.
     pub fn resolve(&self, path: &str) -> PathBuf {
-        let rewritten = self
-            .prefixes
-            .iter()
-            .find_map(|(from, to)| {
-                path.strip_prefix(from.as_str())
-                    .map(|rest| format!("{to}{rest}"))
-            })
-            .unwrap_or_else(|| path.to_string());
-        let p = Path::new(&rewritten);
+        let rewritten = self.prefixes.iter().find_map(|(from, to)| {
+            path.strip_prefix(from.as_str())
+                .map(|rest| format!("{to}{rest}"))
+        });
+        let p = Path::new(rewritten.as_deref().unwrap_or(path));
         if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            self.root.join(p)
+            return p.to_path_buf();
         }
+        // One allocation: `join` would copy the root and then grow it.
+        let root = self.root.as_os_str();
+        let mut out = PathBuf::with_capacity(root.len() + 1 + p.as_os_str().len());
+        out.push(&self.root);
+        out.push(p);
+        out
     }
 }
 
@@ -99,7 +101,9 @@ pub struct ChunkTiming {
     pub prepare: f64,
     /// Of the rest: building prompts and batches.
     pub prompts: f64,
-    /// Of the rest: reading behaviours and assembling records.
+    /// Of the rest: reading the behaviour answers and building the planner's requests.
+    pub reading: f64,
+    /// Of the rest: assembling records.
     pub records: f64,
 }
 
@@ -116,6 +120,7 @@ impl ChunkTiming {
         self.motion += o.motion;
         self.prepare += o.prepare;
         self.prompts += o.prompts;
+        self.reading += o.reading;
         self.records += o.records;
     }
 }
@@ -136,6 +141,8 @@ struct Work<'f> {
     image_records: Vec<ImageRecord>,
     /// The answer of the ego-state pair, when the run gives it.
     ego: Option<String>,
+    /// The behaviour QA (the first), if the frame has one.
+    behavior_qa: Option<usize>,
     issues: Vec<String>,
     /// Why the frame's QAs are not asked at all, and whether a resume should retry.
     blocked: Option<(String, bool)>,
@@ -190,6 +197,8 @@ pub struct Runner<'a> {
     options: RunOptions,
     /// Which image files exist (for backends that do not read them).
     files: FileIndex,
+    /// The options' image paths with the root made absolute once, not per image.
+    images: ImageResolver,
 }
 
 impl<'a> Runner<'a> {
@@ -199,11 +208,14 @@ impl<'a> Runner<'a> {
         motion: Option<&'a MotionStage<'a>>,
         options: RunOptions,
     ) -> Self {
+        let mut images = options.images.clone();
+        images.root = std::path::absolute(&images.root).unwrap_or(images.root);
         Runner {
             backend,
             motion,
             options,
             files: FileIndex::new(),
+            images,
         }
     }
 
@@ -228,12 +240,19 @@ impl<'a> Runner<'a> {
             timing.backend += self.ask_wave(&mut work, wave);
         }
         timing.prompts = asking.elapsed().as_secs_f64() - timing.backend;
-        let motion_started = Instant::now();
-        let read: Vec<_> = work
-            .par_iter()
-            .map(|w| self.behavior_and_motion(w))
-            .collect();
-        timing.motion = motion_started.elapsed().as_secs_f64();
+        // Reading the B answers and building the planner's requests is the runner's own
+        // work; the motion stage is the onboard planner alone (model and guard).
+        let reading = Instant::now();
+        let mut read: Vec<Read> = work.par_iter().map(|w| self.read_behavior(w)).collect();
+        timing.reading = reading.elapsed().as_secs_f64();
+        if let Some(stage) = self.motion {
+            let motion_started = Instant::now();
+            read.par_iter_mut().zip(&work).for_each_init(
+                || stage.scratch(),
+                |scratch, (r, w)| plan(stage, w.frame, r, scratch),
+            );
+            timing.motion = motion_started.elapsed().as_secs_f64();
+        }
         let finishing = Instant::now();
         let records = work
             .into_par_iter()
@@ -301,6 +320,7 @@ impl<'a> Runner<'a> {
             images,
             image_records,
             ego,
+            behavior_qa: frame.qas.iter().position(|q| q.stage == Stage::Behavior),
             issues,
             blocked,
             results: vec![None; n],
@@ -321,13 +341,9 @@ impl<'a> Runner<'a> {
             ));
         }
         for (camera, path) in &frame.images {
-            let file = self.options.images.resolve(path);
-            // Recorded absolute, so that a report or a resume from another folder finds it.
-            let file = std::path::absolute(&file).unwrap_or(file);
-            records.push(ImageRecord {
-                camera: camera.clone(),
-                path: file.display().to_string(),
-            });
+            // Absolute (the root is), so that a report or a resume from another folder
+            // finds it.
+            let file = self.images.resolve(path);
             if !self.backend.needs_images() {
                 if problem.is_none() && !self.files.is_file(&file) {
                     problem = Some(format!(
@@ -336,17 +352,24 @@ impl<'a> Runner<'a> {
                         file.display()
                     ));
                 }
-                continue;
-            }
-            let loaded = std::fs::read(&file)
-                .map_err(|e| format!("{}: cannot read: {e}", file.display()))
-                .and_then(|b| Image::sniff(camera.clone(), Arc::from(b)));
-            match loaded {
-                Ok(img) => images.push(img),
-                Err(e) => {
-                    problem.get_or_insert(format!("{}: image_paths.{camera}: {e}", frame.id()));
+            } else {
+                let loaded = std::fs::read(&file)
+                    .map_err(|e| format!("{}: cannot read: {e}", file.display()))
+                    .and_then(|b| Image::sniff(camera.clone(), Arc::from(b)));
+                match loaded {
+                    Ok(img) => images.push(img),
+                    Err(e) => {
+                        problem.get_or_insert(format!("{}: image_paths.{camera}: {e}", frame.id()));
+                    }
                 }
             }
+            records.push(ImageRecord {
+                camera: camera.clone(),
+                path: file
+                    .into_os_string()
+                    .into_string()
+                    .unwrap_or_else(|raw| Path::new(&raw).display().to_string()),
+            });
         }
         (images, records, problem)
     }
@@ -463,11 +486,11 @@ impl<'a> Runner<'a> {
         plan
     }
 
-    /// The behaviour read from the B answer, and the motion planned from it.
-    fn behavior_and_motion(&self, w: &Work<'_>) -> Read {
+    /// The behaviour read from the B answer, and the planner's request built from it and
+    /// the frame's motion record (when the run plans and the frame was asked).
+    fn read_behavior(&self, w: &Work<'_>) -> Read {
         let frame = w.frame;
-        let b_qa = frame.qas.iter().position(|q| q.stage == Stage::Behavior);
-        let behavior = b_qa.map(|qa| {
+        let behavior = w.behavior_qa.map(|qa| {
             let q = &frame.qas[qa];
             let truth = frame
                 .motion
@@ -491,6 +514,7 @@ impl<'a> Runner<'a> {
         });
         let mut read = Read {
             behavior,
+            request: None,
             motion: None,
             issue: None,
             seconds: 0.0,
@@ -501,16 +525,31 @@ impl<'a> Runner<'a> {
         if w.blocked.is_some() {
             return read;
         }
-        let started = Instant::now();
         let commanded = read.behavior.as_ref().and_then(|b| b.predicted);
-        let mut scratch = stage.scratch();
-        match stage.plan(&frame.id(), m, commanded, &mut scratch) {
-            Ok(r) => read.motion = Some(r),
-            Err(e) => read.issue = Some(format!("motion: {e:#}")),
+        match stage.request(m, commanded) {
+            Ok(req) => read.request = Some((req, m.ego.future)),
+            Err(e) => read.issue = Some(format!("motion: {}: {e:#}", frame.id())),
         }
-        read.seconds = started.elapsed().as_secs_f64();
         read
     }
+}
+
+/// Plans the request of `read`, if it has one, with the onboard planner.
+fn plan(
+    stage: &MotionStage<'_>,
+    frame: &AgentFrame,
+    read: &mut Read,
+    scratch: &mut (Vec<f32>, Vec<u8>),
+) {
+    let Some((req, truth)) = read.request.take() else {
+        return;
+    };
+    let started = Instant::now();
+    match stage.run(&req, truth, scratch) {
+        Ok(r) => read.motion = Some(r),
+        Err(e) => read.issue = Some(format!("motion: {}: {e:#}", frame.id())),
+    }
+    read.seconds = started.elapsed().as_secs_f64();
 }
 
 /// The QAs of `order` grouped by wave (stable: answering order within a wave), and where
@@ -547,6 +586,8 @@ fn complete_order(order: Vec<usize>, frame: &AgentFrame) -> Vec<usize> {
 /// What follows the answers of a frame: the behaviour and the motion.
 struct Read {
     behavior: Option<BehaviorRecord>,
+    /// The planner's request and the ground-truth future, until planned.
+    request: Option<(MotionRequest, Trajectory<HORIZON>)>,
     motion: Option<super::motion::MotionRecord>,
     issue: Option<String>,
     seconds: f64,

@@ -186,7 +186,7 @@ pub fn print_outcome(o: &Outcome, out: &std::path::Path) {
     let t = &o.timing;
     if o.answered_now > 0 && t.total > 0.0 {
         println!(
-            "answered {} frames in {:.2} s: backend {:.2} s, motion {:.2} s, runner {:.3} s ({:.1} % of the total: graphs {:.3}, prompts {:.3}, records {:.3})",
+            "answered {} frames in {:.2} s: backend {:.2} s, motion {:.2} s, runner {:.3} s ({:.1} % of the total: graphs {:.3}, prompts {:.3}, reading behaviours {:.3}, records {:.3})",
             o.answered_now,
             t.total,
             t.backend,
@@ -195,6 +195,7 @@ pub fn print_outcome(o: &Outcome, out: &std::path::Path) {
             100.0 * t.overhead() / t.total,
             t.prepare,
             t.prompts,
+            t.reading,
             t.records
         );
     }

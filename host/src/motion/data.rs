@@ -2,9 +2,12 @@
 //! loading its QA graphs: the file is streamed scene by scene and only each key frame's
 //! `motion` extension is deserialised, so memory stays bounded by one scene.
 
-use super::sample::{future_boxes, occupancy_boxes, raw_agent, AnnotatedAgent, MotionSample};
+use super::sample::{
+    future_boxes, occupancy_boxes, planner_request, raw_agent, AnnotatedAgent, MotionSample,
+};
 use crate::dataset::motion::{MotionFrame, MOTION_KEY};
-use drivelm_core::motion::RouteCommand;
+use drivelm_core::motion::{MotionRequest, RawAgent, RouteCommand};
+use drivelm_core::Behavior;
 use indexmap::IndexMap;
 use serde::de::{DeserializeSeed, IgnoredAny, MapAccess, Visitor};
 use serde::Deserialize;
@@ -26,23 +29,11 @@ struct FrameMotion {
 
 /// Converts one key frame's extension into a sample.
 pub fn sample_of(id: String, m: &MotionFrame) -> anyhow::Result<MotionSample> {
-    let command = RouteCommand::from_name(&m.ego.command)
-        .ok_or_else(|| anyhow::anyhow!("{id}: unknown route command `{}`", m.ego.command))?;
-    let mut agents = Vec::with_capacity(m.agents.len());
+    let command = route_command(m).map_err(|e| anyhow::anyhow!("{id}: {e}"))?;
     let mut agent_futures = Vec::with_capacity(m.agents.len());
     let mut annotated = Vec::with_capacity(m.agents.len());
     let mut pedestrian_crossing = false;
     for a in &m.agents {
-        if let Some(r) = raw_agent(
-            &a.class,
-            a.current,
-            a.velocity,
-            a.acceleration,
-            a.length,
-            a.width,
-        ) {
-            agents.push(r);
-        }
         if let Some(f) = future_boxes(a.current, &a.future, a.length, a.width) {
             agent_futures.push(f);
         }
@@ -52,23 +43,62 @@ pub fn sample_of(id: String, m: &MotionFrame) -> anyhow::Result<MotionSample> {
         });
         pedestrian_crossing |= a.class == "pedestrian";
     }
-    // The planner sees the nearest agents only (the request's capacity); all of them count
-    // for the collision metrics.
-    agents.truncate(drivelm_core::motion::MAX_AGENTS);
+    let [ego_speed, ego_acceleration, ego_yaw_rate] = ego_inputs(m);
     Ok(MotionSample {
         id,
         behavior: m.ego.behavior,
-        ego_speed: m.ego.speed.clamp(0.0, 69.0) as f32,
-        ego_acceleration: m.ego.acceleration.clamp(-19.0, 19.0) as f32,
-        ego_yaw_rate: m.ego.yaw_rate.clamp(-2.9, 2.9) as f32,
+        ego_speed,
+        ego_acceleration,
+        ego_yaw_rate,
         command,
-        agents,
+        agents: planner_agents(m).collect(),
         future: m.ego.future,
         agent_futures,
         annotated,
         footprint: m.ego.footprint(),
         pedestrian_crossing,
     })
+}
+
+/// The planner's request for a frame told `behavior`: exactly what
+/// `sample_of(..)?.request_with(behavior)` gives, without building the boxes that only the
+/// metrics read (the agent plans every frame; those boxes were most of its planning glue).
+pub fn request_of(m: &MotionFrame, behavior: Option<Behavior>) -> anyhow::Result<MotionRequest> {
+    let agents: Vec<RawAgent> = planner_agents(m).collect();
+    planner_request(behavior, ego_inputs(m), route_command(m)?, &agents)
+        .map_err(|e| anyhow::anyhow!("motion request: {e}"))
+}
+
+fn route_command(m: &MotionFrame) -> anyhow::Result<RouteCommand> {
+    RouteCommand::from_name(&m.ego.command)
+        .ok_or_else(|| anyhow::anyhow!("unknown route command `{}`", m.ego.command))
+}
+
+/// The ego's speed, acceleration and yaw rate, clamped to the ranges a request takes.
+fn ego_inputs(m: &MotionFrame) -> [f32; 3] {
+    [
+        m.ego.speed.clamp(0.0, 69.0) as f32,
+        m.ego.acceleration.clamp(-19.0, 19.0) as f32,
+        m.ego.yaw_rate.clamp(-2.9, 2.9) as f32,
+    ]
+}
+
+/// The agents the planner sees: the nearest ones (the record lists them nearest first), as
+/// many as a request holds; all of them count for the collision metrics.
+fn planner_agents(m: &MotionFrame) -> impl Iterator<Item = RawAgent> + '_ {
+    m.agents
+        .iter()
+        .filter_map(|a| {
+            raw_agent(
+                &a.class,
+                a.current,
+                a.velocity,
+                a.acceleration,
+                a.length,
+                a.width,
+            )
+        })
+        .take(drivelm_core::motion::MAX_AGENTS)
 }
 
 struct Scenes<'a> {

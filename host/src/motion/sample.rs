@@ -75,13 +75,12 @@ impl MotionSample {
         &self,
         behavior: Option<Behavior>,
     ) -> Result<MotionRequest, drivelm_core::motion::RequestError> {
-        MotionRequest::from_raw(
-            behavior.map(|b| (b.speed.index() as u8, b.steer.index() as u8)),
-            Some(self.ego_speed),
-            self.command as u8,
+        planner_request(
+            behavior,
+            [self.ego_speed, self.ego_acceleration, self.ego_yaw_rate],
+            self.command,
             &self.agents,
-        )?
-        .with_dynamics(Some(self.ego_acceleration), Some(self.ego_yaw_rate))
+        )
     }
 
     /// Agents' true future boxes, for the oriented-box check (boxes that left the scene
@@ -176,6 +175,23 @@ pub fn raw_agent(
         length: length as f32,
         width: width as f32,
     })
+}
+
+/// The request the planner gets: the behaviour it is told (or none), the ego's speed,
+/// acceleration and yaw rate, the route command and the agents, validated as onboard.
+pub fn planner_request(
+    behavior: Option<Behavior>,
+    [speed, acceleration, yaw_rate]: [f32; 3],
+    command: RouteCommand,
+    agents: &[RawAgent],
+) -> Result<MotionRequest, drivelm_core::motion::RequestError> {
+    MotionRequest::from_raw(
+        behavior.map(|b| (b.speed.index() as u8, b.steer.index() as u8)),
+        Some(speed),
+        command as u8,
+        agents,
+    )?
+    .with_dynamics(Some(acceleration), Some(yaw_rate))
 }
 
 /// Whether a class counts in UniAD's occupancy labels (`occflow_label.py`,
