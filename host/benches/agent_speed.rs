@@ -7,7 +7,8 @@
 //! own work in the whole.
 //!
 //! `cargo bench -p drivelm --bench agent_speed` (env `ROUNDS`, default 7; `THREADS` to size
-//! the rayon pool, default all cores).
+//! the rayon pool, default all cores; `MODES` a comma-separated list of context modes,
+//! default all).
 
 mod agent_data;
 
@@ -74,7 +75,9 @@ fn main() {
         "runner %",
         "runner/QA"
     );
-    for mode in ContextMode::ALL {
+    let modes = std::env::var("MODES").unwrap_or_default();
+    let chosen = |m: ContextMode| modes.is_empty() || modes.split(',').any(|n| n == m.name());
+    for mode in ContextMode::ALL.into_iter().filter(|&m| chosen(m)) {
         let runner = Runner::new(
             &prior,
             Some(&stage),

@@ -22,6 +22,7 @@ pub mod model;
 pub mod planner;
 pub mod prefix;
 pub mod request;
+mod softmax;
 pub mod stages;
 pub mod vocab;
 mod weights;

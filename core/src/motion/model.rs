@@ -7,6 +7,7 @@ use super::config::{
     layer_tensor_name, ConfigError, LayerTensor, MotionConfig, FINAL_NORM, MAX_LAYERS,
     POS_EMBEDDINGS, TOK_EMBEDDINGS,
 };
+use super::softmax;
 use super::vocab;
 use super::weights::Weights;
 use crate::container::{Container, ContainerError, NameBuf};
@@ -559,11 +560,7 @@ impl<'a> MotionModel<'a> {
             let keys = p.k.get(layer_keys + hs..).ok_or(ModelError::OutOfRange)?;
             let scores = p.scores.get_mut(..=pos).ok_or(ModelError::OutOfRange)?;
             let max = attention_scores(qh, keys, d, scale, scores)?;
-            let mut sum = 0.0f32;
-            for s in scores.iter_mut() {
-                *s = libm::expf(*s - max);
-                sum += *s;
-            }
+            let sum = softmax::exp_shifted(scores, max);
             for s in scores.iter_mut() {
                 *s /= sum;
             }
