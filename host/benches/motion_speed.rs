@@ -4,7 +4,9 @@
 //! time, and batched). Run: `cargo bench -p drivelm --bench motion_speed`;
 //! `DRIVELM_KERNEL=avx2-fma` (or any kernel name) measures that kernel only. The core rows
 //! run in interleaved rounds and the packed layout is compared with the row-major one
-//! (the host's previous path) within each round.
+//! within each round. `BASELINE_PROBE=BINARY` adds an earlier commit's path as a row of its
+//! own, a `motion_probe` built in that commit's tree and served over a pipe, taking its
+//! turns like the others (`scripts/bench-motion-baseline.sh REV` builds it and runs this).
 
 use drivelm::motion::{checkpoint, runtime};
 use drivelm_core::container::Container;
@@ -14,7 +16,9 @@ use drivelm_core::quant::Kernel;
 use drivelm_core::workload::generator;
 use drivelm_core::workload::motion::generate_request;
 use std::hint::black_box;
+use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::Instant;
 
 const REQUESTS: usize = 2000;
@@ -82,6 +86,21 @@ impl<'a> CoreRow<'a> {
         )
     }
 
+    /// FNV-1a over the tokens of the plans of `reqs` (as `motion_probe` prints it): equal
+    /// digests say a baseline's model gives the same outputs.
+    fn token_digest(&mut self, reqs: &[MotionRequest]) -> u64 {
+        let mut digest: u64 = 0xcbf2_9ce4_8422_2325;
+        for r in reqs {
+            let mut arena = Arena::new(&mut self.floats, &mut self.bytes);
+            for t in self.planner.plan(r, &mut arena).unwrap().tokens {
+                for b in t.to_le_bytes() {
+                    digest = (digest ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+                }
+            }
+        }
+        digest
+    }
+
     /// Seconds to plan `reqs`.
     fn seconds(&mut self, reqs: &[MotionRequest]) -> f64 {
         let t = Instant::now();
@@ -90,6 +109,61 @@ impl<'a> CoreRow<'a> {
             black_box(self.planner.plan(black_box(r), &mut arena).unwrap());
         }
         t.elapsed().as_secs_f64()
+    }
+}
+
+/// An earlier commit's Q4_0 path (`host/examples/motion_probe.rs` built in its tree): a
+/// child process that plans the same seeded requests when told, and times them itself.
+struct ProbeRow {
+    label: String,
+    child: Child,
+    input: ChildStdin,
+    output: BufReader<ChildStdout>,
+}
+
+impl ProbeRow {
+    fn spawn(binary: &str, label: String, requests: usize) -> ProbeRow {
+        let mut child = Command::new(binary)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("BASELINE_PROBE {binary}: {e}"));
+        let input = child.stdin.take().expect("probe stdin");
+        let mut output = BufReader::new(child.stdout.take().expect("probe stdout"));
+        let mut ready = String::new();
+        output.read_line(&mut ready).expect("probe's ready line");
+        let words: Vec<&str> = ready.split_whitespace().collect();
+        assert!(
+            words.first() == Some(&"ready") && words.get(1) == Some(&&*requests.to_string()),
+            "BASELINE_PROBE {binary} answered {ready:?}, expected `ready {requests} ...`"
+        );
+        println!(
+            "baseline {label}: {requests} requests, plans' token digest {}",
+            words.get(2).unwrap_or(&"?")
+        );
+        ProbeRow {
+            label,
+            child,
+            input,
+            output,
+        }
+    }
+
+    /// Seconds the probe took to plan requests `start..start + count`.
+    fn seconds(&mut self, start: usize, count: usize) -> f64 {
+        writeln!(self.input, "{start} {count}").expect("probe stdin");
+        self.input.flush().expect("probe stdin");
+        let mut line = String::new();
+        self.output.read_line(&mut line).expect("probe stdout");
+        let ns: u64 = line.trim().parse().expect("probe's nanoseconds");
+        ns as f64 * 1e-9
+    }
+}
+
+impl Drop for ProbeRow {
+    fn drop(&mut self) {
+        let _ = writeln!(self.input);
+        let _ = self.child.wait();
     }
 }
 
@@ -128,21 +202,40 @@ fn main() {
         .zip(packs.iter_mut())
         .map(|(&(k, packed, dtype, bytes), pack)| CoreRow::new(k, packed, dtype, bytes, pack))
         .collect();
+    let mut probe = std::env::var("BASELINE_PROBE").ok().map(|bin| {
+        let label = std::env::var("BASELINE_LABEL").unwrap_or_else(|_| bin.clone());
+        ProbeRow::spawn(&bin, label, reqs.len())
+    });
+    if probe.is_some() {
+        for row in rows.iter_mut().filter(|r| r.dtype == "Q4_0") {
+            println!(
+                "{}: plans' token digest {:016x}",
+                row.name(),
+                row.token_digest(&reqs)
+            );
+        }
+    }
     for row in &mut rows {
         row.seconds(&reqs[..100.min(reqs.len())]);
     }
-    // rates[row][round]
+    // rates[row][round], and the probe's rates per round.
     let mut rates: Vec<Vec<f64>> = vec![Vec::with_capacity(ROUNDS); rows.len()];
+    let mut probe_rates = Vec::with_capacity(ROUNDS);
     for _ in 0..ROUNDS {
         let mut seconds = vec![0.0; rows.len()];
-        for turn in reqs.chunks(TURN) {
+        let mut probe_seconds = 0.0;
+        for (i, turn) in reqs.chunks(TURN).enumerate() {
             for (row, s) in rows.iter_mut().zip(&mut seconds) {
                 *s += row.seconds(turn);
+            }
+            if let Some(p) = &mut probe {
+                probe_seconds += p.seconds(i * TURN, turn.len());
             }
         }
         for (r, s) in rates.iter_mut().zip(seconds) {
             r.push(reqs.len() as f64 / s);
         }
+        probe_rates.push(reqs.len() as f64 / probe_seconds);
     }
     let cfg = *ck.net.config();
     let prefixes: Vec<Vec<u32>> = reqs
@@ -166,6 +259,10 @@ fn main() {
     );
     for (row, r) in rows.iter().zip(&rates) {
         println!("{:<60} {:>14.0}", row.name(), median(r.clone()));
+    }
+    if let Some(p) = &probe {
+        let name = format!("baseline {}, Q4_0 (+ guard), row-major", p.label);
+        println!("{name:<60} {:>14.0}", median(probe_rates.clone()));
     }
     println!(
         "{:<60} {:>14.0}",
@@ -197,6 +294,24 @@ fn main() {
             row.kernel.name(),
             median(ratios)
         );
+    }
+    if let Some(p) = &probe {
+        for (row, r) in rows.iter().zip(&rates) {
+            if row.dtype != "Q4_0" {
+                continue;
+            }
+            let ratios: Vec<f64> = r.iter().zip(&probe_rates).map(|(a, b)| a / b).collect();
+            let (lo, hi) = ratios
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+            let layout = if row.packed { "packed" } else { "row-major" };
+            println!(
+                "Q4_0 {} {layout} vs baseline {}: {:.2}x (rounds {lo:.2}x to {hi:.2}x)",
+                row.kernel.name(),
+                p.label,
+                median(ratios)
+            );
+        }
     }
     for (row, r) in rows.iter().zip(&rates) {
         if row.dtype == "Q4_0" {
