@@ -10,12 +10,15 @@
 
 use super::arena::Parts;
 use super::arena::BATCH;
-use super::model::{ModelError, MotionModel};
-use super::prefix::Prefix;
+use super::model::{ModelError, MotionModel, Output};
+use super::prefix::{Prefix, MAX_PREFIX};
 use super::stages::{Clock, Meter};
 use crate::behavior::{Behavior, BehaviorThresholds};
 use crate::tokenizer::{AxisBins, EncodedTrajectory};
 use crate::trajectory::{Axis, HORIZON};
+
+/// Tokens the prefill feeds: the longest prefix and SOT.
+const PREFILL_CAPACITY: usize = MAX_PREFIX + 1;
 
 /// Decoding locked to a commanded behaviour.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -80,24 +83,27 @@ pub(crate) fn decode<C: Clock>(
 ) -> Result<([u32; TOKENS], [[u16; 2]; HORIZON]), ModelError> {
     let layout = model.tokenizer().layout();
     // The conditioning tokens and SOT, BATCH at a time; `last` is the slot of SOT, whose
-    // residual stream the first head reads.
-    let mut fed = [0u32; BATCH];
-    let mut held = 0;
+    // residual stream the first head reads. Batches before SOT's leave only their keys
+    // and values in the last layer: nothing reads their residual stream.
+    let mut fed = [0u32; PREFILL_CAPACITY];
+    let mut count = 0;
+    for t in prefix.iter().copied().chain([layout.sot()]) {
+        let slot = fed.get_mut(count).ok_or(ModelError::OutOfRange)?;
+        *slot = t;
+        count += 1;
+    }
+    let fed = fed.get(..count).unwrap_or(&[]);
+    let batches = count.div_ceil(BATCH);
     let mut pos = 0;
     let mut last = 0;
-    for t in prefix.iter().copied().chain([layout.sot()]) {
-        if let Some(slot) = fed.get_mut(held) {
-            *slot = t;
-            held += 1;
-        }
-        if held == BATCH {
-            model.step_batch(&fed, pos, parts)?;
-            (pos, last, held) = (pos + BATCH, BATCH - 1, 0);
-        }
-    }
-    if held > 0 {
-        model.step_batch(fed.get(..held).unwrap_or(&[]), pos, parts)?;
-        (pos, last) = (pos + held, held - 1);
+    for (i, batch) in fed.chunks(BATCH).enumerate() {
+        let output = if i + 1 == batches {
+            Output::Residual
+        } else {
+            Output::KeysValues
+        };
+        model.step_batch(batch, pos, output, parts)?;
+        (pos, last) = (pos + batch.len(), batch.len() - 1);
     }
     meter.charge(|c| &mut c.prefill);
     let mut tokens = [0u32; TOKENS];

@@ -116,6 +116,15 @@ impl<'a> Layer<'a> {
     }
 }
 
+/// What a step must leave behind after the last layer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Output {
+    /// The residual stream of every token (a head reads it, or the next token's step).
+    Residual,
+    /// Only the keys and values of the last layer, for the positions after these.
+    KeysValues,
+}
+
 /// A loaded motion model: configuration, tokenizer and weight views (nothing copied).
 #[derive(Clone, Debug)]
 pub struct MotionModel<'a> {
@@ -422,18 +431,20 @@ impl<'a> MotionModel<'a> {
     /// Feeds `token` at position `pos`: the KV cache gains the position and the first slot
     /// of `parts.x` holds the residual stream after the last layer.
     pub(crate) fn step(&self, token: u32, pos: usize, p: &mut Parts<'_>) -> Result<(), ModelError> {
-        self.step_batch(&[token], pos, p)
+        self.step_batch(&[token], pos, Output::Residual, p)
     }
 
     /// Feeds `tokens` (1 to [`BATCH`]) at positions `pos ..`, token `t` in slot `t` of the
     /// activations, layer by layer: the quantized products take both tokens at once, the
     /// attention runs per token (token `t` sees the positions up to `pos + t`, whose keys
     /// and values the layer wrote just before). Each token's arithmetic is that of a
-    /// single step, so the bits do not depend on the batching.
+    /// single step, so the bits do not depend on the batching; `output` says whether the
+    /// residual stream after the last layer is wanted or only the keys and values.
     pub(crate) fn step_batch(
         &self,
         tokens: &[u32],
         pos: usize,
+        output: Output,
         p: &mut Parts<'_>,
     ) -> Result<(), ModelError> {
         let n = tokens.len();
@@ -452,6 +463,9 @@ impl<'a> MotionModel<'a> {
                     self.cfg.rms_eps,
                     slot(p.h, d, t)?,
                 );
+            }
+            if output == Output::KeysValues && l + 1 == self.layers.len() {
+                return self.keys_values(l, layer, pos, n, p);
             }
             self.batched(&layer.wqkv, p.h, d, p.qkv, 3 * d, n, p.scratch)?;
             for t in 0..n {
@@ -478,6 +492,59 @@ impl<'a> MotionModel<'a> {
                 add_assign(slot(p.x, d, t)?, slot(p.o, d, t)?);
             }
         }
+        Ok(())
+    }
+
+    /// The last layer of tokens whose residual stream nothing reads (the conditioning
+    /// tokens before SOT): only the key and value rows of the QKV product (rows `d ..
+    /// 3d`), into the cache. The rest of that layer (their queries, attention, output
+    /// projection and MLP) would feed only their own, unread, output.
+    fn keys_values(
+        &self,
+        l: usize,
+        layer: &Layer<'_>,
+        pos: usize,
+        n: usize,
+        p: &mut Parts<'_>,
+    ) -> Result<(), ModelError> {
+        let d = self.cfg.d_model;
+        let wkv = layer
+            .wqkv
+            .rows_view(d, 2 * d)
+            .ok_or(ModelError::OutOfRange)?;
+        self.batched(&wkv, p.h, d, p.qkv, 2 * d, n, p.scratch)?;
+        for t in 0..n {
+            let kv = p
+                .qkv
+                .get(t * 2 * d..(t + 1) * 2 * d)
+                .ok_or(ModelError::OutOfRange)?;
+            let (k, v) = kv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
+            self.store(l, pos + t, k, v, p.k, p.v)?;
+        }
+        Ok(())
+    }
+
+    /// Key `k` and value `v` of position `pos` into layer `l`'s cache.
+    fn store(
+        &self,
+        l: usize,
+        pos: usize,
+        k: &[f32],
+        v: &[f32],
+        keys: &mut [f32],
+        values: &mut [f32],
+    ) -> Result<(), ModelError> {
+        let d = self.cfg.d_model;
+        let cache = (l * self.cfg.positions() + pos) * d;
+        // Element-wise copies: `copy_from_slice` would keep a length-mismatch panic path.
+        let kc = keys
+            .get_mut(cache..cache + d)
+            .ok_or(ModelError::OutOfRange)?;
+        kc.iter_mut().zip(k).for_each(|(a, b)| *a = *b);
+        let vc = values
+            .get_mut(cache..cache + d)
+            .ok_or(ModelError::OutOfRange)?;
+        vc.iter_mut().zip(v).for_each(|(a, b)| *a = *b);
         Ok(())
     }
 
@@ -538,18 +605,9 @@ impl<'a> MotionModel<'a> {
             .qkv
             .get(t * 3 * d..(t + 1) * 3 * d)
             .ok_or(ModelError::OutOfRange)?;
-        let cache = (l * positions + pos) * d;
         let (q, kv) = qkv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
         let (k, v) = kv.split_at_checked(d).ok_or(ModelError::OutOfRange)?;
-        // Element-wise copies: `copy_from_slice` would keep a length-mismatch panic path.
-        let kc =
-            p.k.get_mut(cache..cache + d)
-                .ok_or(ModelError::OutOfRange)?;
-        kc.iter_mut().zip(k).for_each(|(a, b)| *a = *b);
-        let vc =
-            p.v.get_mut(cache..cache + d)
-                .ok_or(ModelError::OutOfRange)?;
-        vc.iter_mut().zip(v).for_each(|(a, b)| *a = *b);
+        self.store(l, pos, k, v, p.k, p.v)?;
         let dh = self.cfg.head_dim();
         let scale = 1.0 / libm::sqrtf(dh as f32);
         let layer_keys = l * positions * d;

@@ -48,6 +48,14 @@ impl<'a> Weights<'a> {
         }
     }
 
+    /// The `count` rows starting at `start` (for a packed matrix, whole row groups only).
+    pub(crate) fn rows_view(&self, start: usize, count: usize) -> Option<Weights<'a>> {
+        match self {
+            Weights::Plain(m) => m.rows_view(start, count).map(Weights::Plain),
+            Weights::Packed(m) => m.rows_view(start, count).map(Weights::Packed),
+        }
+    }
+
     /// The matrix as the container holds it, when this is still it.
     fn plain(&self) -> Option<&MatrixView<'a>> {
         match self {

@@ -142,6 +142,29 @@ impl<'a> PackedMatrix<'a> {
         super::activation::activation_bytes(self.cols)
     }
 
+    /// The `count` rows starting at row `start`, as a packed matrix: `start` must begin a
+    /// row group and the rows end a group or the matrix (a group's rows share records).
+    pub fn rows_view(&self, start: usize, count: usize) -> Option<PackedMatrix<'a>> {
+        let end = start
+            .checked_add(count)
+            .filter(|e| *e <= self.rows && count > 0)?;
+        if !start.is_multiple_of(GROUP_ROWS)
+            || !(end.is_multiple_of(GROUP_ROWS) || end == self.rows)
+        {
+            return None;
+        }
+        let group_bytes = (self.cols / BLOCK) * GROUP_BLOCK_BYTES;
+        let data = self
+            .data
+            .get(start / GROUP_ROWS * group_bytes..end.div_ceil(GROUP_ROWS) * group_bytes)?;
+        Some(PackedMatrix {
+            dtype: self.dtype,
+            rows: count,
+            cols: self.cols,
+            data,
+        })
+    }
+
     /// `out = self x x`, quantizing `x` to Q8_0 in `scratch` first, with the fastest kernel
     /// here; bit-identical to [`MatrixView::matvec`] of the unpacked matrix.
     pub fn matvec(&self, x: &[f32], scratch: &mut [u8], out: &mut [f32]) -> Result<(), QuantError> {
@@ -216,6 +239,42 @@ mod tests {
         let mut out = [0.0f32; 2];
         assert!(p.matvec(&[0.0; 32], &mut scratch, &mut out).is_err());
         assert!(p.matvec(&[0.0; 31], &mut scratch, &mut [0.0; 3]).is_err());
+    }
+
+    #[test]
+    fn row_views_keep_whole_groups_and_their_rows_bits() {
+        let (rows, cols) = (40, 64);
+        let bytes: std::vec::Vec<u8> = (0..rows * 2 * 18).map(|i| (i * 37 % 251) as u8).collect();
+        let w = weights_from(DType::Q4_0, &bytes);
+        let m = MatrixView::new(DType::Q4_0, rows, cols, &w).unwrap();
+        let mut store = vec![0u8; m.packed_bytes()];
+        let p = m.pack_into(&mut store).unwrap();
+        let x: std::vec::Vec<f32> = (0..cols).map(|i| (i as f32 * 0.37).sin()).collect();
+        let mut scratch = [0u8; 2 * 34];
+        let mut all = [0.0f32; 40];
+        m.matvec_with(Kernel::Reference, &x, &mut scratch, &mut all)
+            .unwrap();
+        // Whole groups, and the tail group up to the last row.
+        for (start, count) in [(0, 16), (16, 16), (16, 24), (32, 8), (0, 40)] {
+            let v = p.rows_view(start, count).unwrap();
+            assert_eq!((v.rows(), v.cols()), (count, cols));
+            for k in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
+                let mut got = [f32::NAN; 40];
+                v.matvec_with(k, &x, &mut scratch, &mut got[..count])
+                    .unwrap();
+                for r in 0..count {
+                    assert_eq!(
+                        got[r].to_bits(),
+                        all[start + r].to_bits(),
+                        "{k:?} {start}+{r}"
+                    );
+                }
+            }
+        }
+        // A group split, or rows past the end.
+        for (start, count) in [(8, 8), (0, 20), (16, 0), (32, 9), (48, 16)] {
+            assert!(p.rows_view(start, count).is_none(), "{start} {count}");
+        }
     }
 
     proptest! {
