@@ -623,3 +623,44 @@ fn the_lock_gives_the_commanded_behaviour_whenever_the_bins_allow_it() {
     // The random models' first waypoints leave most commands reachable.
     assert!(locked_ok >= 60, "{locked_ok} of 75");
 }
+
+/// The keys and values a batch leaves in the cache with `output`, every layer, positions
+/// `0 .. 2` (two tokens fed as one batch).
+fn cache_after(model: &MotionModel<'_>, output: model::Output) -> (Vec<u32>, Vec<u32>) {
+    let (fl, bl) = model.arena_len();
+    let (mut f, mut b) = (vec![0.0f32; fl], vec![0u8; bl]);
+    let mut arena = Arena::new(&mut f, &mut b);
+    let mut parts = arena::Parts::cut(&mut arena, model.config(), model.max_bins()).unwrap();
+    model.step_batch(&[40, 77], 0, output, &mut parts).unwrap();
+    let cfg = model.config();
+    let (d, positions) = (cfg.d_model, cfg.positions());
+    let mut keys = Vec::new();
+    let mut values = Vec::new();
+    for l in 0..cfg.n_layers {
+        let at = l * positions * d;
+        keys.extend(parts.k[at..at + 2 * d].iter().map(|v| v.to_bits()));
+        values.extend(parts.v[at..at + 2 * d].iter().map(|v| v.to_bits()));
+    }
+    (keys, values)
+}
+
+#[test]
+fn a_keys_and_values_step_caches_what_a_full_step_caches() {
+    let cfg = MotionConfig::DEFAULT;
+    for dtype in [DType::Q8_0, DType::Q4_0] {
+        let bytes = random_model(&cfg, dtype, 11);
+        let c = Container::parse(&bytes).unwrap();
+        let plain = MotionModel::from_container(&c).unwrap();
+        let mut buf = vec![0u8; plain.packed_bytes()];
+        let packed = plain.pack_into(&mut buf).unwrap();
+        let want = cache_after(&plain, model::Output::Residual);
+        assert!(want.0.iter().any(|&k| k != 0), "the cache is written");
+        for k in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
+            for m in [&plain, &packed] {
+                let m = m.clone().with_kernel(k);
+                assert_eq!(cache_after(&m, model::Output::KeysValues), want, "{k:?}");
+                assert_eq!(cache_after(&m, model::Output::Residual), want, "{k:?}");
+            }
+        }
+    }
+}
