@@ -172,6 +172,15 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// The ratios of two rows' rates round by round: their median, lowest and highest.
+fn round_ratios(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+    let ratios: Vec<f64> = a.iter().zip(b).map(|(x, y)| x / y).collect();
+    let (lo, hi) = ratios
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+    (median(ratios), lo, hi)
+}
+
 fn main() {
     // One thread for candle.
     std::env::set_var("RAYON_NUM_THREADS", "1");
@@ -284,15 +293,11 @@ fn main() {
         else {
             continue;
         };
-        let ratios: Vec<f64> = rates[i].iter().zip(&rates[j]).map(|(a, b)| a / b).collect();
-        let (lo, hi) = ratios
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+        let (mid, lo, hi) = round_ratios(&rates[i], &rates[j]);
         println!(
-            "{} {}: packed vs row-major {:.2}x (rounds {lo:.2}x to {hi:.2}x)",
+            "{} {}: packed vs row-major {mid:.2}x (rounds {lo:.2}x to {hi:.2}x)",
             row.dtype,
             row.kernel.name(),
-            median(ratios)
         );
     }
     if let Some(p) = &probe {
@@ -300,16 +305,12 @@ fn main() {
             if row.dtype != "Q4_0" {
                 continue;
             }
-            let ratios: Vec<f64> = r.iter().zip(&probe_rates).map(|(a, b)| a / b).collect();
-            let (lo, hi) = ratios
-                .iter()
-                .fold((f64::MAX, f64::MIN), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+            let (mid, lo, hi) = round_ratios(r, &probe_rates);
             let layout = if row.packed { "packed" } else { "row-major" };
             println!(
-                "Q4_0 {} {layout} vs baseline {}: {:.2}x (rounds {lo:.2}x to {hi:.2}x)",
+                "Q4_0 {} {layout} vs baseline {}: {mid:.2}x (rounds {lo:.2}x to {hi:.2}x)",
                 row.kernel.name(),
                 p.label,
-                median(ratios)
             );
         }
     }
