@@ -480,9 +480,48 @@ fn the_ego_state_comes_first_in_every_prompt_when_asked_for() {
         if mode == ContextMode::None {
             let by_id: std::collections::HashMap<&str, &str> =
                 seen.iter().map(|(i, p)| (i.as_str(), p.as_str())).collect();
-            for (qa, prompt) in teacher {
+            assert_eq!(teacher.left_out, None);
+            for (qa, prompt) in teacher.prompts {
                 assert_eq!(by_id[&*f.qas[qa].id], prompt);
             }
         }
+    }
+}
+
+#[test]
+fn export_pairs_puts_the_ego_state_first_when_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let data_dir = data().out.display().to_string();
+    let lines = |ego: bool| {
+        let out = dir.path().join(format!("pairs-{ego}.jsonl"));
+        let mut args = vec![
+            "export-pairs",
+            "--data",
+            &data_dir,
+            "--split",
+            "val",
+            "--context",
+            "none",
+            "--out",
+        ];
+        let out_arg = out.display().to_string();
+        args.push(&out_arg);
+        if ego {
+            args.push("--ego-state");
+        }
+        drivelm(&args, dir.path());
+        let text = std::fs::read_to_string(&out).unwrap();
+        text.lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .map(|v| v["prompt"].as_str().unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    let (plain, with_ego) = (lines(false), lines(true));
+    assert_eq!(plain.len(), with_ego.len());
+    let ego_question = "Context: Q: What are the speed and acceleration of the ego vehicle?";
+    for (p, e) in plain.iter().zip(&with_ego) {
+        assert!(!p.starts_with("Context: "), "{p}");
+        assert!(e.starts_with(ego_question), "{e}");
+        assert!(e.ends_with(&format!("Question: {p}")), "{e}");
     }
 }

@@ -130,6 +130,14 @@ impl BackendArgs {
         })
     }
 
+    /// Builds the chosen backend for a run that gives the ego-state pair (`--ego-state`) or
+    /// not: a model trained the other way is refused, naming both.
+    pub fn build_for_run(&self, ego_state: bool) -> Result<Box<dyn Backend>> {
+        let backend = self.build()?;
+        check_ego_state(backend.as_ref(), ego_state)?;
+        Ok(backend)
+    }
+
     fn openai_config(&self) -> Result<OpenAiConfig> {
         if !(self.openai_timeout > 0.0 && self.openai_timeout.is_finite()) {
             bail!("--openai-timeout must be a positive number of seconds");
@@ -182,5 +190,70 @@ pub fn data_folder(file: &Path) -> PathBuf {
     match file.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
+    }
+}
+
+/// Refuses a run whose `--ego-state` differs from how the backend's model was trained.
+pub fn check_ego_state(backend: &dyn Backend, ego_state: bool) -> Result<()> {
+    let flag = |on: bool| if on { "with" } else { "without" };
+    match backend.trained_with_ego_state() {
+        Some(trained) if trained != ego_state => bail!(
+            "{}: the model was trained {} the ego-state pair (`train-vlm --ego-state`) and \
+             this run asks {} it: {} --ego-state to ask as it was trained",
+            backend.name(),
+            flag(trained),
+            flag(ego_state),
+            if trained { "give" } else { "leave out" }
+        ),
+        _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::backend::{BackendError, Query, Reply};
+
+    /// A backend that only says how its model was trained.
+    struct Trained(Option<bool>);
+
+    impl Backend for Trained {
+        fn name(&self) -> String {
+            "local:m".into()
+        }
+        fn needs_images(&self) -> bool {
+            false
+        }
+        fn trained_with_ego_state(&self) -> Option<bool> {
+            self.0
+        }
+        fn answer(&self, _: &[Query<'_>]) -> Vec<Result<Reply, BackendError>> {
+            Vec::new()
+        }
+    }
+
+    #[test]
+    fn a_run_must_ask_as_the_model_was_trained() {
+        for (trained, run, ok) in [
+            (None, false, true),
+            (None, true, true),
+            (Some(true), true, true),
+            (Some(false), false, true),
+            (Some(true), false, false),
+            (Some(false), true, false),
+        ] {
+            let got = check_ego_state(&Trained(trained), run);
+            assert_eq!(got.is_ok(), ok, "{trained:?} {run}");
+            if let Err(e) = got {
+                let e = e.to_string();
+                assert!(e.starts_with("local:m: the model was trained "), "{e}");
+                let hint = if run {
+                    "leave out --ego-state"
+                } else {
+                    "give --ego-state"
+                };
+                assert!(e.contains(hint), "{e}");
+            }
+        }
     }
 }

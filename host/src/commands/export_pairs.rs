@@ -18,7 +18,8 @@ pub struct ExportPairsArgs {
     /// Which parents' ground-truth answers each prompt holds (`gt` is `graph`).
     #[arg(long, value_enum, default_value_t = ContextMode::Graph)]
     pub context: ContextMode,
-    /// Question selection and image options (the motion options are not used).
+    /// Question selection, image options and `--ego-state` (the motion options are not
+    /// used).
     #[command(flatten)]
     pub run: RunArgs,
     /// The JSON-lines file to write (atomically).
@@ -38,12 +39,20 @@ pub fn run(a: &ExportPairsArgs) -> Result<()> {
             .unwrap_or_else(|| data_folder(&file)),
         prefixes: a.run.image_prefixes.clone(),
     };
-    let n = write_pairs(&loaded.frames, a.context, &images, &a.out)?;
+    let done = write_pairs(&loaded.frames, a.context, a.run.ego_state, &images, &a.out)?;
+    super::warn_all(&done.left_out);
     println!(
-        "{}: {n} pairs from {} frames ({} context)",
+        "{}: {} pairs from {} frames ({} context{}{})",
         a.out.display(),
+        done.pairs,
         loaded.frames.len(),
-        a.context.name()
+        a.context.name(),
+        if a.run.ego_state { ", ego state" } else { "" },
+        if done.left_out.is_empty() {
+            String::new()
+        } else {
+            format!("; {} frames with QAs left out", done.left_out.len())
+        }
     );
     Ok(())
 }

@@ -23,6 +23,7 @@ pub fn run(a: &FitPriorArgs) -> Result<()> {
     let data = crate::dataset::read_dataset(&file)?;
     let fitted = prior::fit(&data, &file.display().to_string())?;
     crate::atomic::write_json_atomic(&a.out, &fitted)?;
+    super::warn_all(&fitted.fitted_on.unordered);
     println!(
         "{}: {} question templates, {} object descriptions, from {} QAs of {} frames",
         a.out.display(),

@@ -82,6 +82,7 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
         ..TrainConfig::default()
     };
     let net = VlmNet::new(cfg, tc.seed)?;
+    super::warn_all(&set.left_out);
     println!(
         "{} parameters; {} QAs of {frames} frames ({} sequences longer than the context left out)",
         net.parameter_count(),

@@ -49,6 +49,9 @@ pub struct Examples {
     pub images: Vec<PathBuf>,
     /// Sequences left out because they are longer than the model's context.
     pub too_long: usize,
+    /// The frames some of whose QAs have no prompt, and why
+    /// ([`FramePrompts::left_out`](crate::agent::export::FramePrompts)).
+    pub left_out: Vec<String>,
 }
 
 /// Tokenizes the QAs of `frames` (frames in parallel), with the ego-state pair first in
@@ -62,7 +65,12 @@ pub fn examples(
 ) -> Result<Examples> {
     use rayon::prelude::*;
     let end = tokenizer.special(Special::End);
-    type FrameSequences = (PathBuf, Vec<(Stage, Vec<Option<Sequence>>)>, usize);
+    type FrameSequences = (
+        PathBuf,
+        Vec<(Stage, Vec<Option<Sequence>>)>,
+        usize,
+        Option<String>,
+    );
     let per_frame: Vec<FrameSequences> = frames
         .par_iter()
         .map(|f| {
@@ -73,8 +81,12 @@ pub fn examples(
             let mut per_qa: Vec<(Stage, Vec<Option<Sequence>>)> =
                 f.qas.iter().map(|q| (q.stage, Vec::new())).collect();
             let mut too_long = 0;
+            let mut left_out = None;
             for mode in TRAINED_MODES {
-                for (qa, prompt) in teacher_prompts(f, mode, ego_state) {
+                let prompts = teacher_prompts(f, mode, ego_state);
+                // Every mode leaves out the same QAs: one message per frame.
+                left_out = left_out.or(prompts.left_out);
+                for (qa, prompt) in prompts.prompts {
                     let mut ids = tokenizer.encode(&prompt)?;
                     let from = ids.len();
                     ids.extend(tokenizer.encode(&f.qas[qa].truth)?);
@@ -85,14 +97,15 @@ pub fn examples(
                     per_qa[qa].1.push(fits.then_some((ids, from)));
                 }
             }
-            Ok((images.resolve(path), per_qa, too_long))
+            Ok((images.resolve(path), per_qa, too_long, left_out))
         })
         .collect::<Result<_>>()?;
     let mut out = Examples::default();
-    for (path, per_qa, too_long) in per_frame {
+    for (path, per_qa, too_long, left_out) in per_frame {
         let image = out.images.len();
         out.images.push(path);
         out.too_long += too_long;
+        out.left_out.extend(left_out);
         out.examples
             .extend(per_qa.into_iter().map(|(stage, sequences)| Example {
                 image,
@@ -463,8 +476,19 @@ pub fn save(
     crate::tensor_file::save(path, &net.tensors(), meta)
 }
 
+/// A checkpoint as [`load`] reads it.
+pub struct Checkpoint {
+    /// The network.
+    pub net: VlmNet,
+    /// Its tokenizer.
+    pub tokenizer: DriveTokenizer,
+    /// Whether it was trained with the ego-state pair in its prompts (`train-vlm
+    /// --ego-state`), when its training record says.
+    pub ego_state: Option<bool>,
+}
+
 /// Reads a checkpoint written by [`save`]; errors name the file and the field or tensor.
-pub fn load(path: &Path) -> Result<(VlmNet, DriveTokenizer)> {
+pub fn load(path: &Path) -> Result<Checkpoint> {
     let file = path.display();
     let (tensors, meta) = crate::tensor_file::load(path)?;
     let get = |k: &str| {
@@ -483,7 +507,16 @@ pub fn load(path: &Path) -> Result<(VlmNet, DriveTokenizer)> {
         );
     }
     let net = VlmNet::from_tensors(cfg, &tensors).with_context(|| file.to_string())?;
-    Ok((net, tokenizer))
+    // The record is informative: a checkpoint without one (or without the field) loads.
+    let ego_state = meta
+        .get(TRAINING_KEY)
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(t).ok())
+        .and_then(|t| t.get("ego_state").and_then(serde_json::Value::as_bool));
+    Ok(Checkpoint {
+        net,
+        tokenizer,
+        ego_state,
+    })
 }
 
 #[cfg(test)]
@@ -554,6 +587,7 @@ mod tests {
             ],
             images: vec![a, b],
             too_long: 0,
+            left_out: Vec::new(),
         };
         let net = VlmNet::new(cfg, 1).unwrap();
         let tc = TrainConfig {
@@ -576,7 +610,14 @@ mod tests {
         assert!(last < 0.05 && last < first / 5.0, "{curve:?}");
         let file = dir.path().join("m.safetensors");
         save(&file, &net, &tok, &serde_json::json!({"steps": 80})).unwrap();
-        let (back, tok2) = load(&file).unwrap();
+        let Checkpoint {
+            net: back,
+            tokenizer: tok2,
+            ego_state,
+        } = load(&file).unwrap();
+        assert_eq!(ego_state, None);
+        save(&file, &net, &tok, &serde_json::json!({"ego_state": true})).unwrap();
+        assert_eq!(load(&file).unwrap().ego_state, Some(true));
         assert_eq!(tok2.encode("No.").unwrap(), tok.encode("No.").unwrap());
         let img = ImageCache {
             files: &data.images,

@@ -13,18 +13,21 @@ use std::time::Instant;
 pub struct LocalBackend {
     model: LocalModel,
     name: String,
+    /// Whether the checkpoint was trained with the ego-state pair, when it says.
+    ego_state: Option<bool>,
 }
 
 impl LocalBackend {
     /// The model of a checkpoint written by `drivelm train-vlm`.
     pub fn read(path: &Path) -> anyhow::Result<LocalBackend> {
-        let (net, tokenizer) = crate::vlm::train::load(path)?;
+        let c = crate::vlm::train::load(path)?;
         let stem = path
             .file_stem()
             .map_or_else(|| "model".into(), |s| s.to_string_lossy());
         Ok(LocalBackend {
-            model: LocalModel::new(net, tokenizer)?,
+            model: LocalModel::new(c.net, c.tokenizer)?,
             name: format!("local:{stem}"),
+            ego_state: c.ego_state,
         })
     }
 
@@ -43,6 +46,7 @@ impl LocalBackend {
         LocalBackend {
             model,
             name: name.into(),
+            ego_state: None,
         }
     }
 
@@ -122,6 +126,10 @@ impl Backend for LocalBackend {
 
     fn needs_images(&self) -> bool {
         true
+    }
+
+    fn trained_with_ego_state(&self) -> Option<bool> {
+        self.ego_state
     }
 
     fn answer(&self, queries: &[Query<'_>]) -> Vec<Result<Reply, BackendError>> {

@@ -121,6 +121,13 @@ pub trait Backend: Send + Sync {
     /// frame without images is an error item only then).
     fn needs_images(&self) -> bool;
 
+    /// Whether the backend's model learnt from prompts with the ego-state pair first
+    /// (`train-vlm --ego-state`), when it knows: a run must then give the same
+    /// (`--ego-state`), or every prompt differs from what the model was trained on.
+    fn trained_with_ego_state(&self) -> Option<bool> {
+        None
+    }
+
     /// Answers a batch; the result has one entry per query, in order.
     fn answer(&self, queries: &[Query<'_>]) -> Vec<Result<Reply, BackendError>>;
 }

@@ -46,13 +46,16 @@ struct Normalised {
 
 type PairCounts = HashMap<(String, String), HashMap<String, HashMap<String, u64>>>;
 
-/// Counts child answers per parent answer over the training frames' graphs.
+/// Counts child answers per parent answer over the training frames' graphs. Also returns
+/// the frames whose graph could not be built (too many QAs, or links in a cycle), with why:
+/// their QAs count for the templates but give no context tables.
 pub fn fit_tables(
     frames: &[AgentFrame],
     lexicon: &Lexicon,
     candidates: usize,
-) -> BTreeMap<String, Vec<ContextTable>> {
+) -> (BTreeMap<String, Vec<ContextTable>>, Vec<String>) {
     let mut counts: PairCounts = HashMap::new();
+    let mut unordered = Vec::new();
     for f in frames {
         let norm: Vec<Normalised> = f
             .qas
@@ -64,6 +67,10 @@ pub fn fit_tables(
             })
             .collect();
         let g = QaGraph::build(f);
+        if let Some(why) = g.not_asked() {
+            unordered.push(format!("{}: {why}; its QAs give no context tables", f.id()));
+            continue;
+        }
         let graph = g.context(f, ContextMode::Graph);
         let chain = g.context(f, ContextMode::Chain);
         for c in 0..f.qas.len() {
@@ -103,7 +110,7 @@ pub fn fit_tables(
         });
         tables.truncate(TABLES_PER_TEMPLATE);
     }
-    out
+    (out, unordered)
 }
 
 /// Parent answers seen fewer times than this are left out of a table: one example says

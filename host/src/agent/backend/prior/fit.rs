@@ -78,7 +78,7 @@ pub fn fit(data: &DriveLmData, file: &str) -> anyhow::Result<PriorFile> {
         })
         .collect();
     let graphs = crate::agent::select::frames(data, &crate::agent::select::Selection::All)?;
-    let context = super::context::fit_tables(&graphs, &lexicon, CANDIDATES);
+    let (context, unordered) = super::context::fit_tables(&graphs, &lexicon, CANDIDATES);
     let fallback = ranked(overall)
         .into_iter()
         .next()
@@ -91,6 +91,7 @@ pub fn fit(data: &DriveLmData, file: &str) -> anyhow::Result<PriorFile> {
             file: file.to_string(),
             frames,
             qas,
+            unordered,
         },
         descriptions: lexicon.words().to_vec(),
         templates,

@@ -68,6 +68,10 @@ pub struct FittedOn {
     pub frames: u64,
     /// QAs read.
     pub qas: u64,
+    /// The frames whose graph could not be built, and why (their QAs count for the
+    /// templates, not for the context tables).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unordered: Vec<String>,
 }
 
 /// A fitted prior: the file written by `drivelm fit-prior`.

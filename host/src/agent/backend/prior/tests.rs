@@ -149,6 +149,32 @@ fn a_prior_file_round_trips() {
     assert!(Prior::new(wrong).is_err());
 }
 
+#[test]
+fn a_frame_whose_links_form_a_cycle_is_named_and_gives_no_context_tables() {
+    let clean = fit(&data(), "train.json").unwrap();
+    assert!(clean.fitted_on.unordered.is_empty());
+    assert!(!serde_json::to_string(&clean).unwrap().contains("unordered"));
+    let mut d = data();
+    let mut f = frame("<c3,CAM_FRONT,7.0,8.0>", "White bus.", "Stopped.", "x");
+    // The two perception QAs name each other as their parent.
+    for (i, qa) in f.qa.perception.iter_mut().enumerate() {
+        qa.cluster = 0.into();
+        qa.layer = i.into();
+        qa.con_down = serde_json::json!([[0, 1 - i]]);
+    }
+    d["s"].key_frames.insert("loop".into(), f);
+    let fitted = fit(&d, "train.json").unwrap();
+    assert_eq!(
+        fitted.fitted_on.unordered,
+        ["s_loop: the QA links form a cycle; its QAs give no context tables"]
+    );
+    // Its QAs still count for the templates, and its answers give no table.
+    assert_eq!(fitted.fitted_on.qas, clean.fitted_on.qas + 5);
+    assert_eq!(fitted.context, clean.context);
+    let text = serde_json::to_string(&fitted).unwrap();
+    assert_eq!(serde_json::from_str::<PriorFile>(&text).unwrap(), fitted);
+}
+
 proptest::proptest! {
     /// The runner hands the prior parts, a server hands it their bytes: same answer, also
     /// for texts with line breaks, ` A: ` inside a question, or a bare question that is
