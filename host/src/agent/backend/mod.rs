@@ -164,8 +164,9 @@ pub fn approx_tokens(text: &str) -> u64 {
     n
 }
 
-/// Runs `answer_one` over a batch on the rayon pool and shares the batch's wall time out
-/// evenly, for local backends whose answers are independent and cheap.
+/// Runs `answer_one` over a batch on the rayon pool, counting each reply's tokens there
+/// too, and shares the batch's wall time out evenly, for local backends whose answers are
+/// independent and cheap.
 pub fn answer_in_parallel<F>(
     queries: &[Query<'_>],
     answer_one: F,
@@ -175,25 +176,25 @@ where
 {
     use rayon::prelude::*;
     let started = Instant::now();
-    let texts: Vec<Result<String, BackendError>> = if queries.len() < PARALLEL_FROM {
-        queries.iter().map(&answer_one).collect()
+    let reply = |q: &Query<'_>| {
+        answer_one(q).map(|text| Reply {
+            prompt_tokens: q.prompt.approx_tokens(),
+            completion_tokens: approx_tokens(&text),
+            text,
+            seconds: 0.0,
+            cached: false,
+        })
+    };
+    let mut replies: Vec<Result<Reply, BackendError>> = if queries.len() < PARALLEL_FROM {
+        queries.iter().map(reply).collect()
     } else {
-        queries.par_iter().map(&answer_one).collect()
+        queries.par_iter().map(reply).collect()
     };
     let share = started.elapsed().as_secs_f64() / queries.len().max(1) as f64;
-    texts
-        .into_iter()
-        .zip(queries)
-        .map(|(t, q)| {
-            t.map(|text| Reply {
-                prompt_tokens: q.prompt.approx_tokens(),
-                completion_tokens: approx_tokens(&text),
-                text,
-                seconds: share,
-                cached: false,
-            })
-        })
-        .collect()
+    for r in replies.iter_mut().flatten() {
+        r.seconds = share;
+    }
+    replies
 }
 
 /// Below this many queries a batch is answered on the calling thread: starting rayon
