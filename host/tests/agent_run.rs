@@ -480,7 +480,7 @@ fn the_ego_state_comes_first_in_every_prompt_when_asked_for() {
         if mode == ContextMode::None {
             let by_id: std::collections::HashMap<&str, &str> =
                 seen.iter().map(|(i, p)| (i.as_str(), p.as_str())).collect();
-            assert_eq!(teacher.left_out, None);
+            assert!(teacher.issues.is_empty());
             for (qa, prompt) in teacher.prompts {
                 assert_eq!(by_id[&*f.qas[qa].id], prompt);
             }
@@ -517,6 +517,7 @@ fn export_pairs_puts_the_ego_state_first_when_asked_for() {
             .collect::<Vec<_>>()
     };
     let (plain, with_ego) = (lines(false), lines(true));
+    assert!(!plain.is_empty());
     assert_eq!(plain.len(), with_ego.len());
     let ego_question = "Context: Q: What are the speed and acceleration of the ego vehicle?";
     for (p, e) in plain.iter().zip(&with_ego) {

@@ -33,15 +33,16 @@ struct Image {
     path: String,
 }
 
-/// A frame's teacher-forcing prompts, and why some of its QAs have none.
+/// A frame's teacher-forcing prompts, and what they lack.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FramePrompts {
     /// Each QA's position and its prompt, in answering order.
     pub prompts: Vec<(usize, String)>,
-    /// When the graph could not order some of the frame's QAs (their links form a cycle,
-    /// or the frame holds more QAs than a graph does): how many, and why, naming the frame.
-    /// Those QAs have no prompt, as the agent does not ask them.
-    pub left_out: Option<String>,
+    /// What the prompts lack, naming the frame: none when the graph cannot order the
+    /// frame's QAs (their links form a cycle, or the frame holds more QAs than a graph
+    /// does), as the agent then asks none of them; the ego-state pair, when asked for and
+    /// the frame has no motion record.
+    pub issues: Vec<String>,
 }
 
 /// The teacher-forcing prompts of a frame under `mode`, in answering order: each QA's
@@ -55,16 +56,25 @@ pub fn teacher_prompts(f: &AgentFrame, mode: ContextMode, ego_state: bool) -> Fr
         mode
     };
     let graph = QaGraph::build(f);
+    if let Some(why) = graph.not_asked() {
+        return FramePrompts {
+            prompts: Vec::new(),
+            issues: vec![format!(
+                "{}: none of its {} QAs has a prompt ({why}; the agent does not ask the frame)",
+                f.id(),
+                f.qas.len()
+            )],
+        };
+    }
     let context = graph.context(f, parents_mode);
     let ego = ego_state.then(|| ego_answer(f)).flatten();
-    let left_out = graph.not_asked().map(|why| {
-        format!(
-            "{}: {} of {} QAs have no prompt ({why})",
-            f.id(),
-            f.qas.len() - graph.order.len(),
-            f.qas.len()
-        )
-    });
+    let mut issues = Vec::new();
+    if ego_state && ego.is_none() {
+        issues.push(format!(
+            "{}: no motion record, so its prompts lack the ego-state pair",
+            f.id()
+        ));
+    }
     let prompts = graph
         .order
         .iter()
@@ -81,7 +91,7 @@ pub fn teacher_prompts(f: &AgentFrame, mode: ContextMode, ego_state: bool) -> Fr
             (qa, prompt::build(&pairs, &f.qas[qa].question))
         })
         .collect();
-    FramePrompts { prompts, left_out }
+    FramePrompts { prompts, issues }
 }
 
 /// What [`write_pairs`] wrote.
@@ -89,8 +99,8 @@ pub fn teacher_prompts(f: &AgentFrame, mode: ContextMode, ego_state: bool) -> Fr
 pub struct Exported {
     /// Pairs written.
     pub pairs: usize,
-    /// The frames some of whose QAs have no pair ([`FramePrompts::left_out`]).
-    pub left_out: Vec<String>,
+    /// What the frames' pairs lack ([`FramePrompts::issues`]).
+    pub issues: Vec<String>,
 }
 
 /// Writes the pairs of `frames` under `mode` (with the ego-state pair first when
@@ -114,7 +124,7 @@ pub fn write_pairs(
                 })
                 .collect();
             let prompts = teacher_prompts(f, mode, ego_state);
-            done.left_out.extend(prompts.left_out);
+            done.issues.extend(prompts.issues);
             for (qa, prompt) in prompts.prompts {
                 let q = &f.qas[qa];
                 let line = Pair {
@@ -169,11 +179,14 @@ mod tests {
     fn qas_the_graph_cannot_order_are_reported_not_dropped_silently() {
         let f = cyclic_frame();
         let prompts = teacher_prompts(&f, ContextMode::Graph, false);
-        // The behaviour QA waits for the cycle too; the prediction QA does not.
-        assert_eq!(prompts.prompts.len(), 1);
+        // The agent asks no QA of the frame, not even the prediction QA outside the cycle.
+        assert!(prompts.prompts.is_empty());
         assert_eq!(
-            prompts.left_out.as_deref(),
-            Some("s_f: 3 of 4 QAs have no prompt (the QA links form a cycle)")
+            prompts.issues,
+            [
+                "s_f: none of its 4 QAs has a prompt (the QA links form a cycle; the agent does \
+              not ask the frame)"
+            ]
         );
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("pairs.jsonl");
@@ -181,9 +194,28 @@ mod tests {
             root: dir.path().to_path_buf(),
             prefixes: Vec::new(),
         };
-        let done = write_pairs(&[f], ContextMode::None, false, &images, &out).unwrap();
-        assert_eq!(done.pairs, 1);
-        assert_eq!(done.left_out.len(), 1);
-        assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1);
+        let done = write_pairs(&[f], ContextMode::None, true, &images, &out).unwrap();
+        assert_eq!(done.pairs, 0);
+        assert_eq!(done.issues, prompts.issues);
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "");
+    }
+
+    #[test]
+    fn a_frame_without_a_motion_record_is_named_when_the_ego_state_is_asked_for() {
+        let mut f = cyclic_frame();
+        // Without its links the frame orders; it has no motion record (not generated).
+        f.links.clear();
+        for q in &mut f.qas {
+            q.con_down = Default::default();
+        }
+        assert!(teacher_prompts(&f, ContextMode::None, false)
+            .issues
+            .is_empty());
+        let with_ego = teacher_prompts(&f, ContextMode::None, true);
+        assert_eq!(with_ego.prompts.len(), 4);
+        assert_eq!(
+            with_ego.issues,
+            ["s_f: no motion record, so its prompts lack the ego-state pair"]
+        );
     }
 }

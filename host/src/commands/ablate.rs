@@ -160,7 +160,9 @@ pub fn run(a: &AblateArgs) -> Result<()> {
     if a.run.behavior_context.is_some() {
         bail!("drivelm ablate runs every context mode: for the question-wise rows, give --question-wise instead of --behavior-context");
     }
-    let backend = a.backend.build_for_run(a.run.ego_state)?;
+    let backend = a
+        .backend
+        .build_for_run(super::backend::EgoPrompts::Flag(a.run.ego_state))?;
     let container = read_container(&a.run)?;
     let means = command_means(&a.model)?;
     let mut rows = Vec::new();

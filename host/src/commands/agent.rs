@@ -206,7 +206,9 @@ pub fn print_outcome(o: &Outcome, out: &std::path::Path) {
 pub fn run(a: &AgentArgs) -> Result<()> {
     let file = a.data.file("val")?;
     let loaded = load_frames(&file, &a.run)?;
-    let backend = a.backend.build_for_run(a.run.ego_state)?;
+    let backend = a
+        .backend
+        .build_for_run(super::backend::EgoPrompts::Flag(a.run.ego_state))?;
     let container = read_container(&a.run)?;
     let outcome = run_job(
         &loaded,

@@ -130,11 +130,15 @@ impl BackendArgs {
         })
     }
 
-    /// Builds the chosen backend for a run that gives the ego-state pair (`--ego-state`) or
-    /// not: a model trained the other way is refused, naming both.
-    pub fn build_for_run(&self, ego_state: bool) -> Result<Box<dyn Backend>> {
+    /// Builds the chosen backend for a run whose prompts carry the ego-state pair or not
+    /// (`prompts`): a model trained the other way is refused, naming its file.
+    pub fn build_for_run(&self, prompts: EgoPrompts) -> Result<Box<dyn Backend>> {
         let backend = self.build()?;
-        check_ego_state(backend.as_ref(), ego_state)?;
+        let model = self
+            .vlm
+            .as_ref()
+            .map_or_else(|| backend.name(), |p| p.display().to_string());
+        check_ego_state(backend.as_ref(), &model, prompts)?;
         Ok(backend)
     }
 
@@ -193,17 +197,36 @@ pub fn data_folder(file: &Path) -> PathBuf {
     }
 }
 
-/// Refuses a run whose `--ego-state` differs from how the backend's model was trained.
-pub fn check_ego_state(backend: &dyn Backend, ego_state: bool) -> Result<()> {
-    let flag = |on: bool| if on { "with" } else { "without" };
-    match backend.trained_with_ego_state() {
-        Some(trained) if trained != ego_state => bail!(
-            "{}: the model was trained {} the ego-state pair (`train-vlm --ego-state`) and \
-             this run asks {} it: {} --ego-state to ask as it was trained",
-            backend.name(),
-            flag(trained),
-            flag(ego_state),
+/// Whether a command's prompts carry the ego-state pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EgoPrompts {
+    /// As the command's `--ego-state` flag says.
+    Flag(bool),
+    /// Never: the command (named) has no such flag.
+    Never(&'static str),
+}
+
+/// Refuses a run whose prompts differ from the ones the backend's model was trained on
+/// (with or without the ego-state pair); `model` names it (its file).
+pub fn check_ego_state(backend: &dyn Backend, model: &str, prompts: EgoPrompts) -> Result<()> {
+    let Some(trained) = backend.trained_with_ego_state() else {
+        return Ok(());
+    };
+    let how = if trained {
+        "with the ego-state pair first in its prompts (`train-vlm --ego-state`)"
+    } else {
+        "without the ego-state pair"
+    };
+    match prompts {
+        EgoPrompts::Flag(run) if run != trained => bail!(
+            "{model}: the model was trained {how}, and this run asks {} it: {} --ego-state to \
+             ask as it was trained",
+            if run { "with" } else { "without" },
             if trained { "give" } else { "leave out" }
+        ),
+        EgoPrompts::Never(command) if trained => bail!(
+            "{model}: the model was trained {how}, and `drivelm {command}` asks without it: \
+             use a model trained without --ego-state"
         ),
         _ => Ok(()),
     }
@@ -234,23 +257,30 @@ mod tests {
 
     #[test]
     fn a_run_must_ask_as_the_model_was_trained() {
-        for (trained, run, ok) in [
-            (None, false, true),
-            (None, true, true),
-            (Some(true), true, true),
-            (Some(false), false, true),
-            (Some(true), false, false),
-            (Some(false), true, false),
+        use EgoPrompts::{Flag, Never};
+        for (trained, prompts, ok) in [
+            (None, Flag(false), true),
+            (None, Flag(true), true),
+            (None, Never("drive"), true),
+            (Some(true), Flag(true), true),
+            (Some(false), Flag(false), true),
+            (Some(false), Never("drive"), true),
+            (Some(true), Flag(false), false),
+            (Some(false), Flag(true), false),
+            (Some(true), Never("drive"), false),
         ] {
-            let got = check_ego_state(&Trained(trained), run);
-            assert_eq!(got.is_ok(), ok, "{trained:?} {run}");
+            let got = check_ego_state(&Trained(trained), "m.safetensors", prompts);
+            assert_eq!(got.is_ok(), ok, "{trained:?} {prompts:?}");
             if let Err(e) = got {
                 let e = e.to_string();
-                assert!(e.starts_with("local:m: the model was trained "), "{e}");
-                let hint = if run {
-                    "leave out --ego-state"
-                } else {
-                    "give --ego-state"
+                assert!(
+                    e.starts_with("m.safetensors: the model was trained "),
+                    "{e}"
+                );
+                let hint = match prompts {
+                    Flag(true) => "leave out --ego-state",
+                    Flag(false) => "give --ego-state",
+                    Never(_) => "`drivelm drive` asks without it",
                 };
                 assert!(e.contains(hint), "{e}");
             }

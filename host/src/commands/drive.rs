@@ -165,7 +165,11 @@ pub fn run(a: &DriveArgs) -> Result<()> {
     };
     let backend = match a.behaviour {
         BehaviourKind::Expert => None,
-        BehaviourKind::Agent => Some(a.backend.build()?),
+        // The live frames are asked without the ego-state pair (`drive::agent`).
+        BehaviourKind::Agent => Some(
+            a.backend
+                .build_for_run(super::backend::EgoPrompts::Never("drive"))?,
+        ),
     };
     let images = tempfile::tempdir().context("a folder for the agent's images")?;
     let source = match &backend {

@@ -18,8 +18,8 @@ pub struct ExportPairsArgs {
     /// Which parents' ground-truth answers each prompt holds (`gt` is `graph`).
     #[arg(long, value_enum, default_value_t = ContextMode::Graph)]
     pub context: ContextMode,
-    /// Question selection, image options and `--ego-state` (the motion options are not
-    /// used).
+    /// Question selection, image options and `--ego-state` (the motion options, `--system`,
+    /// `--chunk` and `--quiet` do not apply; `--behavior-context` is refused).
     #[command(flatten)]
     pub run: RunArgs,
     /// The JSON-lines file to write (atomically).
@@ -29,6 +29,12 @@ pub struct ExportPairsArgs {
 
 /// Runs `drivelm export-pairs`.
 pub fn run(a: &ExportPairsArgs) -> Result<()> {
+    if a.run.behavior_context.is_some() {
+        anyhow::bail!(
+            "drivelm export-pairs writes each QA's prompt with every context parent the mode gives: \
+             --behavior-context does not apply"
+        );
+    }
     let file = a.data.file("train")?;
     let loaded = load_frames(&file, &a.run)?;
     let images = ImageResolver {
@@ -40,7 +46,7 @@ pub fn run(a: &ExportPairsArgs) -> Result<()> {
         prefixes: a.run.image_prefixes.clone(),
     };
     let done = write_pairs(&loaded.frames, a.context, a.run.ego_state, &images, &a.out)?;
-    super::warn_all(&done.left_out);
+    super::warn_all(&done.issues);
     println!(
         "{}: {} pairs from {} frames ({} context{}{})",
         a.out.display(),
@@ -48,10 +54,10 @@ pub fn run(a: &ExportPairsArgs) -> Result<()> {
         loaded.frames.len(),
         a.context.name(),
         if a.run.ego_state { ", ego state" } else { "" },
-        if done.left_out.is_empty() {
+        if done.issues.is_empty() {
             String::new()
         } else {
-            format!("; {} frames with QAs left out", done.left_out.len())
+            format!("; {} warnings", done.issues.len())
         }
     );
     Ok(())

@@ -28,8 +28,8 @@ pub fn run(a: &TrainTokenizerArgs) -> Result<()> {
     let data = crate::dataset::read_dataset(&file)?;
     let frames = select::frames(&data, &Selection::All)
         .with_context(|| format!("{}: key frames", file.display()))?;
-    let (texts, left_out) = corpus(&frames);
-    super::warn_all(&left_out);
+    let (texts, issues) = corpus(&frames);
+    super::warn_all(&issues);
     let bytes: usize = texts.iter().map(String::len).sum();
     let config = TokenizerConfig {
         vocab_size: a.vocab,

@@ -68,7 +68,9 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
             let vfile = dir.join(format!("{name}.json"));
             // Only the frames measured are tokenized.
             let limit = Some(crate::vlm::train::VAL_FRAMES);
-            Some(split_examples(&vfile, limit, &tokenizer, &cfg, a.ego_state)?.1)
+            let (_, held) = split_examples(&vfile, limit, &tokenizer, &cfg, a.ego_state)?;
+            super::warn_all(&held.prompt_issues);
+            Some(held)
         }
         None => None,
     };
@@ -82,7 +84,7 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
         ..TrainConfig::default()
     };
     let net = VlmNet::new(cfg, tc.seed)?;
-    super::warn_all(&set.left_out);
+    super::warn_all(&set.prompt_issues);
     println!(
         "{} parameters; {} QAs of {frames} frames ({} sequences longer than the context left out)",
         net.parameter_count(),

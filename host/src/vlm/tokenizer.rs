@@ -104,23 +104,23 @@ type Untrained = TokenizerImpl<
 
 /// The texts a vocabulary is trained on: per frame, every QA's answer and its prompt
 /// without context and with its graph parents' ground truth (the prompts the model sees).
-/// Also returns the frames some of whose QAs have no prompt, and why
-/// ([`FramePrompts::left_out`](crate::agent::export::FramePrompts)).
+/// Also returns what the frames' prompts lack
+/// ([`FramePrompts::issues`](crate::agent::export::FramePrompts::issues)).
 pub fn corpus(frames: &[AgentFrame]) -> (Vec<String>, Vec<String>) {
     let mut texts = Vec::new();
-    let mut left_out = Vec::new();
+    let mut issues = Vec::new();
     for f in frames {
         texts.extend(f.qas.iter().map(|q| q.truth.to_string()));
         for mode in [ContextMode::None, ContextMode::Graph] {
             let prompts = teacher_prompts(f, mode, false);
-            // The two modes leave out the same QAs: one message per frame.
+            // The two modes lack the same: one message per frame.
             if mode == ContextMode::None {
-                left_out.extend(prompts.left_out);
+                issues.extend(prompts.issues);
             }
             texts.extend(prompts.prompts.into_iter().map(|(_, p)| p));
         }
     }
-    (texts, left_out)
+    (texts, issues)
 }
 
 impl DriveTokenizer {

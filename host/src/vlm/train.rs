@@ -49,9 +49,9 @@ pub struct Examples {
     pub images: Vec<PathBuf>,
     /// Sequences left out because they are longer than the model's context.
     pub too_long: usize,
-    /// The frames some of whose QAs have no prompt, and why
-    /// ([`FramePrompts::left_out`](crate::agent::export::FramePrompts)).
-    pub left_out: Vec<String>,
+    /// What the frames' prompts lack
+    /// ([`FramePrompts::issues`](crate::agent::export::FramePrompts::issues)).
+    pub prompt_issues: Vec<String>,
 }
 
 /// Tokenizes the QAs of `frames` (frames in parallel), with the ego-state pair first in
@@ -69,7 +69,7 @@ pub fn examples(
         PathBuf,
         Vec<(Stage, Vec<Option<Sequence>>)>,
         usize,
-        Option<String>,
+        Vec<String>,
     );
     let per_frame: Vec<FrameSequences> = frames
         .par_iter()
@@ -81,11 +81,13 @@ pub fn examples(
             let mut per_qa: Vec<(Stage, Vec<Option<Sequence>>)> =
                 f.qas.iter().map(|q| (q.stage, Vec::new())).collect();
             let mut too_long = 0;
-            let mut left_out = None;
+            let mut issues = Vec::new();
             for mode in TRAINED_MODES {
                 let prompts = teacher_prompts(f, mode, ego_state);
-                // Every mode leaves out the same QAs: one message per frame.
-                left_out = left_out.or(prompts.left_out);
+                // Every mode lacks the same: one set of messages per frame.
+                if issues.is_empty() {
+                    issues = prompts.issues;
+                }
                 for (qa, prompt) in prompts.prompts {
                     let mut ids = tokenizer.encode(&prompt)?;
                     let from = ids.len();
@@ -97,15 +99,15 @@ pub fn examples(
                     per_qa[qa].1.push(fits.then_some((ids, from)));
                 }
             }
-            Ok((images.resolve(path), per_qa, too_long, left_out))
+            Ok((images.resolve(path), per_qa, too_long, issues))
         })
         .collect::<Result<_>>()?;
     let mut out = Examples::default();
-    for (path, per_qa, too_long, left_out) in per_frame {
+    for (path, per_qa, too_long, issues) in per_frame {
         let image = out.images.len();
         out.images.push(path);
         out.too_long += too_long;
-        out.left_out.extend(left_out);
+        out.prompt_issues.extend(issues);
         out.examples
             .extend(per_qa.into_iter().map(|(stage, sequences)| Example {
                 image,
@@ -587,7 +589,7 @@ mod tests {
             ],
             images: vec![a, b],
             too_long: 0,
-            left_out: Vec::new(),
+            prompt_issues: Vec::new(),
         };
         let net = VlmNet::new(cfg, 1).unwrap();
         let tc = TrainConfig {

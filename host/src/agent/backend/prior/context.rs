@@ -47,7 +47,7 @@ struct Normalised {
 type PairCounts = HashMap<(String, String), HashMap<String, HashMap<String, u64>>>;
 
 /// Counts child answers per parent answer over the training frames' graphs. Also returns
-/// the frames whose graph could not be built (too many QAs, or links in a cycle), with why:
+/// the frames whose graph could not order their QAs (too many QAs, or links in a cycle), with why:
 /// their QAs count for the templates but give no context tables.
 pub fn fit_tables(
     frames: &[AgentFrame],

@@ -68,8 +68,8 @@ pub struct FittedOn {
     pub frames: u64,
     /// QAs read.
     pub qas: u64,
-    /// The frames whose graph could not be built, and why (their QAs count for the
-    /// templates, not for the context tables).
+    /// The frames whose graph could not order their QAs, and why (their QAs count for the
+    /// templates, not for the context tables; the agent does not ask such a frame).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub unordered: Vec<String>,
 }
