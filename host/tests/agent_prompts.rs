@@ -347,3 +347,50 @@ fn a_frame_without_a_motion_record_is_asked_without_the_ego_state() {
     want.sort();
     assert_eq!(seen, want);
 }
+
+/// The frame with a second prediction QA, so that two QAs of one wave share their parents
+/// in `chain` mode (both see the two P1 QAs).
+fn frames_with_two_predictions() -> Vec<AgentFrame> {
+    let mut data: serde_json::Value = serde_json::from_str(FRAME).unwrap();
+    let qa = &mut data["scene"]["key_frames"]["frame"]["QA"];
+    let mut second = qa["prediction"][0].clone();
+    second["Q"] = "Is <c1,CAM_FRONT,10.0,20.0> going to stop?".into();
+    second["layer"] = 7.into();
+    qa["prediction"].as_array_mut().unwrap().push(second);
+    let data: DriveLmData = serde_json::from_value(data).unwrap();
+    select::frames(&data, &Selection::All).unwrap()
+}
+
+#[test]
+fn qas_with_the_same_parents_get_the_same_context_and_the_same_refusal() {
+    let f = frames_with_two_predictions();
+    // Positions 2 and 3 are the prediction QAs; both have the two P1 QAs as chain context.
+    let backend = Recorder::default();
+    let (records, _) = Runner::new(&backend, None, options(ContextMode::Chain)).run_chunk(&[&f[0]]);
+    assert!(records[0].complete);
+    let seen = backend.seen.into_inner().unwrap();
+    let prompt = |i: usize| {
+        let (_, _, p) = seen
+            .iter()
+            .find(|(_, id, _)| id.ends_with(&format!("_{i}")))
+            .unwrap();
+        p.clone()
+    };
+    let context = format!("Context: Q: {Q0} A: answer 0\nQ: {Q1} A: answer 1\n");
+    assert_eq!(prompt(2), format!("{context}Question: {Q2}"));
+    assert_eq!(
+        prompt(3),
+        format!("{context}Question: Is <c1,CAM_FRONT,10.0,20.0> going to stop?")
+    );
+    // When the first P1 QA fails, neither prediction QA is asked, each naming it.
+    let flaky = Recorder::default();
+    flaky.fail_first.store(1, Ordering::SeqCst);
+    let (records, _) = Runner::new(&flaky, None, options(ContextMode::Chain)).run_chunk(&[&f[0]]);
+    for i in [2, 3] {
+        let e = records[0].qas[i].error.as_ref().unwrap();
+        assert_eq!(
+            e.message, "context parent scene_frame_0 has no answer",
+            "{e:?}"
+        );
+    }
+}

@@ -175,6 +175,10 @@ fn answer_of(results: &[Option<Result<Reply, BackendError>>], qa: usize) -> Opti
     }
 }
 
+/// A QA's context pairs gathered: their range of the wave plan's pairs, or the first
+/// parent without an answer.
+type Gathered = Result<std::ops::Range<usize>, usize>;
+
 /// One frame's share of a wave's batch: which QAs, and the context pairs they borrow.
 #[derive(Default)]
 struct WavePlan<'w> {
@@ -439,10 +443,25 @@ impl<'a> Runner<'a> {
     /// A frame's QAs in `wave`, in answering order, with their context pairs; a QA whose
     /// context parent has no answer is marked not asked instead.
     fn wave_plan<'w>(&self, w: &'w Work<'_>, wave: usize) -> WavePlan<'w> {
-        let mode = self.options.context;
         let qas = w.wave(wave);
         let ego = usize::from(w.ego.is_some());
-        let pairs: usize = qas.iter().map(|&qa| ego + w.context[qa].len()).sum();
+        // QAs with the same parents share one run of pairs (a query borrows a range of
+        // them): in `chain` mode every QA of a stage has the previous stage as its context,
+        // and gathering it once per QA was most of that mode's prompt time.
+        let mut previous: Option<&[usize]> = None;
+        let pairs: usize = qas
+            .iter()
+            .map(|&qa| {
+                let parents = w.context[qa].as_slice();
+                let fresh = previous != Some(parents);
+                previous = Some(parents);
+                if fresh {
+                    ego + parents.len()
+                } else {
+                    0
+                }
+            })
+            .sum();
         let mut plan = WavePlan {
             asks: WaveAsks {
                 asked: Vec::with_capacity(qas.len()),
@@ -450,40 +469,59 @@ impl<'a> Runner<'a> {
             },
             pairs: Vec::with_capacity(pairs),
         };
-        let frame: &'w AgentFrame = w.frame;
+        let mut last: Option<(&[usize], Gathered)> = None;
         for &qa in qas {
-            let from = plan.pairs.len();
-            plan.pairs.extend(w.ego.as_deref().map(ego_pair));
-            let mut missing = None;
-            for &p in &w.context[qa] {
-                let parent = &frame.qas[p];
-                let answer = if mode == ContextMode::Gt {
-                    Some(&*parent.truth)
-                } else {
-                    answer_of(&w.results, p)
-                };
-                match answer {
-                    Some(answer) => plan.pairs.push(ContextPair {
-                        question: &parent.question,
-                        answer,
-                    }),
-                    None => {
-                        missing = Some(p);
-                        break;
-                    }
+            let parents = w.context[qa].as_slice();
+            let gathered = match &last {
+                Some((same, gathered)) if *same == parents => gathered.clone(),
+                _ => {
+                    let gathered = self.gather_pairs(w, parents, &mut plan.pairs);
+                    last = Some((parents, gathered.clone()));
+                    gathered
                 }
-            }
-            if let Some(p) = missing {
-                plan.pairs.truncate(from);
-                plan.asks.not_asked.push((
+            };
+            match gathered {
+                Ok(range) => plan.asks.asked.push((qa, range)),
+                Err(p) => plan.asks.not_asked.push((
                     qa,
-                    format!("context parent {} has no answer", frame.qas[p].id),
-                ));
-                continue;
+                    format!("context parent {} has no answer", w.frame.qas[p].id),
+                )),
             }
-            plan.asks.asked.push((qa, from..plan.pairs.len()));
         }
         plan
+    }
+
+    /// Appends the context pairs of `parents` (after the ego pair, when the run gives it)
+    /// to `pairs` and returns their range, or the first parent without an answer (then
+    /// nothing is appended).
+    fn gather_pairs<'w>(
+        &self,
+        w: &'w Work<'_>,
+        parents: &[usize],
+        pairs: &mut Vec<ContextPair<'w>>,
+    ) -> Gathered {
+        let frame: &'w AgentFrame = w.frame;
+        let from = pairs.len();
+        pairs.extend(w.ego.as_deref().map(ego_pair));
+        for &p in parents {
+            let parent = &frame.qas[p];
+            let answer = if self.options.context == ContextMode::Gt {
+                Some(&*parent.truth)
+            } else {
+                answer_of(&w.results, p)
+            };
+            match answer {
+                Some(answer) => pairs.push(ContextPair {
+                    question: &parent.question,
+                    answer,
+                }),
+                None => {
+                    pairs.truncate(from);
+                    return Err(p);
+                }
+            }
+        }
+        Ok(from..pairs.len())
     }
 
     /// The behaviour read from the B answer, and the planner's request built from it and
