@@ -7,7 +7,8 @@
 
 use drivelm::onboard::ModuleClient;
 use drivelm_core::container::Container;
-use drivelm_core::link::{LinkRequest, LinkResponse};
+use drivelm_core::link::{LightAhead, LinkRequest, LinkResponse, LIGHT_STOP_SIGN};
+use drivelm_core::motion::GuardFlags;
 use drivelm_core::motion::{Arena, MotionModel, MotionPlanner};
 use drivelm_core::workload::generator;
 use drivelm_core::workload::motion::generate_request;
@@ -25,10 +26,24 @@ const SEED: u64 = 0x4C49_4E4B;
 /// Per request: generous, since QEMU emulates a few hundred million instructions a second.
 const TIMEOUT: Duration = Duration::from_secs(30);
 
+/// Every third request has a stop sign ahead (the guard holds plans short of its line),
+/// every third after it a red light (carried, not a line): 0 to 19.5 m ahead.
 fn requests() -> Vec<LinkRequest> {
     let mut rng = generator(SEED);
     (1..=REQUESTS)
-        .map(|seq| generate_request(&mut rng).to_link(seq))
+        .map(|seq| {
+            let mut r = generate_request(&mut rng).to_link(seq);
+            let distance = (seq % 40) as f32 * 0.5;
+            r.light = match seq % 3 {
+                0 => Some(LightAhead {
+                    state: LIGHT_STOP_SIGN,
+                    distance,
+                }),
+                1 => Some(LightAhead { state: 2, distance }),
+                _ => None,
+            };
+            r
+        })
         .collect()
 }
 
@@ -128,6 +143,13 @@ fn a_thousand_requests_give_the_core_runtimes_plans_on_both_targets() {
     drop(qemu);
     let _ = std::fs::remove_file(&socket);
     assert_same("the QEMU firmware", &got, &want);
+    // The stop line is exercised on both targets.
+    let held = want
+        .iter()
+        .flatten()
+        .filter(|r| GuardFlags(r.flags).has(GuardFlags::STOP_LINE))
+        .count();
+    assert!(held >= 20, "{held} plans held at a stop line");
     let planned = want.iter().filter(|r| r.is_some()).count() as u32;
     assert_eq!(
         (status.requests, status.planned, status.bad_frames),

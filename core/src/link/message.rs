@@ -94,6 +94,20 @@ pub struct LightAhead {
 /// Most states of [`LightAhead::state`].
 pub const LIGHT_STATES: u8 = 4;
 
+/// [`LightAhead::state`] of a stop sign.
+pub const LIGHT_STOP_SIGN: u8 = 3;
+
+impl LightAhead {
+    /// The distance to stand before, for a stop sign (a sender drops one once the ego has
+    /// stood at it). Only stop signs: DriveLM's speed bins average 3 s, so the expert's
+    /// future at a stop sign, standing for an instant, reads "driving slowly" and the
+    /// commanded behaviour cannot carry the stop; a red light's wait is long enough for
+    /// the bins to say "not moving", and lights are left to the behaviour.
+    pub fn stop_line(self) -> Option<f32> {
+        (self.state == LIGHT_STOP_SIGN).then_some(self.distance)
+    }
+}
+
 /// A planning request, in the raw form of [`MotionRequest::from_raw`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LinkRequest {
@@ -111,7 +125,8 @@ pub struct LinkRequest {
     pub command: u8,
     /// The agents around (the planner keeps the nearest).
     pub agents: heapless::Vec<RawAgent, MAX_AGENTS>,
-    /// The light or stop line ahead. Checked and carried; today's planner does not read it.
+    /// The light or stop line ahead: a stop sign is a line the guard keeps the plan short
+    /// of ([`MotionRequest::stop_line`]); lights are checked and carried.
     pub light: Option<LightAhead>,
 }
 
@@ -127,7 +142,8 @@ impl LinkRequest {
             }
         }
         MotionRequest::from_raw(self.behavior, self.speed, self.command, &self.agents)?
-            .with_dynamics(self.acceleration, self.yaw_rate)
+            .with_dynamics(self.acceleration, self.yaw_rate)?
+            .with_stop_line(self.light.and_then(LightAhead::stop_line))
     }
 }
 

@@ -42,7 +42,7 @@ pub mod message;
 pub use frame::{encode, Decoder, LinkError, MAX_FRAME_LEN};
 pub use message::{
     ErrorCode, ErrorReply, LightAhead, LinkRequest, LinkResponse, Message, ModuleConfig,
-    ModuleInfo, ModuleStatus,
+    ModuleInfo, ModuleStatus, LIGHT_STOP_SIGN,
 };
 
 /// The protocol version this code speaks; frames of any other version are refused.

@@ -368,3 +368,19 @@ proptest! {
         prop_assert!(items.len() <= bytes.iter().filter(|b| **b == 0).count() + bytes.len() / MAX_FRAME_LEN + 1);
     }
 }
+
+#[test]
+fn a_stop_sign_becomes_the_planners_stop_line_and_lights_do_not() {
+    let Message::Request(mut r) = request(1, 0) else {
+        unreachable!()
+    };
+    for (state, line) in [(0, None), (1, None), (2, None), (3, Some(18.5))] {
+        r.light = Some(LightAhead {
+            state,
+            distance: 18.5,
+        });
+        assert_eq!(r.motion_request().unwrap().stop_line, line, "state {state}");
+    }
+    r.light = None;
+    assert_eq!(r.motion_request().unwrap().stop_line, None);
+}

@@ -28,6 +28,8 @@ impl GuardFlags {
     /// Even the hardest braking fallback collides (it is returned anyway: it is the least
     /// harmful plan available).
     pub const FALLBACK_COLLIDES: u8 = 16;
+    /// The trajectory returned is held short of the request's stop line.
+    pub const STOP_LINE: u8 = 32;
 
     /// Whether a flag is set.
     pub fn has(&self, flag: u8) -> bool {
@@ -36,7 +38,13 @@ impl GuardFlags {
 
     /// Whether the guard replaced the model's trajectory.
     pub fn intervened(&self) -> bool {
-        self.has(Self::FALLBACK)
+        self.has(Self::FALLBACK | Self::STOP_LINE)
+    }
+
+    /// Whether the trajectory returned is one to brake along (the fallback, or held short
+    /// of a stop line): its waypoints are where the ego must not yet be, not a trend to fit.
+    pub fn braking(&self) -> bool {
+        self.has(Self::FALLBACK | Self::STOP_LINE)
     }
 
     /// Whether the behaviour differs from the commanded one in either bin.
@@ -63,6 +71,10 @@ pub struct GuardConfig {
     /// forecast boxes are grown by it (and along their motion by the distance one step
     /// covers, so that a walker cannot slip between two checked instants).
     pub vru_margin: f32,
+    /// How far short of a stop line the plan is held, metres.
+    pub stop_margin: f32,
+    /// A stop line that needs harder braking than this is driven through, m/s^2.
+    pub stop_decel: f32,
     /// Behaviour bin thresholds.
     pub thresholds: BehaviorThresholds,
 }
@@ -84,6 +96,13 @@ impl Default for GuardConfig {
             // pedestrian rather than at its box (closed loop on the `ped` routes, the
             // gentlest braking that merely missed each checked instant ran into walkers).
             vru_margin: 1.0,
+            // Half a metre: well inside the 4 m zone in which the referee looks for the
+            // stop (and the simulator counts the ego as arrived).
+            stop_margin: 0.5,
+            // The expert's rule for a yellow light it cannot stop for comfortably
+            // (PDM-Lite's; `sim::expert::YELLOW_STOP_DECEL`): braking harder than this for
+            // a line seen too late risks more than the infraction.
+            stop_decel: 5.0,
             thresholds: BehaviorThresholds::DRIVELM,
         }
     }
@@ -373,8 +392,35 @@ fn kept_clear(f: &AgentForecast<HORIZON>, margin: f32, swept: f32) -> AgentForec
     AgentForecast { boxes }
 }
 
+/// The plan held short of the request's stop line: each waypoint's distance along the path
+/// capped at the line less `stop_margin` (a plan followed as a bound then stands there).
+/// `None` when the plan already stands before it, there is no line, or stopping for it
+/// needs more than `stop_decel`.
+fn held_short(
+    cfg: &GuardConfig,
+    req: &MotionRequest,
+    plan: &Trajectory<HORIZON>,
+) -> Option<Trajectory<HORIZON>> {
+    let room = (req.stop_line? - cfg.stop_margin).max(0.0);
+    let arcs = arc_lengths(plan);
+    if arcs.iter().all(|&a| a <= room) {
+        return None;
+    }
+    let v = current_speed(req, plan);
+    // v^2 / (2 room) > stop_decel, written without a division by a zero room.
+    if v * v > 2.0 * cfg.stop_decel * room {
+        return None;
+    }
+    let mut pts = [Vec2::ZERO; HORIZON];
+    for (p, a) in pts.iter_mut().zip(arcs) {
+        *p = along(plan, a.min(room));
+    }
+    Some(from_points(pts, plan))
+}
+
 /// Runs the guard on a model trajectory: flags a behaviour that differs from the commanded
-/// one, checks the plan against the agents' forecasts, and when it collides replaces it by
+/// one, holds the plan short of a stop line it would cross, checks the model's plan
+/// against the agents' forecasts, and when the plan to drive collides replaces it by
 /// braking along the same path, as gently as the forecasts allow (the distance capped step
 /// by step to stay clear, never harder than `hard_decel`); when even that cannot stay clear
 /// the plan is kept as braked as physics allows and flagged.
@@ -403,9 +449,19 @@ pub fn guard(
             ..c
         });
     let mut trajectory = *model;
+    let mut hits = first.is_some();
+    if let Some(held) = held_short(cfg, req, model) {
+        flags |= GuardFlags::STOP_LINE;
+        trajectory = held;
+        hits = matches!(first_collision(&held, footprint, &fc.boxes), Ok(Some(_)));
+    }
     if first.is_some() {
-        flags |= GuardFlags::COLLISION_PREDICTED | GuardFlags::FALLBACK;
-        let (t, clear) = capped(cfg, footprint, model, current_speed(req, model), &fc.boxes);
+        flags |= GuardFlags::COLLISION_PREDICTED;
+    }
+    if hits {
+        flags |= GuardFlags::FALLBACK;
+        let v = current_speed(req, model);
+        let (t, clear) = capped(cfg, footprint, &trajectory, v, &fc.boxes);
         if !clear {
             flags |= GuardFlags::FALLBACK_COLLIDES;
         }

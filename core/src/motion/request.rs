@@ -255,6 +255,9 @@ pub struct MotionRequest {
     pub command: RouteCommand,
     /// Agents around, at most [`MAX_AGENTS`].
     pub agents: heapless::Vec<AgentState, MAX_AGENTS>,
+    /// Distance from the ego's front to a stop sign's line it has not yet stood at,
+    /// metres; `None` when there is none or the sender does not know.
+    pub stop_line: Option<f32>,
 }
 
 fn finite(v: f32, field: &'static str, agent: Option<u8>) -> Result<f32, RequestError> {
@@ -369,7 +372,29 @@ impl MotionRequest {
             ego_yaw_rate: None,
             command,
             agents: out,
+            stop_line: None,
         })
+    }
+
+    /// Adds a stop line `distance` metres ahead of the ego's front, validated (finite, not
+    /// negative).
+    pub fn with_stop_line(mut self, distance: Option<f32>) -> Result<MotionRequest, RequestError> {
+        if let Some(d) = distance {
+            if !d.is_finite() {
+                return Err(RequestError::NonFinite {
+                    field: "stop_line",
+                    agent: None,
+                });
+            }
+            if d < 0.0 {
+                return Err(RequestError::OutOfRange {
+                    field: "stop_line",
+                    agent: None,
+                });
+            }
+        }
+        self.stop_line = distance;
+        Ok(self)
     }
 
     /// Adds the ego's acceleration (m/s^2) and yaw rate (rad/s, left positive), validated.

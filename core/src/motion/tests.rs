@@ -664,3 +664,40 @@ fn a_keys_and_values_step_caches_what_a_full_step_caches() {
         }
     }
 }
+
+#[test]
+fn guard_holds_the_plan_short_of_a_stop_line_it_can_stop_for() {
+    use crate::collision::EgoFootprint;
+    let fp = EgoFootprint::NUSCENES;
+    let cfg = GuardConfig::default();
+    let cruise = cruise_5m_per_step();
+    let at = |line: Option<f32>, speed: f32| {
+        let req = MotionRequest::from_raw(None, Some(speed), 3, &[])
+            .unwrap()
+            .with_stop_line(line)
+            .unwrap();
+        guard::guard(&cfg, &fp, &req, &cruise)
+    };
+    // No line, or one beyond the plan: untouched.
+    for line in [None, Some(31.0)] {
+        let out = at(line, 10.0);
+        assert_eq!((out.trajectory, out.flags.0), (cruise, 0), "{line:?}");
+    }
+    // 20 m ahead at 10 m/s (2.6 m/s^2 to stop): every waypoint short of 19.5 m, the ones
+    // before it as planned; followed as a bound, not a fallback.
+    let out = at(Some(20.0), 10.0);
+    assert!(out.flags.has(GuardFlags::STOP_LINE) && out.flags.braking());
+    assert!(!out.flags.has(GuardFlags::FALLBACK), "{:?}", out.flags);
+    let ys: Vec<f32> = out.trajectory.points().iter().map(|p| p.y).collect();
+    assert_eq!(&ys[..3], &[5.0, 10.0, 15.0]);
+    assert!(ys[3..].iter().all(|&y| (y - 19.5).abs() < 1e-4), "{ys:?}");
+    // 8 m ahead at 10 m/s needs 6.6 m/s^2: driven through, as the expert does.
+    assert_eq!(at(Some(8.0), 10.0).flags.0, 0);
+    // Standing at the line: held where it is.
+    let out = at(Some(0.3), 0.0);
+    assert!(out.trajectory.points().iter().all(|p| p.y.abs() < 1e-6));
+    // A bad distance is refused.
+    let req = MotionRequest::from_raw(None, Some(1.0), 3, &[]).unwrap();
+    assert!(req.clone().with_stop_line(Some(-1.0)).is_err());
+    assert!(req.with_stop_line(Some(f32::NAN)).is_err());
+}

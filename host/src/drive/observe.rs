@@ -11,7 +11,7 @@ use crate::sim::geometry::EgoFrame;
 use crate::sim::network::{Control, LightState};
 use crate::sim::world::World;
 use drivelm_core::behavior::Behavior;
-use drivelm_core::link::{LightAhead, LinkRequest};
+use drivelm_core::link::{LightAhead, LinkRequest, LIGHT_STOP_SIGN};
 use drivelm_core::motion::RouteCommand;
 use std::collections::{HashMap, VecDeque};
 
@@ -54,14 +54,20 @@ const LIGHT_RANGE: f64 = 60.0;
 /// front bumper.
 fn light_ahead(world: &World) -> Option<LightAhead> {
     let front = world.ego_s + EGO_REAR_TO_CENTER + 0.5 * EGO_LENGTH;
-    let rj = world
+    let (k, rj) = world
         .route
         .junctions
         .iter()
-        .find(|rj| rj.stop_s >= front && rj.stop_s - front < LIGHT_RANGE)?;
+        .enumerate()
+        .find(|(_, rj)| rj.stop_s >= front && rj.stop_s - front < LIGHT_RANGE)?;
+    // A stop sign the ego has stood at (where the referee counts a legal stop) is no
+    // longer a line to stand before: the behaviour (the expert's right of way) says when
+    // to go.
+    let stood = world.ego_stop_arrival.is_some_and(|(at, _)| at == k);
     // The link's codes: 0 green, 1 yellow, 2 red, 3 stop sign.
     let state = match world.net.junctions[rj.junction].control {
-        Control::Stop => 3,
+        Control::Stop if stood => return None,
+        Control::Stop => LIGHT_STOP_SIGN,
         Control::Lights(_) => match world.net.light_for(rj.from_lane, world.t)? {
             LightState::Green => 0,
             LightState::Yellow => 1,
@@ -125,4 +131,42 @@ pub fn request(world: &World, history: &SpeedHistory, behavior: Option<Behavior>
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::episode::{build_world, SceneKind};
+    use crate::sim::seeds::{scene_seed, SeedSpace};
+
+    #[test]
+    fn a_stop_sign_is_reported_until_the_ego_has_stood_at_it() {
+        // The first route of the evaluation seeds with a stop sign on it.
+        let (mut world, k) = (0..50)
+            .find_map(|i| {
+                let w = build_world(
+                    scene_seed(SeedSpace::Eval, 0, i),
+                    SceneKind {
+                        crossing_pedestrians: false,
+                    },
+                );
+                let k =
+                    w.route.junctions.iter().position(|rj| {
+                        matches!(w.net.junctions[rj.junction].control, Control::Stop)
+                    })?;
+                Some((w, k))
+            })
+            .expect("a route with a stop sign");
+        let stop_s = world.route.junctions[k].stop_s;
+        // The front bumper 2 m before the line.
+        world.ego_s = stop_s - 2.0 - EGO_REAR_TO_CENTER - 0.5 * EGO_LENGTH;
+        world.ego_stop_arrival = None;
+        let light = light_ahead(&world).expect("the stop sign ahead");
+        assert_eq!(light.state, LIGHT_STOP_SIGN);
+        assert!((light.distance - 2.0).abs() < 0.01, "{light:?}");
+        assert_eq!(light.stop_line(), Some(light.distance));
+        // Once the ego has stood there, the behaviour says when to go.
+        world.ego_stop_arrival = Some((k, world.t));
+        assert_eq!(light_ahead(&world), None);
+    }
 }

@@ -17,7 +17,7 @@ use crate::sim::referee::{Referee, RouteOutcome};
 use crate::sim::seeds::{scene_seed, SeedSpace};
 use anyhow::{Context, Result};
 use drivelm_core::behavior::Behavior;
-use drivelm_core::motion::{GuardFlags, MotionPlanner};
+use drivelm_core::motion::MotionPlanner;
 use drivelm_core::quant::Kernel;
 use drivelm_core::{Trajectory, HORIZON};
 use rayon::prelude::*;
@@ -191,9 +191,9 @@ pub fn drive_route(
             digest = fnv(digest, &p.x.to_bits().to_le_bytes());
             digest = fnv(digest, &p.y.to_bits().to_le_bytes());
         }
-        // A braking plan (the guard's, or the host's when no plan came) is followed as a
-        // bound, the model's own plans by their trend.
-        let braking = step.fallback || (options.guard && step.flags.has(GuardFlags::FALLBACK));
+        // A braking plan (the guard's fallback or stop at a line, or the host's when no plan
+        // came) is followed as a bound, the model's own plans by their trend.
+        let braking = step.fallback || (options.guard && step.flags.braking());
         let tracking = if braking {
             Tracking::Bound
         } else {

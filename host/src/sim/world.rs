@@ -6,6 +6,7 @@ use super::actor::{ActorClass, ActorState, Controls, PAINTS};
 use super::ego::{Ego, EGO_LENGTH, EGO_REAR_TO_CENTER};
 use super::geometry::{Pose, P2};
 use super::network::{Control, LaneKind, Network, StaticKind};
+use super::referee::{STOP_SPEED, STOP_ZONE};
 use super::route::Route;
 use super::traffic::{npc_accel, JunctionTraffic, Npc, TrafficContext};
 use super::walker::Walker;
@@ -56,6 +57,17 @@ pub struct World {
     caps: Vec<Vec<f64>>,
     next_id: u32,
     params: WorldParams,
+}
+
+/// Whether the ego, its front bumper `to_line` metres before a stop line at `speed`, has
+/// arrived there for the right of way at an all-way stop: standing where the referee
+/// counts a legal stop (its speed and zone), where the expert clears the sign too. With
+/// the traffic's narrower 3 m (the ego's too until 2026-12-22), a stack that stopped
+/// legally but short of it (at 3.6 m, where its model stood) never arrived, and yielded
+/// to everyone who came after it until the junction was empty: the timeouts at stop
+/// signs of the closed loop. Traffic keeps its 3 m, so the generated data is unchanged.
+fn arrived_at_stop(speed: f64, to_line: f64) -> bool {
+    speed < STOP_SPEED && to_line < STOP_ZONE
 }
 
 fn pick_class(rng: &mut Pcg64) -> ActorClass {
@@ -348,9 +360,8 @@ impl World {
             let rj = self.route.junctions[k];
             let stop = matches!(self.net.junctions[rj.junction].control, Control::Stop);
             if stop
-                && self.ego.speed < 0.1
                 && front < rj.stop_s
-                && rj.stop_s - front < 3.0
+                && arrived_at_stop(self.ego.speed, rj.stop_s - front)
                 && self.ego_stop_arrival.is_none_or(|(kk, _)| kk != k)
             {
                 self.ego_stop_arrival = Some((k, self.t));
@@ -404,5 +415,20 @@ impl World {
         self.walkers
             .push(Walker::new(id, from, to, speed, trigger_s, on_crosswalk));
         id
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_legal_stop_anywhere_in_the_zone_is_an_arrival() {
+        // Where the stack stood at an all-way stop (3.6 m), and near the line.
+        assert!(arrived_at_stop(0.0, 3.65));
+        assert!(arrived_at_stop(0.05, 0.2));
+        // Still rolling, or short of the zone.
+        assert!(!arrived_at_stop(0.5, 1.0));
+        assert!(!arrived_at_stop(0.0, STOP_ZONE + 0.1));
     }
 }
