@@ -24,7 +24,7 @@ const MAX_VIEW_WIDTH: u32 = 720;
 const L2_STEPS: [usize; 3] = [1, 3, 5];
 
 /// The guard's flags, spelled out.
-const GUARD_FLAGS: [(u8, &str); 5] = [
+const GUARD_FLAGS: [(u8, &str); 6] = [
     (
         GuardFlags::SPEED_MISMATCH,
         "speed mismatch: the model's speed bin differs from the one it was told",
@@ -44,6 +44,10 @@ const GUARD_FLAGS: [(u8, &str); 5] = [
     (
         GuardFlags::FALLBACK_COLLIDES,
         "fallback collides: even the hardest braking hits a forecast",
+    ),
+    (
+        GuardFlags::STOP_LINE,
+        "stop line: the guard held the plan short of a stop sign's line",
     ),
 ];
 
