@@ -71,6 +71,13 @@ pub struct GuardConfig {
     /// forecast boxes are grown by it (and along their motion by the distance one step
     /// covers, so that a walker cannot slip between two checked instants).
     pub vru_margin: f32,
+    /// Clearance the guard keeps to vehicles crossing the ego's path (moving faster than
+    /// `crossing_speed` and more across the ego's heading than along it), metres: their
+    /// forecast boxes are grown by it and swept along their motion by one step, as for
+    /// pedestrians (0: none).
+    pub crossing_margin: f32,
+    /// A vehicle slower than this across the ego's path is not treated as crossing, m/s.
+    pub crossing_speed: f32,
     /// How far short of a stop line the plan is held, metres.
     pub stop_margin: f32,
     /// A stop line that needs harder braking than this is driven through, m/s^2.
@@ -96,6 +103,14 @@ impl Default for GuardConfig {
             // pedestrian rather than at its box (closed loop on the `ped` routes, the
             // gentlest braking that merely missed each checked instant ran into walkers).
             vru_margin: 1.0,
+            // Half a metre, swept by the step: a crossing car covers 3 m between two
+            // checked instants at 6 m/s, and the controller follows a plan's trend rather
+            // than its every waypoint (closed loop, the ego ran half a metre ahead of a plan
+            // that cleared a crossing car's side by 0.1 m at one instant and its tail by
+            // 0.35 m at the next, and hit it between the two).
+            crossing_margin: 0.5,
+            // Walking pace: a car creeping over its stop line is not yet crossing.
+            crossing_speed: 1.0,
             // Half a metre: well inside the 4 m zone in which the referee looks for the
             // stop (and the simulator counts the ego as arrived).
             stop_margin: 0.5,
@@ -335,7 +350,8 @@ fn current_speed(req: &MotionRequest, model: &Trajectory<HORIZON>) -> f32 {
 }
 
 /// Forecasts the guard checks against: constant velocity for every agent except
-/// followers (braking cannot avoid them), and for agents ahead in the ego's corridor moving
+/// followers (braking cannot avoid them), grown by a clearance for pedestrians, cyclists
+/// and vehicles crossing the ego's path; and for agents ahead in the ego's corridor moving
 /// its way also braking at `lead_decel` (a leader that slows down is the usual surprise).
 fn forecasts(cfg: &GuardConfig, req: &MotionRequest) -> Forecasts {
     let mut out = Forecasts {
@@ -350,8 +366,18 @@ fn forecasts(cfg: &GuardConfig, req: &MotionRequest) -> Forecasts {
         let speed = a.velocity.length();
         if let Ok(f) = a.forecast() {
             let vulnerable = matches!(a.class, AgentClass::Pedestrian | AgentClass::Cyclist);
-            if vulnerable && cfg.vru_margin > 0.0 {
-                out.push(kept_clear(&f, cfg.vru_margin, speed * STEP_SECONDS), index);
+            let crossing = !vulnerable
+                && speed > cfg.crossing_speed
+                && a.velocity.x.abs() > a.velocity.y.abs();
+            let margin = if vulnerable {
+                cfg.vru_margin
+            } else if crossing {
+                cfg.crossing_margin
+            } else {
+                0.0
+            };
+            if margin > 0.0 {
+                out.push(kept_clear(&f, margin, speed * STEP_SECONDS), index);
             } else {
                 out.push(f, index);
             }

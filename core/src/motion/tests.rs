@@ -506,6 +506,53 @@ fn guard_keeps_a_metre_from_pedestrians_and_cyclists() {
         .intervened());
 }
 
+#[test]
+fn guard_keeps_clear_of_a_car_crossing_between_two_checked_instants() {
+    use crate::collision::EgoFootprint;
+    let fp = EgoFootprint::NUSCENES;
+    let cruise = cruise_5m_per_step();
+    // A car crossing from the left 20 m ahead at 6 m/s (3 m per step). At the one checked
+    // instant at which the ego is level with it (2 s) it has just passed, its near side a
+    // fifth of a metre clear; a quarter of a second earlier the two overlap.
+    let crossing = RawAgent {
+        yaw: 0.0,
+        ..agent(0, -8.6, 20.0, 6.0, 0.0)
+    };
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[crossing]).unwrap();
+    let bare = GuardConfig {
+        crossing_margin: 0.0,
+        ..GuardConfig::default()
+    };
+    assert!(!guard::guard(&bare, &fp, &req, &cruise).flags.intervened());
+    let out = guard::guard(&GuardConfig::default(), &fp, &req, &cruise);
+    assert!(
+        out.flags.has(GuardFlags::COLLISION_PREDICTED),
+        "{:?}",
+        out.flags
+    );
+    assert!(out.flags.has(GuardFlags::FALLBACK));
+    // Creeping over its line at walking pace it is not yet crossing; a car driving ahead
+    // in the ego's direction never is.
+    // (Its front a fifth of a metre short of the ego's side at 2 s: inside the margin.)
+    let creeping = RawAgent {
+        x: -5.2,
+        vx: 0.9,
+        ..crossing
+    };
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[creeping]).unwrap();
+    let flags = |cfg: &GuardConfig| guard::guard(cfg, &fp, &req, &cruise).flags;
+    assert!(!flags(&GuardConfig::default()).intervened());
+    let walking_pace = GuardConfig {
+        crossing_speed: 0.5,
+        ..GuardConfig::default()
+    };
+    assert!(flags(&walking_pace).has(GuardFlags::COLLISION_PREDICTED));
+    let leader = agent(0, 0.0, 30.0, 0.0, 9.0);
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[leader]).unwrap();
+    let flags = |cfg: &GuardConfig| guard::guard(cfg, &fp, &req, &cruise).flags;
+    assert_eq!(flags(&GuardConfig::default()), flags(&bare));
+}
+
 fn raw_agent() -> impl Strategy<Value = RawAgent> {
     let num = prop_oneof![8 => -60.0f32..60.0, 1 => any::<u32>().prop_map(f32::from_bits)];
     (
