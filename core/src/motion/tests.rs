@@ -464,11 +464,15 @@ fn guard_brakes_for_a_predicted_collision() {
     assert!(out.trajectory.points()[5].y < cruise.points()[5].y);
 }
 
+/// The guard's verdict on the 10 m/s cruise with one agent about.
+fn guarded_cruise(cfg: &GuardConfig, agent: RawAgent) -> guard::GuardOutcome {
+    let fp = crate::collision::EgoFootprint::NUSCENES;
+    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[agent]).unwrap();
+    guard::guard(cfg, &fp, &req, &cruise_5m_per_step())
+}
+
 #[test]
 fn guard_keeps_a_metre_from_pedestrians_and_cyclists() {
-    use crate::collision::EgoFootprint;
-    let fp = EgoFootprint::NUSCENES;
-    let cruise = cruise_5m_per_step();
     // A walker at the kerb 16 m ahead: its box (0.6 m wide) ends 0.58 m beside the ego's
     // (half width 0.925 m), clear without a margin, too close with one.
     let walker = RawAgent {
@@ -476,13 +480,12 @@ fn guard_keeps_a_metre_from_pedestrians_and_cyclists() {
         width: 0.6,
         ..agent(2, 1.8, 16.0, 0.0, 0.0)
     };
-    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[walker]).unwrap();
     let bare = GuardConfig {
         vru_margin: 0.0,
         ..GuardConfig::default()
     };
-    assert!(!guard::guard(&bare, &fp, &req, &cruise).flags.intervened());
-    let out = guard::guard(&GuardConfig::default(), &fp, &req, &cruise);
+    assert!(!guarded_cruise(&bare, walker).flags.intervened());
+    let out = guarded_cruise(&GuardConfig::default(), walker);
     assert!(
         out.flags.has(GuardFlags::COLLISION_PREDICTED),
         "{:?}",
@@ -495,22 +498,17 @@ fn guard_keeps_a_metre_from_pedestrians_and_cyclists() {
     assert!(last + 0.5 + 2.042 <= 16.0 - 0.25 - 1.0 + 1e-2, "{last}");
     // The same for a cyclist; a car there is no reason to brake.
     let cyclist = RawAgent { class: 1, ..walker };
-    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[cyclist]).unwrap();
-    assert!(guard::guard(&GuardConfig::default(), &fp, &req, &cruise)
+    assert!(guarded_cruise(&GuardConfig::default(), cyclist)
         .flags
         .intervened());
     let car = RawAgent { class: 0, ..walker };
-    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[car]).unwrap();
-    assert!(!guard::guard(&GuardConfig::default(), &fp, &req, &cruise)
+    assert!(!guarded_cruise(&GuardConfig::default(), car)
         .flags
         .intervened());
 }
 
 #[test]
 fn guard_keeps_clear_of_a_car_crossing_between_two_checked_instants() {
-    use crate::collision::EgoFootprint;
-    let fp = EgoFootprint::NUSCENES;
-    let cruise = cruise_5m_per_step();
     // A car crossing from the left 20 m ahead at 6 m/s (3 m per step). At the one checked
     // instant at which the ego is level with it (2 s) it has just passed, its near side a
     // fifth of a metre clear; a quarter of a second earlier the two overlap.
@@ -518,39 +516,37 @@ fn guard_keeps_clear_of_a_car_crossing_between_two_checked_instants() {
         yaw: 0.0,
         ..agent(0, -8.6, 20.0, 6.0, 0.0)
     };
-    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[crossing]).unwrap();
     let bare = GuardConfig {
         crossing_margin: 0.0,
         ..GuardConfig::default()
     };
-    assert!(!guard::guard(&bare, &fp, &req, &cruise).flags.intervened());
-    let out = guard::guard(&GuardConfig::default(), &fp, &req, &cruise);
-    assert!(
-        out.flags.has(GuardFlags::COLLISION_PREDICTED),
-        "{:?}",
-        out.flags
-    );
-    assert!(out.flags.has(GuardFlags::FALLBACK));
-    // Creeping over its line at walking pace it is not yet crossing; a car driving ahead
-    // in the ego's direction never is.
-    // (Its front a fifth of a metre short of the ego's side at 2 s: inside the margin.)
+    assert!(!guarded_cruise(&bare, crossing).flags.intervened());
+    let flags = guarded_cruise(&GuardConfig::default(), crossing).flags;
+    assert!(flags.has(GuardFlags::COLLISION_PREDICTED), "{flags:?}");
+    assert!(flags.has(GuardFlags::FALLBACK));
+    // Creeping over its line at walking pace it is not yet crossing (its front a fifth of
+    // a metre short of the ego's side at 2 s: inside the margin, were it crossing).
     let creeping = RawAgent {
         x: -5.2,
         vx: 0.9,
         ..crossing
     };
-    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[creeping]).unwrap();
-    let flags = |cfg: &GuardConfig| guard::guard(cfg, &fp, &req, &cruise).flags;
-    assert!(!flags(&GuardConfig::default()).intervened());
+    assert!(!guarded_cruise(&GuardConfig::default(), creeping)
+        .flags
+        .intervened());
     let walking_pace = GuardConfig {
         crossing_speed: 0.5,
         ..GuardConfig::default()
     };
-    assert!(flags(&walking_pace).has(GuardFlags::COLLISION_PREDICTED));
+    assert!(guarded_cruise(&walking_pace, creeping)
+        .flags
+        .has(GuardFlags::COLLISION_PREDICTED));
+    // A car driving ahead in the ego's direction never is crossing.
     let leader = agent(0, 0.0, 30.0, 0.0, 9.0);
-    let req = MotionRequest::from_raw(None, Some(10.0), 3, &[leader]).unwrap();
-    let flags = |cfg: &GuardConfig| guard::guard(cfg, &fp, &req, &cruise).flags;
-    assert_eq!(flags(&GuardConfig::default()), flags(&bare));
+    assert_eq!(
+        guarded_cruise(&GuardConfig::default(), leader).flags,
+        guarded_cruise(&bare, leader).flags
+    );
 }
 
 fn raw_agent() -> impl Strategy<Value = RawAgent> {
