@@ -12,6 +12,15 @@ pub fn save(
     tensors: &BTreeMap<String, Tensor>,
     meta: HashMap<String, String>,
 ) -> anyhow::Result<()> {
+    let bytes = to_bytes(tensors, meta)?;
+    crate::atomic::write_atomic(path, |w| Ok(std::io::Write::write_all(w, &bytes)?))
+}
+
+/// The safetensors bytes of `tensors` (as f32) with `meta`.
+pub fn to_bytes(
+    tensors: &BTreeMap<String, Tensor>,
+    meta: HashMap<String, String>,
+) -> anyhow::Result<Vec<u8>> {
     let data: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
         .iter()
         .map(|(n, t)| -> anyhow::Result<_> {
@@ -27,8 +36,7 @@ pub fn save(
         .iter()
         .map(|(n, s, b)| Ok((n.clone(), TensorView::new(Dtype::F32, s.clone(), b)?)))
         .collect::<Result<_, safetensors::SafeTensorError>>()?;
-    let bytes = safetensors::serialize(views, Some(meta))?;
-    crate::atomic::write_atomic(path, |w| Ok(std::io::Write::write_all(w, &bytes)?))
+    Ok(safetensors::serialize(views, Some(meta))?)
 }
 
 /// Reads a file written by [`save`]: its tensors and metadata; errors name the file and,
@@ -36,11 +44,19 @@ pub fn save(
 pub fn load(path: &Path) -> anyhow::Result<(BTreeMap<String, Tensor>, HashMap<String, String>)> {
     let file = path.display();
     let bytes = std::fs::read(path).map_err(|e| anyhow::anyhow!("{file}: cannot read: {e}"))?;
-    let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes)
+    parse(&file.to_string(), &bytes)
+}
+
+/// [`load`] of bytes already read from `file` (named in the errors).
+pub fn parse(
+    file: &str,
+    bytes: &[u8],
+) -> anyhow::Result<(BTreeMap<String, Tensor>, HashMap<String, String>)> {
+    let (_, meta) = safetensors::SafeTensors::read_metadata(bytes)
         .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
     let md = meta.metadata().clone().unwrap_or_default();
-    let st = safetensors::SafeTensors::deserialize(&bytes)
-        .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let st =
+        safetensors::SafeTensors::deserialize(bytes).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
     let mut tensors = BTreeMap::new();
     for (name, view) in st.iter() {
         if view.dtype() != Dtype::F32 {

@@ -97,7 +97,13 @@ impl Service {
 
     fn try_chat(&self, req: &mut tiny_http::Request) -> Result<HttpResponse, ApiError> {
         let body = read_body(req, self.max_body)?;
-        let parsed = parse(&body)?;
+        self.chat_body(&body)
+    }
+
+    /// The chat reply to a request body already read: everything the endpoint does past
+    /// the socket (the fuzz target `chat_request` drives it with arbitrary bytes).
+    pub fn chat_body(&self, body: &[u8]) -> Result<HttpResponse, ApiError> {
+        let parsed = parse(body)?;
         let asked = read_request(parsed)?;
         let id = format!("chatcmpl-{}", self.next_id.fetch_add(1, Ordering::Relaxed));
         let reply = self.ask(&id, &asked)?;

@@ -173,9 +173,9 @@ impl DriveTokenizer {
 
     /// Reads a `tokenizer.json` written by [`DriveTokenizer::save`].
     pub fn load(path: &Path) -> Result<DriveTokenizer> {
-        let inner = Tokenizer::from_file(path)
-            .map_err(|e| anyhow!("{}: not a tokenizer file: {e}", path.display()))?;
-        DriveTokenizer::from_inner(inner).with_context(|| path.display().to_string())
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        DriveTokenizer::from_json(&text).with_context(|| path.display().to_string())
     }
 
     /// The standard `tokenizer.json` text.
@@ -187,7 +187,17 @@ impl DriveTokenizer {
 
     /// A tokenizer from `tokenizer.json` text.
     pub fn from_json(text: &str) -> Result<DriveTokenizer> {
-        let inner: Tokenizer = text.parse().map_err(|e| anyhow!("not a tokenizer: {e}"))?;
+        // The syntax first: `tokenizers` 0.23 reading the text itself panics (an `expect`)
+        // on a syntax error inside the `decoder` section (found by the `tokenizer_file`
+        // fuzz target); from a parsed value it cannot meet one.
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| anyhow!("not a tokenizer: {e}"))?;
+        // A few sections still `expect` on content they refuse (a precompiled
+        // normalizer's character map): such a panic refuses the file, it does not end the
+        // process.
+        let inner = std::panic::catch_unwind(|| serde_json::from_value::<Tokenizer>(value))
+            .map_err(|_| anyhow!("not a tokenizer: the tokenizers crate panicked reading it"))?
+            .map_err(|e| anyhow!("not a tokenizer: {e}"))?;
         DriveTokenizer::from_inner(inner)
     }
 
@@ -322,6 +332,16 @@ mod tests {
         std::fs::write(&pb, b"{\"version\": 1}").unwrap();
         let e = DriveTokenizer::load(&pb).unwrap_err().to_string();
         assert!(e.contains("b.json"), "{e}");
+        // A syntax error inside the decoder section is an error, not the crate's panic
+        // (the case the `tokenizer_file` fuzz target found).
+        let json = a.to_json().unwrap();
+        let broken = json.replacen("\"decoder\": {", "\"decoder\": {\"type\" ]", 1);
+        assert_ne!(broken, json);
+        let e = DriveTokenizer::from_json(&broken)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("not a tokenizer"), "{e}");
         assert!(DriveTokenizer::train(
             &texts(),
             TokenizerConfig {

@@ -471,11 +471,29 @@ pub fn save(
     tokenizer: &DriveTokenizer,
     training: &serde_json::Value,
 ) -> Result<()> {
+    crate::tensor_file::save(path, &net.tensors(), metadata(net, tokenizer, training)?)
+}
+
+/// A checkpoint's bytes, as [`save`] writes them.
+pub fn to_bytes(
+    net: &VlmNet,
+    tokenizer: &DriveTokenizer,
+    training: &serde_json::Value,
+) -> Result<Vec<u8>> {
+    crate::tensor_file::to_bytes(&net.tensors(), metadata(net, tokenizer, training)?)
+}
+
+/// The metadata of a checkpoint: configuration, tokenizer and training record.
+fn metadata(
+    net: &VlmNet,
+    tokenizer: &DriveTokenizer,
+    training: &serde_json::Value,
+) -> Result<HashMap<String, String>> {
     let mut meta = HashMap::new();
     meta.insert(CONFIG_KEY.into(), serde_json::to_string(net.config())?);
     meta.insert(TOKENIZER_KEY.into(), tokenizer.to_json()?);
     meta.insert(TRAINING_KEY.into(), training.to_string());
-    crate::tensor_file::save(path, &net.tensors(), meta)
+    Ok(meta)
 }
 
 /// A checkpoint as [`load`] reads it.
@@ -491,8 +509,14 @@ pub struct Checkpoint {
 
 /// Reads a checkpoint written by [`save`]; errors name the file and the field or tensor.
 pub fn load(path: &Path) -> Result<Checkpoint> {
-    let file = path.display();
-    let (tensors, meta) = crate::tensor_file::load(path)?;
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).with_context(|| format!("{file}: cannot read"))?;
+    parse(&file, &bytes)
+}
+
+/// [`load`] of bytes already read from `file` (named in the errors).
+pub fn parse(file: &str, bytes: &[u8]) -> Result<Checkpoint> {
+    let (tensors, meta) = crate::tensor_file::parse(file, bytes)?;
     let get = |k: &str| {
         meta.get(k)
             .with_context(|| format!("{file}: metadata `{k}` is missing (not a model checkpoint)"))
@@ -620,6 +644,13 @@ mod tests {
         assert_eq!(ego_state, None);
         save(&file, &net, &tok, &serde_json::json!({"ego_state": true})).unwrap();
         assert_eq!(load(&file).unwrap().ego_state, Some(true));
+        // The bytes in memory read as the file does (not byte for byte: the metadata
+        // map's order is the hash map's).
+        let bytes = to_bytes(&net, &tok, &serde_json::json!({"ego_state": true})).unwrap();
+        let (in_memory, on_disk) = (parse("m", &bytes).unwrap(), load(&file).unwrap());
+        assert_eq!(in_memory.ego_state, Some(true));
+        assert_eq!(in_memory.net.tensors().len(), on_disk.net.tensors().len());
+        assert_eq!(in_memory.net.config(), on_disk.net.config());
         assert_eq!(tok2.encode("No.").unwrap(), tok.encode("No.").unwrap());
         let img = ImageCache {
             files: &data.images,
