@@ -7,7 +7,7 @@
 
 use drivelm::onboard::ModuleClient;
 use drivelm_core::container::Container;
-use drivelm_core::link::{LightAhead, LinkRequest, LinkResponse, LIGHT_STOP_SIGN};
+use drivelm_core::link::{LightAhead, LinkRequest, LinkResponse, LIGHT_RED, LIGHT_STOP_SIGN};
 use drivelm_core::motion::GuardFlags;
 use drivelm_core::motion::{Arena, MotionModel, MotionPlanner};
 use drivelm_core::workload::generator;
@@ -39,7 +39,10 @@ fn requests() -> Vec<LinkRequest> {
                     state: LIGHT_STOP_SIGN,
                     distance,
                 }),
-                1 => Some(LightAhead { state: 2, distance }),
+                1 => Some(LightAhead {
+                    state: LIGHT_RED,
+                    distance,
+                }),
                 _ => None,
             };
             r

@@ -85,7 +85,7 @@ pub struct ModuleInfo {
 /// A traffic light or stop line ahead, when the sender knows it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LightAhead {
-    /// 0 green, 1 yellow, 2 red, 3 stop sign.
+    /// [`LIGHT_GREEN`], [`LIGHT_YELLOW`], [`LIGHT_RED`] or [`LIGHT_STOP_SIGN`].
     pub state: u8,
     /// Distance from the ego's front to the stop line, metres.
     pub distance: f32,
@@ -93,6 +93,15 @@ pub struct LightAhead {
 
 /// Most states of [`LightAhead::state`].
 pub const LIGHT_STATES: u8 = 4;
+
+/// [`LightAhead::state`] of a green light.
+pub const LIGHT_GREEN: u8 = 0;
+
+/// [`LightAhead::state`] of a yellow light.
+pub const LIGHT_YELLOW: u8 = 1;
+
+/// [`LightAhead::state`] of a red light.
+pub const LIGHT_RED: u8 = 2;
 
 /// [`LightAhead::state`] of a stop sign.
 pub const LIGHT_STOP_SIGN: u8 = 3;

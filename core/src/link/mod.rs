@@ -42,7 +42,7 @@ pub mod message;
 pub use frame::{encode, Decoder, LinkError, MAX_FRAME_LEN};
 pub use message::{
     ErrorCode, ErrorReply, LightAhead, LinkRequest, LinkResponse, Message, ModuleConfig,
-    ModuleInfo, ModuleStatus, LIGHT_STOP_SIGN,
+    ModuleInfo, ModuleStatus, LIGHT_GREEN, LIGHT_RED, LIGHT_STOP_SIGN, LIGHT_YELLOW,
 };
 
 /// The protocol version this code speaks; frames of any other version are refused.

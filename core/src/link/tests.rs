@@ -30,7 +30,7 @@ fn request(seq: u32, agents: u8) -> Message {
         command: 3,
         agents: (0..agents).map(agent).collect(),
         light: Some(LightAhead {
-            state: 2,
+            state: LIGHT_RED,
             distance: 18.5,
         }),
     })

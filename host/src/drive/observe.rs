@@ -11,7 +11,9 @@ use crate::sim::geometry::EgoFrame;
 use crate::sim::network::{Control, LightState};
 use crate::sim::world::World;
 use drivelm_core::behavior::Behavior;
-use drivelm_core::link::{LightAhead, LinkRequest, LIGHT_STOP_SIGN};
+use drivelm_core::link::{
+    LightAhead, LinkRequest, LIGHT_GREEN, LIGHT_RED, LIGHT_STOP_SIGN, LIGHT_YELLOW,
+};
 use drivelm_core::motion::RouteCommand;
 use std::collections::{HashMap, VecDeque};
 
@@ -64,14 +66,13 @@ fn light_ahead(world: &World) -> Option<LightAhead> {
     // longer a line to stand before: the behaviour (the expert's right of way) says when
     // to go.
     let stood = world.ego_stop_arrival.is_some_and(|(at, _)| at == k);
-    // The link's codes: 0 green, 1 yellow, 2 red, 3 stop sign.
     let state = match world.net.junctions[rj.junction].control {
         Control::Stop if stood => return None,
         Control::Stop => LIGHT_STOP_SIGN,
         Control::Lights(_) => match world.net.light_for(rj.from_lane, world.t)? {
-            LightState::Green => 0,
-            LightState::Yellow => 1,
-            LightState::Red => 2,
+            LightState::Green => LIGHT_GREEN,
+            LightState::Yellow => LIGHT_YELLOW,
+            LightState::Red => LIGHT_RED,
         },
     };
     Some(LightAhead {
