@@ -15,9 +15,8 @@
 use drivelm::vlm::config::VlmConfig;
 use drivelm::vlm::net::VlmNet;
 use drivelm::vlm::tokenizer::{DriveTokenizer, TokenizerConfig};
-use drivelm::vlm::train::{self, CONFIG_KEY, TOKENIZER_KEY, TRAINING_KEY};
+use drivelm::vlm::train::{self, CONFIG_KEY, TOKENIZER_KEY};
 use libfuzzer_sys::fuzz_target;
-use std::collections::HashMap;
 use std::sync::OnceLock;
 
 /// The name the errors must give.
@@ -72,13 +71,7 @@ fn patched(bytes: &[u8], patches: &[u8], span: usize) -> Vec<u8> {
 
 /// The valid checkpoint with metadata `key` set to `text`.
 fn with_metadata(v: &Valid, key: &str, text: &str) -> Vec<u8> {
-    let mut meta = HashMap::new();
-    meta.insert(
-        CONFIG_KEY.to_string(),
-        serde_json::to_string(v.net.config()).unwrap(),
-    );
-    meta.insert(TOKENIZER_KEY.to_string(), v.tokenizer.to_json().unwrap());
-    meta.insert(TRAINING_KEY.to_string(), "{}".to_string());
+    let mut meta = train::metadata(&v.net, &v.tokenizer, &serde_json::json!({})).unwrap();
     meta.insert(key.to_string(), text.to_string());
     drivelm::tensor_file::to_bytes(&v.net.tensors(), meta).expect("checkpoint")
 }

@@ -484,7 +484,7 @@ pub fn to_bytes(
 }
 
 /// The metadata of a checkpoint: configuration, tokenizer and training record.
-fn metadata(
+pub fn metadata(
     net: &VlmNet,
     tokenizer: &DriveTokenizer,
     training: &serde_json::Value,
