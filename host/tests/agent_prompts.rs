@@ -298,7 +298,7 @@ fn missing_images_and_malformed_c_tags_are_reported() {
     assert!(records[0].issues.iter().any(|i| i.contains("has no image")));
     // A malformed c-tag: the QA is still asked, without its object edges, and reported.
     let mut odd = f[0].clone();
-    odd.qas[2].question = "Would <c1,CAM_FRONT,10.0> be in the moving direction?".into();
+    odd.set_question(2, "Would <c1,CAM_FRONT,10.0> be in the moving direction?");
     let (records, _) =
         Runner::new(&Recorder::default(), None, options(ContextMode::Graph)).run_chunk(&[&odd]);
     let r = &records[0];

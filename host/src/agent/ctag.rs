@@ -172,6 +172,118 @@ pub fn distinct_in<'a>(
     Ok(out)
 }
 
+/// The c-tags a key frame's questions name, as small ids of the frame's distinct tags:
+/// read once when the frame is loaded, so that every graph built over the frame (one per
+/// run and context mode) joins QAs by id instead of scanning their texts again.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct TagIndex {
+    /// Each question's tag ids in order of appearance: `ids[starts[q]..starts[q + 1]]`.
+    ids: Vec<u32>,
+    starts: Vec<u32>,
+    /// How many distinct tags the questions name (ids are `0..distinct`).
+    distinct: usize,
+    /// The first malformed tag of each question that has one, by position; such a
+    /// question has no ids (it is asked without object edges).
+    errors: Vec<(usize, MalformedCTag)>,
+}
+
+impl TagIndex {
+    /// The index of `questions`, in order.
+    pub fn new<'a>(questions: impl Iterator<Item = &'a str>) -> TagIndex {
+        let mut names = TagNames::default();
+        let mut index = TagIndex {
+            starts: vec![0],
+            ..TagIndex::default()
+        };
+        for (q, text) in questions.enumerate() {
+            let start = index.ids.len();
+            for found in scan(text) {
+                match found {
+                    Ok(t) => index.ids.push(names.id(t.text)),
+                    Err(e) => {
+                        index.ids.truncate(start);
+                        index.errors.push((q, e));
+                    }
+                }
+            }
+            // A frame holds far fewer than 2^32 tags.
+            index.starts.push(index.ids.len() as u32);
+        }
+        index.distinct = names.names.len();
+        index
+    }
+
+    /// The tag ids of question `q` (none past the last question).
+    pub fn tags(&self, q: usize) -> &[u32] {
+        match (self.starts.get(q), self.starts.get(q + 1)) {
+            (Some(&a), Some(&b)) => &self.ids[a as usize..b as usize],
+            _ => &[],
+        }
+    }
+
+    /// The index of a frame's questions.
+    pub fn of(qas: &[crate::agent::frame::AgentQa]) -> TagIndex {
+        TagIndex::new(qas.iter().map(|q| &*q.question))
+    }
+
+    /// How many questions the index holds.
+    pub fn len(&self) -> usize {
+        self.starts.len().saturating_sub(1)
+    }
+
+    /// Whether it holds no question.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// How many distinct tags the questions name.
+    pub fn distinct(&self) -> usize {
+        self.distinct
+    }
+
+    /// The malformed tags: the question's position and the first bad tag in it.
+    pub fn errors(&self) -> &[(usize, MalformedCTag)] {
+        &self.errors
+    }
+}
+
+/// Distinct c-tags, as small ids. Tags are compared by a key of their length and bytes
+/// first: the tags of one frame share their start (`<c1,CAM_`), and a string comparison
+/// per tag and candidate was a large part of the graph's time when it read them.
+#[derive(Default)]
+struct TagNames<'a> {
+    names: Vec<(u64, &'a str)>,
+}
+
+impl<'a> TagNames<'a> {
+    fn key(tag: &str) -> u64 {
+        let b = tag.as_bytes();
+        // The 8 bytes from `at` (zeros past the end).
+        let word = |at: usize| {
+            let mut w = [0u8; 8];
+            let part = b.get(at..).unwrap_or_default();
+            let k = part.len().min(8);
+            w[..k].copy_from_slice(&part[..k]);
+            u64::from_le_bytes(w)
+        };
+        word(b.len().saturating_sub(8)) ^ word(2).rotate_left(17) ^ b.len() as u64
+    }
+
+    fn id(&mut self, tag: &'a str) -> u32 {
+        let key = Self::key(tag);
+        let at = self
+            .names
+            .iter()
+            .position(|&(k, n)| k == key && n == tag)
+            .unwrap_or_else(|| {
+                self.names.push((key, tag));
+                self.names.len() - 1
+            });
+        // A frame's texts hold far fewer than 2^32 tags.
+        at as u32
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -215,6 +327,28 @@ mod tests {
             .unwrap();
             proptest::prop_assert_eq!(tag_len(text.as_bytes()), re.find(&text).map(|m| m.end()));
         }
+    }
+
+    #[test]
+    fn the_index_numbers_a_frames_distinct_tags() {
+        let a = "<c1,CAM_FRONT,1.0,2.0>";
+        let b = "<c2,CAM_BACK,3.0,4.0>";
+        let questions = [
+            format!("Is {a} near {b}?"),
+            "No tag.".to_string(),
+            format!("And {b} or {a}, {b}?"),
+            "A bad <c3,CAM_FRONT,1.0> tag after <c4,CAM_FRONT,1.0,2.0>".to_string(),
+        ];
+        let index = TagIndex::new(questions.iter().map(String::as_str));
+        assert_eq!(index.len(), 4);
+        assert_eq!(index.tags(0), [0, 1]);
+        assert_eq!(index.tags(1), [] as [u32; 0]);
+        assert_eq!(index.tags(2), [1, 0, 1]);
+        assert_eq!(index.tags(3), [] as [u32; 0]);
+        assert_eq!(index.tags(4), [] as [u32; 0]);
+        assert_eq!(index.distinct(), 2);
+        assert_eq!(index.errors().len(), 1);
+        assert_eq!((index.errors()[0].0, index.errors()[0].1.offset), (3, 6));
     }
 
     #[test]

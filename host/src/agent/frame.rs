@@ -1,6 +1,7 @@
 //! What the agent answers for one key frame: the selected QAs (as asked, with their ground
 //! truth and graph metadata), the camera images, the c-tagged objects and the motion record.
 
+use super::ctag::TagIndex;
 use super::record::ObjectRecord;
 use super::text::SharedStr;
 use crate::dataset::motion::MotionFrame;
@@ -23,7 +24,8 @@ pub struct AgentQa {
     /// Stage.
     pub stage: Stage,
     /// The question as asked (multiple-choice options included where the selection made it
-    /// multiple choice).
+    /// multiple choice). Changed through [`AgentFrame::set_question`], which keeps the
+    /// frame's index of c-tags in step.
     pub question: SharedStr,
     /// The ground-truth answer in the same form (a letter for multiple choice).
     pub truth: SharedStr,
@@ -81,6 +83,8 @@ pub struct AgentFrame {
     pub links: Vec<NodeId>,
     /// The distinct `object_tags` sets of the QAs ([`AgentQa::object_set`]).
     pub object_sets: Vec<Vec<String>>,
+    /// The c-tags each question names, by QA position (the graph's object edges).
+    pub question_tags: TagIndex,
 }
 
 impl AgentFrame {
@@ -98,6 +102,15 @@ impl AgentFrame {
     pub fn object_tags(&self, qa: usize) -> Option<&[String]> {
         let set = self.qas[qa].object_set?;
         self.object_sets.get(set as usize).map(Vec::as_slice)
+    }
+
+    /// Replaces QA `qa`'s question (nothing when there is no such QA) and indexes the
+    /// questions' c-tags again.
+    pub fn set_question(&mut self, qa: usize, question: impl Into<SharedStr>) {
+        if let Some(q) = self.qas.get_mut(qa) {
+            q.question = question.into();
+            self.question_tags = TagIndex::of(&self.qas);
+        }
     }
 
     fn span(&self, s: Span) -> &[NodeId] {
@@ -222,7 +235,7 @@ impl AgentFrame {
         );
         let mut texts = texts.into_iter();
         let mut next = || texts.next().unwrap_or_else(|| SharedStr::from(""));
-        let qas = list
+        let qas: Vec<AgentQa> = list
             .iter()
             .map(|&(i, stage, qa)| AgentQa::of([next(), next(), next()], i, stage, qa, &mut arenas))
             .collect();
@@ -257,6 +270,7 @@ impl AgentFrame {
         AgentFrame {
             scene: scene.to_string(),
             frame: frame.to_string(),
+            question_tags: TagIndex::of(&qas),
             qas,
             images,
             objects,

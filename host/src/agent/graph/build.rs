@@ -5,7 +5,6 @@
 
 use super::rows::Row;
 use super::{Edge, EdgeKind, GraphIssue, Parents, QaGraph};
-use crate::agent::ctag;
 use crate::agent::frame::{AgentFrame, AgentQa, NodeId};
 use crate::dataset::Stage;
 
@@ -150,102 +149,44 @@ fn report_later_links<const W: usize>(
     }
 }
 
-/// Distinct c-tags of a frame, as small ids. Tags are compared by a key of their length
-/// and bytes first: the tags of one frame share their start (`<c1,CAM_`), and a string
-/// comparison per tag and candidate was a large part of the graph's time.
-#[derive(Default)]
-struct TagNames<'a> {
-    names: Vec<(u64, &'a str)>,
-}
-
-impl<'a> TagNames<'a> {
-    fn key(tag: &str) -> u64 {
-        let b = tag.as_bytes();
-        // The 8 bytes from `at` (zeros past the end).
-        let word = |at: usize| {
-            let mut w = [0u8; 8];
-            let part = b.get(at..).unwrap_or_default();
-            let k = part.len().min(8);
-            w[..k].copy_from_slice(&part[..k]);
-            u64::from_le_bytes(w)
-        };
-        word(b.len().saturating_sub(8)) ^ word(2).rotate_left(17) ^ b.len() as u64
-    }
-
-    fn id(&mut self, tag: &'a str) -> usize {
-        let key = Self::key(tag);
-        self.names
-            .iter()
-            .position(|&(k, n)| k == key && n == tag)
-            .unwrap_or_else(|| {
-                self.names.push((key, tag));
-                self.names.len() - 1
-            })
-    }
-}
-
 /// The object edges: row `c` holds the QAs of earlier stages whose questions name a c-tag
-/// that `c`'s question names. A malformed tag is reported and its QA gets no object edges.
+/// that `c`'s question names (the frame's [`crate::agent::ctag::TagIndex`]). A malformed
+/// tag is reported and its QA gets no object edges.
 fn object_rows<const W: usize>(
     frame: &AgentFrame,
     stages: &StageRows<W>,
     issues: &mut Vec<GraphIssue>,
 ) -> Vec<Row<W>> {
     let qas = &frame.qas;
-    let mut names = TagNames::default();
-    // Each QA's tags as ids: `tags[spans[q]..spans[q + 1]]`.
-    let mut tags: Vec<usize> = Vec::new();
-    let mut spans = Vec::with_capacity(qas.len() + 1);
-    spans.push(0);
-    warm(qas.iter().map(|q| q.question.as_bytes()));
-    for (i, q) in qas.iter().enumerate() {
-        let start = tags.len();
-        for found in ctag::scan(&q.question) {
-            match found {
-                Ok(t) => tags.push(names.id(t.text)),
-                Err(e) => {
-                    tags.truncate(start);
-                    issues.push(GraphIssue {
-                        qa: i,
-                        message: format!(
-                            "{}.QA.{}: question: {e}; the QA is asked without object edges",
-                            frame.id(),
-                            q.stage.key()
-                        ),
-                    });
-                }
-            }
+    let index = &frame.question_tags;
+    for (q, e) in index.errors() {
+        if let Some(qa) = qas.get(*q) {
+            issues.push(GraphIssue {
+                qa: *q,
+                message: format!(
+                    "{}.QA.{}: question: {e}; the QA is asked without object edges",
+                    frame.id(),
+                    qa.stage.key()
+                ),
+            });
         }
-        spans.push(tags.len());
     }
-    let mut naming = vec![Row::<W>::EMPTY; names.names.len()];
+    let mut naming = vec![Row::<W>::EMPTY; index.distinct()];
     for q in 0..qas.len() {
-        for &t in &tags[spans[q]..spans[q + 1]] {
-            naming[t].insert(q);
+        for &t in index.tags(q) {
+            naming[t as usize].insert(q);
         }
     }
     qas.iter()
         .enumerate()
         .map(|(c, q)| {
-            let named = tags[spans[c]..spans[c + 1]]
+            let named = index
+                .tags(c)
                 .iter()
-                .fold(Row::EMPTY, |r, &t| r | naming[t]);
+                .fold(Row::EMPTY, |r, &t| r | naming[t as usize]);
             named & stages.before[q.stage as usize]
         })
         .collect()
-}
-
-/// Reads the bytes of each text a cache line apart in one tight loop. The texts of a
-/// frame are cold when the frame comes up; read here, their cache misses overlap, where
-/// the scan that follows would wait for each in turn (a third of the graph's time before).
-fn warm<'a>(texts: impl Iterator<Item = &'a [u8]>) {
-    let mut sum = 0u8;
-    for t in texts {
-        for b in t.iter().step_by(32) {
-            sum = sum.wrapping_add(*b);
-        }
-    }
-    std::hint::black_box(sum);
 }
 
 /// The edges of the three kinds, sorted by (child, parent, kind), each once.

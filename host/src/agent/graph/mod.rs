@@ -229,7 +229,7 @@ mod tests {
     /// node `(stage, position)`.
     fn frame(specs: &[(usize, Vec<u8>, Vec<usize>)]) -> AgentFrame {
         let mut links = Vec::new();
-        let qas =
+        let qas: Vec<AgentQa> =
             specs
                 .iter()
                 .enumerate()
@@ -264,6 +264,7 @@ mod tests {
         AgentFrame {
             scene: "s".into(),
             frame: "f".into(),
+            question_tags: crate::agent::ctag::TagIndex::of(&qas),
             qas,
             images: Vec::new(),
             objects: std::sync::Arc::from([]),
