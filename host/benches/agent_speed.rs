@@ -6,9 +6,14 @@
 //! behaviours and building the planner's requests, records), and the share of the runner's
 //! own work in the whole.
 //!
+//! Each mode runs under both schedules of the runner, side by side ([`Pipeline`]): `frames`
+//! (each frame through every phase, the one the prior gets) and `chunk` (phase by phase
+//! across a chunk). Frame by frame, the times are each frame's summed over the frames, which
+//! the threads answer side by side; `wall` is the round's wall time.
+//!
 //! `cargo bench -p drivelm --bench agent_speed` (env `ROUNDS`, default 7; `THREADS` to size
 //! the rayon pool, default all cores; `MODES` a comma-separated list of context modes,
-//! default all).
+//! default all; `PIPELINES` a list of `frames` and `chunk`, default both).
 
 mod agent_data;
 
@@ -17,7 +22,7 @@ use drivelm::agent::backend::prior::{fit, Prior};
 use drivelm::agent::frame::AgentFrame;
 use drivelm::agent::motion::MotionStage;
 use drivelm::agent::prompt::ContextMode;
-use drivelm::agent::run::{ChunkTiming, ImageResolver, RunOptions, Runner};
+use drivelm::agent::run::{ChunkTiming, ImageResolver, Pipeline, RunOptions, Runner};
 use drivelm::agent::select::{self, Selection};
 use std::path::PathBuf;
 
@@ -62,8 +67,9 @@ fn main() {
         rayon::current_num_threads()
     );
     println!(
-        "{:<6} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>11}",
+        "{:<13} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>11}",
         "mode",
+        "wall ms",
         "total ms",
         "backend",
         "motion",
@@ -77,36 +83,44 @@ fn main() {
     );
     let modes = std::env::var("MODES").unwrap_or_default();
     let chosen = |m: ContextMode| modes.is_empty() || modes.split(',').any(|n| n == m.name());
+    let pipelines = std::env::var("PIPELINES").unwrap_or_default();
+    let schedules = [("frames", Pipeline::Frames), ("chunk", Pipeline::Chunk)];
+    let scheduled = |name: &str| pipelines.is_empty() || pipelines.split(',').any(|n| n == name);
     for mode in ContextMode::ALL.into_iter().filter(|&m| chosen(m)) {
-        let runner = Runner::new(
-            &prior,
-            Some(&stage),
-            RunOptions::new(
+        for (name, pipeline) in schedules.into_iter().filter(|(n, _)| scheduled(n)) {
+            let mut options = RunOptions::new(
                 mode,
                 ImageResolver {
                     root: dir.clone(),
                     prefixes: Vec::new(),
                 },
-            ),
-        );
-        round(&runner, &frames);
-        let mut all: Vec<ChunkTiming> = (0..rounds).map(|_| round(&runner, &frames)).collect();
-        all.sort_by(|a, b| a.total.total_cmp(&b.total));
-        let t = all[all.len() / 2];
-        let ms = |s: f64| 1e3 * s;
-        println!(
-            "{:<6} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7.2}% {:>8.0} ns",
-            mode.name(),
-            ms(t.total),
-            ms(t.backend),
-            ms(t.motion),
-            ms(t.overhead()),
-            ms(t.prepare),
-            ms(t.prompts),
-            ms(t.reading),
-            ms(t.records),
-            100.0 * t.overhead() / t.total,
-            1e9 * t.overhead() / qas as f64
-        );
+            );
+            options.pipeline = pipeline;
+            let runner = Runner::new(&prior, Some(&stage), options);
+            round(&runner, &frames);
+            let mut all: Vec<ChunkTiming> = (0..rounds).map(|_| round(&runner, &frames)).collect();
+            all.sort_by(|a, b| a.total.total_cmp(&b.total));
+            print_row(&format!("{}/{name}", mode.name()), &all[all.len() / 2], qas);
+        }
     }
+}
+
+/// One row of the table: a median round's times, and the runner's share of the work.
+fn print_row(label: &str, t: &ChunkTiming, qas: usize) {
+    let ms = |s: f64| 1e3 * s;
+    println!(
+        "{:<13} {:>8.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7.2}% {:>8.0} ns",
+        label,
+        ms(t.wall),
+        ms(t.total),
+        ms(t.backend),
+        ms(t.motion),
+        ms(t.overhead()),
+        ms(t.prepare),
+        ms(t.prompts),
+        ms(t.reading),
+        ms(t.records),
+        100.0 * t.overhead() / t.total,
+        1e9 * t.overhead() / qas as f64
+    );
 }

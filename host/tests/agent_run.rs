@@ -398,6 +398,96 @@ fn the_openai_backend_through_drivelm_serve_gives_the_priors_answers_and_resumes
     assert_eq!(a, b);
 }
 
+/// A backend whose answer is a digest of the QA's id and prompt (so a child's prompt holds
+/// its parents' answers, and any mix-up of frames or order shows in the answers), except
+/// that about a third of the behaviour QAs get their true sentence (so some are read).
+struct Digest;
+
+impl drivelm::agent::backend::Backend for Digest {
+    fn name(&self) -> String {
+        "digest".into()
+    }
+
+    fn needs_images(&self) -> bool {
+        false
+    }
+
+    fn answer(
+        &self,
+        queries: &[drivelm::agent::backend::Query<'_>],
+    ) -> Vec<Result<drivelm::agent::backend::Reply, drivelm::agent::backend::BackendError>> {
+        use std::hash::{Hash, Hasher};
+        queries
+            .iter()
+            .map(|q| {
+                let prompt = q.prompt.render();
+                let mut h = std::collections::hash_map::DefaultHasher::new();
+                (q.id, &prompt).hash(&mut h);
+                let truth = q.truth.unwrap_or_default();
+                let text = if h.finish().is_multiple_of(3) && truth.contains("The ego vehicle") {
+                    truth.to_string()
+                } else {
+                    format!("{:x}", h.finish())
+                };
+                Ok(drivelm::agent::backend::Reply {
+                    text,
+                    prompt_tokens: prompt.len() as u64,
+                    completion_tokens: 1,
+                    seconds: 0.0,
+                    cached: false,
+                })
+            })
+            .collect()
+    }
+}
+
+#[test]
+fn both_pipelines_give_the_same_records() {
+    use drivelm::agent::motion::MotionStage;
+    use drivelm::agent::prompt::ContextMode;
+    use drivelm::agent::run::{ImageResolver, Pipeline, RunOptions, Runner};
+    let frames = frames(&Selection::All);
+    let refs: Vec<&AgentFrame> = frames.iter().collect();
+    let container = std::fs::read(repo().join("models/motion-q4_0.dlmc")).unwrap();
+    let mut pack = Vec::new();
+    let stage = MotionStage::new(&container, &mut pack).unwrap();
+    // Times differ from run to run; everything else must not.
+    let untimed = |mut records: Vec<drivelm::agent::record::FrameRecord>| {
+        for r in &mut records {
+            r.seconds = Default::default();
+            r.qas.iter_mut().for_each(|q| q.seconds = 0.0);
+        }
+        records
+    };
+    for mode in ContextMode::ALL {
+        let run = |pipeline| {
+            let mut options = RunOptions::new(
+                mode,
+                ImageResolver {
+                    root: data().out.clone(),
+                    prefixes: Vec::new(),
+                },
+            );
+            options.pipeline = pipeline;
+            let (records, timing) = Runner::new(&Digest, Some(&stage), options).run_chunk(&refs);
+            assert!(timing.total > 0.0 && timing.wall > 0.0);
+            untimed(records)
+        };
+        let phases = run(Pipeline::Chunk);
+        assert_eq!(phases.len(), frames.len());
+        assert!(phases.iter().all(|r| r.motion.is_some()), "{mode:?}");
+        let read = phases
+            .iter()
+            .filter(|r| r.behavior.as_ref().is_some_and(|b| b.predicted.is_some()))
+            .count();
+        assert!(
+            read > 0 && read < frames.len(),
+            "{mode:?}: {read} behaviours read"
+        );
+        assert!(phases == run(Pipeline::Frames), "{mode:?}");
+    }
+}
+
 /// A backend that answers "ok" and keeps every prompt it was sent, by QA id.
 #[derive(Default)]
 struct Prompts(std::sync::Mutex<Vec<(String, String)>>);
@@ -459,6 +549,7 @@ fn the_ego_state_comes_first_in_every_prompt_when_asked_for() {
             },
             ego_state,
             behavior_context: None,
+            pipeline: drivelm::agent::run::Pipeline::Auto,
         };
         let (records, _) = Runner::new(&backend, None, options).run_chunk(&[f]);
         assert!(records[0].complete && records[0].issues.is_empty());

@@ -3,9 +3,16 @@
 //!
 //! A frame's QAs are asked in waves ([`QaGraph::waves`]): wave 0 holds every QA that waits
 //! for no answer of the agent (all of them in `none` and `gt` modes), wave k the QAs whose
-//! latest context parent is in wave k - 1. One backend call answers a wave across the
-//! whole chunk, so batching backends see large batches and the answering order is always
-//! parents first. A QA whose context parent has no answer is not asked (an error item).
+//! latest context parent is in wave k - 1, so the answering order is always parents first.
+//! A QA whose context parent has no answer is not asked (an error item).
+//!
+//! Two schedules give the same records ([`Pipeline`]). For a backend that gains from large
+//! batches (a remote server keeps many requests in flight), one call answers a wave across
+//! the whole chunk, and each phase runs across the chunk in turn. A backend that answers in
+//! microseconds gains nothing from that, and there each phase found the frames' data
+//! evicted by the phases between (a third of the runner's time, measured with the
+//! `agent_speed` bench): such frames go through every phase one at a time, side by side on
+//! the pool.
 
 use super::backend::{Backend, BackendError, Image, Query, Reply};
 use super::behavior;
@@ -71,6 +78,20 @@ pub struct RunOptions {
     /// The latest stage the behaviour question's context may hold (the question-wise
     /// ablation); `None`: every context parent the mode gives.
     pub behavior_context: Option<QuestionWise>,
+    /// How a chunk's work is scheduled.
+    pub pipeline: Pipeline,
+}
+
+/// How the runner schedules a chunk's work (the records are the same either way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pipeline {
+    /// As the backend prefers ([`Backend::batches_across_frames`]).
+    #[default]
+    Auto,
+    /// Phase by phase across the chunk, each wave of every frame in one backend call.
+    Chunk,
+    /// Frame by frame: each frame through every phase on one thread, frames side by side.
+    Frames,
 }
 
 impl RunOptions {
@@ -83,15 +104,22 @@ impl RunOptions {
             images,
             ego_state: false,
             behavior_context: None,
+            pipeline: Pipeline::Auto,
         }
     }
 }
 
 /// Time spent in one chunk, seconds: in backend calls, in planning, and in all the rest
-/// (graph, prompts, reading answers, records): the runner's own overhead.
+/// (graph, prompts, reading answers, records): the runner's own overhead. Where the chunk
+/// runs phase by phase ([`Pipeline::Chunk`]) these are the phases' wall times; where it
+/// runs frame by frame, each frame's times summed over the frames, which threads answer
+/// side by side (so `total` may exceed `wall`). Either way `overhead() / total` is the
+/// runner's share of the work.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ChunkTiming {
     /// Wall time of the whole chunk.
+    pub wall: f64,
+    /// Time of all the work.
     pub total: f64,
     /// Wall time inside `Backend::answer`.
     pub backend: f64,
@@ -115,6 +143,7 @@ impl ChunkTiming {
 
     /// Adds another chunk's times.
     pub fn add(&mut self, o: &ChunkTiming) {
+        self.wall += o.wall;
         self.total += o.total;
         self.backend += o.backend;
         self.motion += o.motion;
@@ -230,6 +259,71 @@ impl<'a> Runner<'a> {
 
     /// Answers a chunk of frames; one record per frame, in order.
     pub fn run_chunk(&self, frames: &[&AgentFrame]) -> (Vec<FrameRecord>, ChunkTiming) {
+        let frame_by_frame = match self.options.pipeline {
+            Pipeline::Auto => !self.backend.batches_across_frames(),
+            Pipeline::Chunk => false,
+            Pipeline::Frames => true,
+        };
+        if frame_by_frame {
+            self.run_frames(frames)
+        } else {
+            self.run_phases(frames)
+        }
+    }
+
+    /// [`Pipeline::Frames`]: every frame through all phases on one thread of the pool.
+    fn run_frames(&self, frames: &[&AgentFrame]) -> (Vec<FrameRecord>, ChunkTiming) {
+        let started = Instant::now();
+        let answered: Vec<(FrameRecord, ChunkTiming)> = frames
+            .par_iter()
+            .map_init(
+                || self.motion.map(MotionStage::scratch),
+                |scratch, f| self.run_frame(f, scratch),
+            )
+            .collect();
+        let mut timing = ChunkTiming::default();
+        let mut records = Vec::with_capacity(answered.len());
+        for (r, t) in answered {
+            timing.add(&t);
+            records.push(r);
+        }
+        timing.wall = started.elapsed().as_secs_f64();
+        (records, timing)
+    }
+
+    /// One frame through every phase, with the time of each.
+    fn run_frame(
+        &self,
+        frame: &AgentFrame,
+        scratch: &mut Option<Scratch>,
+    ) -> (FrameRecord, ChunkTiming) {
+        let started = Instant::now();
+        let mut t = ChunkTiming::default();
+        let mut work = self.prepare(frame);
+        t.prepare = started.elapsed().as_secs_f64();
+        let asking = Instant::now();
+        let last_wave = work.waves.iter().copied().max().unwrap_or(0);
+        for wave in 0..=last_wave {
+            t.backend += self.ask_wave(std::slice::from_mut(&mut work), wave);
+        }
+        t.prompts = asking.elapsed().as_secs_f64() - t.backend;
+        let reading = Instant::now();
+        let mut read = self.read_behavior(&work);
+        t.reading = reading.elapsed().as_secs_f64();
+        if let (Some(stage), Some(scratch)) = (self.motion, scratch.as_mut()) {
+            let planning = Instant::now();
+            plan(stage, frame, &mut read, scratch);
+            t.motion = planning.elapsed().as_secs_f64();
+        }
+        let finishing = Instant::now();
+        let record = finish(work, read);
+        t.records = finishing.elapsed().as_secs_f64();
+        t.total = started.elapsed().as_secs_f64();
+        (record, t)
+    }
+
+    /// [`Pipeline::Chunk`]: each phase across the chunk in turn.
+    fn run_phases(&self, frames: &[&AgentFrame]) -> (Vec<FrameRecord>, ChunkTiming) {
         let started = Instant::now();
         let mut timing = ChunkTiming::default();
         let mut work: Vec<Work<'_>> = frames.par_iter().map(|f| self.prepare(f)).collect();
@@ -265,6 +359,7 @@ impl<'a> Runner<'a> {
             .collect();
         timing.records = finishing.elapsed().as_secs_f64();
         timing.total = started.elapsed().as_secs_f64();
+        timing.wall = timing.total;
         (records, timing)
     }
 
@@ -387,11 +482,11 @@ impl<'a> Runner<'a> {
         let plans: Vec<WavePlan<'_>> = work.iter().map(|w| self.wave_plan(w, wave)).collect();
         let asked: usize = plans.iter().map(|p| p.asks.asked.len()).sum();
         let mut queries: Vec<Query<'_>> = Vec::with_capacity(asked);
-        queries.extend(
-            work.iter()
-                .zip(&plans)
-                .flat_map(|(w, plan)| self.queries(w, plan)),
-        );
+        // Frame by frame: each frame's queries are a run of known length, which `extend`
+        // writes in one go (through `flat_map` it checked the capacity per query).
+        for (w, plan) in work.iter().zip(&plans) {
+            queries.extend(self.queries(w, plan));
+        }
         let mut seconds = 0.0;
         let mut replies = Vec::new();
         if !queries.is_empty() {
@@ -573,12 +668,7 @@ impl<'a> Runner<'a> {
 }
 
 /// Plans the request of `read`, if it has one, with the onboard planner.
-fn plan(
-    stage: &MotionStage<'_>,
-    frame: &AgentFrame,
-    read: &mut Read,
-    scratch: &mut (Vec<f32>, Vec<u8>),
-) {
+fn plan(stage: &MotionStage<'_>, frame: &AgentFrame, read: &mut Read, scratch: &mut Scratch) {
     let Some((req, truth)) = read.request.take() else {
         return;
     };
@@ -621,6 +711,9 @@ fn complete_order(order: Vec<usize>, frame: &AgentFrame) -> Vec<usize> {
     out
 }
 
+/// A planning thread's scratch memory ([`MotionStage::scratch`]).
+type Scratch = (Vec<f32>, Vec<u8>);
+
 /// What follows the answers of a frame: the behaviour and the motion.
 struct Read {
     behavior: Option<BehaviorRecord>,
@@ -645,65 +738,72 @@ fn finish(w: Work<'_>, read: Read) -> FrameRecord {
         issues.push(why.clone());
         complete &= !transient;
     }
-    let mut qas = Vec::with_capacity(frame.qas.len());
     let mut context = w.context;
-    for (i, (q, result)) in frame.qas.iter().zip(w.results).enumerate() {
-        let stage = Stage::ALL.iter().position(|s| *s == q.stage).unwrap_or(0);
-        // Positions become the parents' challenge indices, in the same buffer.
-        let mut parents = std::mem::take(&mut context[i]);
-        for p in &mut parents {
-            *p = frame.qas[*p].index;
-        }
-        let mut rec = QaRecord {
-            id: q.id.clone(),
-            stage: q.stage,
-            node: q.node,
-            question: q.question.clone(),
-            truth: q.truth.clone(),
-            tags: q.tags.clone(),
-            context: parents,
-            answer: None,
-            error: None,
-            seconds: 0.0,
-            prompt_tokens: 0,
-            completion_tokens: 0,
-            cached: false,
-        };
-        match result {
-            Some(Ok(r)) => {
-                seconds.qa[stage] += r.seconds;
-                tokens.prompt[stage] += r.prompt_tokens;
-                tokens.completion[stage] += r.completion_tokens;
-                rec.answer = Some(r.text);
-                rec.seconds = r.seconds;
-                rec.prompt_tokens = r.prompt_tokens;
-                rec.completion_tokens = r.completion_tokens;
-                rec.cached = r.cached;
+    // Built in place by `collect` from a run of known length (pushing each record built
+    // on the stack copied it: most of this phase's time, measured with `agent_speed`).
+    let qas = frame
+        .qas
+        .iter()
+        .zip(w.results)
+        .enumerate()
+        .map(|(i, (q, result))| {
+            let stage = Stage::ALL.iter().position(|s| *s == q.stage).unwrap_or(0);
+            // Positions become the parents' challenge indices, in the same buffer.
+            let mut parents = std::mem::take(&mut context[i]);
+            for p in &mut parents {
+                *p = frame.qas[*p].index;
             }
-            Some(Err(e)) => {
-                complete &= !e.is_transient();
-                rec.error = Some(QaError {
-                    kind: ErrorKind::Backend,
-                    transient: e.is_transient(),
-                    message: e.to_string(),
-                });
+            let mut rec = QaRecord {
+                id: q.id.clone(),
+                stage: q.stage,
+                node: q.node,
+                question: q.question.clone(),
+                truth: q.truth.clone(),
+                tags: q.tags.clone(),
+                context: parents,
+                answer: None,
+                error: None,
+                seconds: 0.0,
+                prompt_tokens: 0,
+                completion_tokens: 0,
+                cached: false,
+            };
+            match result {
+                Some(Ok(r)) => {
+                    seconds.qa[stage] += r.seconds;
+                    tokens.prompt[stage] += r.prompt_tokens;
+                    tokens.completion[stage] += r.completion_tokens;
+                    rec.answer = Some(r.text);
+                    rec.seconds = r.seconds;
+                    rec.prompt_tokens = r.prompt_tokens;
+                    rec.completion_tokens = r.completion_tokens;
+                    rec.cached = r.cached;
+                }
+                Some(Err(e)) => {
+                    complete &= !e.is_transient();
+                    rec.error = Some(QaError {
+                        kind: ErrorKind::Backend,
+                        transient: e.is_transient(),
+                        message: e.to_string(),
+                    });
+                }
+                None => {
+                    let (message, transient) = match (&w.blocked, &w.not_asked[i]) {
+                        (Some((why, t)), _) => (why.clone(), *t),
+                        (None, Some(why)) => (why.clone(), true),
+                        (None, None) => ("not asked".to_string(), true),
+                    };
+                    complete &= !transient;
+                    rec.error = Some(QaError {
+                        kind: ErrorKind::NotAsked,
+                        message,
+                        transient,
+                    });
+                }
             }
-            None => {
-                let (message, transient) = match (&w.blocked, &w.not_asked[i]) {
-                    (Some((why, t)), _) => (why.clone(), *t),
-                    (None, Some(why)) => (why.clone(), true),
-                    (None, None) => ("not asked".to_string(), true),
-                };
-                complete &= !transient;
-                rec.error = Some(QaError {
-                    kind: ErrorKind::NotAsked,
-                    message,
-                    transient,
-                });
-            }
-        }
-        qas.push(rec);
-    }
+            rec
+        })
+        .collect();
     FrameRecord {
         scene: frame.scene.clone(),
         frame: frame.frame.clone(),

@@ -155,6 +155,7 @@ pub fn run_job(
             },
             ego_state: run.ego_state,
             behavior_context: run.behavior_context,
+            pipeline: crate::agent::run::Pipeline::Auto,
         },
         out,
         chunk: run.chunk,
@@ -185,9 +186,11 @@ pub fn print_outcome(o: &Outcome, out: &std::path::Path) {
     }
     let t = &o.timing;
     if o.answered_now > 0 && t.total > 0.0 {
+        // Frame by frame, the work of the threads adds up to more than the wall time.
         println!(
-            "answered {} frames in {:.2} s: backend {:.2} s, motion {:.2} s, runner {:.3} s ({:.1} % of the total: graphs {:.3}, prompts {:.3}, reading behaviours {:.3}, records {:.3})",
+            "answered {} frames in {:.2} s ({:.2} s of work: backend {:.2} s, motion {:.2} s, runner {:.3} s, {:.1} % of the work: graphs {:.3}, prompts {:.3}, reading behaviours {:.3}, records {:.3})",
             o.answered_now,
+            t.wall,
             t.total,
             t.backend,
             t.motion,

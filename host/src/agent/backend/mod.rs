@@ -128,6 +128,14 @@ pub trait Backend: Send + Sync {
         None
     }
 
+    /// Whether the backend gains from batches that span a chunk of frames (a remote
+    /// server keeps many requests in flight, a model fills its batches). A backend that
+    /// answers in microseconds says no, and the runner then takes each frame through all
+    /// its phases at once ([`crate::agent::run::Pipeline`]).
+    fn batches_across_frames(&self) -> bool {
+        true
+    }
+
     /// Answers a batch; the result has one entry per query, in order.
     fn answer(&self, queries: &[Query<'_>]) -> Vec<Result<Reply, BackendError>>;
 }

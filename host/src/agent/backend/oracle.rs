@@ -18,6 +18,11 @@ impl Backend for Oracle {
         false
     }
 
+    fn batches_across_frames(&self) -> bool {
+        // A table look-up per question: nothing to gain from a chunk-wide batch.
+        false
+    }
+
     fn answer(&self, queries: &[Query<'_>]) -> Vec<Result<Reply, BackendError>> {
         answer_in_parallel(queries, |q| {
             q.truth.map(str::to_string).ok_or_else(|| {

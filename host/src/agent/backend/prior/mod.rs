@@ -317,6 +317,11 @@ impl Backend for Prior {
         false
     }
 
+    fn batches_across_frames(&self) -> bool {
+        // A table look-up per question: nothing to gain from a chunk-wide batch.
+        false
+    }
+
     fn answer(&self, queries: &[Query<'_>]) -> Vec<Result<Reply, BackendError>> {
         answer_in_parallel(queries, |q| Ok(self.answer_parts(&q.prompt)))
     }
