@@ -297,28 +297,24 @@ impl<'a> Runner<'a> {
         frame: &AgentFrame,
         scratch: &mut Option<Scratch>,
     ) -> (FrameRecord, ChunkTiming) {
-        let started = Instant::now();
         let mut t = ChunkTiming::default();
+        let mut clock = Laps::start();
         let mut work = self.prepare(frame);
-        t.prepare = started.elapsed().as_secs_f64();
-        let asking = Instant::now();
+        t.prepare = clock.lap();
         let last_wave = work.waves.iter().copied().max().unwrap_or(0);
         for wave in 0..=last_wave {
             t.backend += self.ask_wave(std::slice::from_mut(&mut work), wave);
         }
-        t.prompts = asking.elapsed().as_secs_f64() - t.backend;
-        let reading = Instant::now();
+        t.prompts = clock.lap() - t.backend;
         let mut read = self.read_behavior(&work);
-        t.reading = reading.elapsed().as_secs_f64();
+        t.reading = clock.lap();
         if let (Some(stage), Some(scratch)) = (self.motion, scratch.as_mut()) {
-            let planning = Instant::now();
             plan(stage, frame, &mut read, scratch);
-            t.motion = planning.elapsed().as_secs_f64();
+            t.motion = clock.lap();
         }
-        let finishing = Instant::now();
         let record = finish(work, read);
-        t.records = finishing.elapsed().as_secs_f64();
-        t.total = started.elapsed().as_secs_f64();
+        t.records = clock.lap();
+        t.total = clock.total();
         (record, t)
     }
 
@@ -709,6 +705,35 @@ fn complete_order(order: Vec<usize>, frame: &AgentFrame) -> Vec<usize> {
         out.extend(rest);
     }
     out
+}
+
+/// Consecutive phases timed with one clock reading between each two.
+struct Laps {
+    start: Instant,
+    last: Instant,
+}
+
+impl Laps {
+    fn start() -> Laps {
+        let now = Instant::now();
+        Laps {
+            start: now,
+            last: now,
+        }
+    }
+
+    /// Seconds since the previous lap (or the start).
+    fn lap(&mut self) -> f64 {
+        let now = Instant::now();
+        let seconds = (now - self.last).as_secs_f64();
+        self.last = now;
+        seconds
+    }
+
+    /// Seconds from the start to the last lap.
+    fn total(&self) -> f64 {
+        (self.last - self.start).as_secs_f64()
+    }
 }
 
 /// A planning thread's scratch memory ([`MotionStage::scratch`]).
