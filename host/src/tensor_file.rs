@@ -36,7 +36,36 @@ pub fn to_bytes(
         .iter()
         .map(|(n, s, b)| Ok((n.clone(), TensorView::new(Dtype::F32, s.clone(), b)?)))
         .collect::<Result<_, safetensors::SafeTensorError>>()?;
-    Ok(safetensors::serialize(views, Some(meta))?)
+    sorted_metadata(safetensors::serialize(views, Some(meta))?)
+}
+
+/// The safetensors bytes `bytes` with the header's metadata in key order. safetensors 0.8
+/// writes its metadata map in `HashMap` order, which differs from run to run, so the same
+/// tensors and metadata gave different files; a checkpoint should be the same bytes when
+/// its contents are (a digest then names it, and a rebuild can be compared with the file).
+fn sorted_metadata(bytes: Vec<u8>) -> anyhow::Result<Vec<u8>> {
+    // The format: the header's length (u64, little endian), the JSON header, the data.
+    const LEN: usize = 8;
+    let n = bytes
+        .get(..LEN)
+        .and_then(|b| b.try_into().ok())
+        .map(u64::from_le_bytes)
+        .and_then(|n| usize::try_from(n).ok())
+        .filter(|n| LEN + n <= bytes.len())
+        .ok_or_else(|| anyhow::anyhow!("safetensors wrote no header"))?;
+    let mut header: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_slice(&bytes[LEN..LEN + n])?;
+    if let Some(serde_json::Value::Object(meta)) = header.get_mut("__metadata__") {
+        meta.sort_keys();
+    }
+    let mut text = serde_json::to_vec(&header)?;
+    // The data starts 8-byte aligned, as the crate pads it (with spaces).
+    text.resize(text.len().next_multiple_of(8), b' ');
+    let mut out = Vec::with_capacity(LEN + text.len() + bytes.len() - LEN - n);
+    out.extend_from_slice(&(text.len() as u64).to_le_bytes());
+    out.extend_from_slice(&text);
+    out.extend_from_slice(&bytes[LEN + n..]);
+    Ok(out)
 }
 
 /// Reads a file written by [`save`]: its tensors and metadata; errors name the file and,
@@ -72,4 +101,37 @@ pub fn parse(
         tensors.insert(name.to_string(), t);
     }
     Ok((tensors, md))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_same_contents_give_the_same_bytes() {
+        let t = |v: &[f32]| Tensor::from_vec(v.to_vec(), v.len(), &Device::Cpu).unwrap();
+        let tensors: BTreeMap<String, Tensor> = [
+            ("b".to_string(), t(&[1.0, -2.5, 3.25])),
+            ("a".to_string(), t(&[0.5])),
+        ]
+        .into();
+        // Two maps of the same pairs, filled in opposite orders (and each with its own
+        // hash seed): the files they give were rarely equal before the header was sorted.
+        let pairs: Vec<(String, String)> = (0..12)
+            .map(|i| (format!("key{i:02}"), format!("value {i}")))
+            .collect();
+        let forward: HashMap<String, String> = pairs.iter().cloned().collect();
+        let backward: HashMap<String, String> = pairs.iter().rev().cloned().collect();
+        let one = to_bytes(&tensors, forward.clone()).unwrap();
+        assert_eq!(one, to_bytes(&tensors, backward).unwrap());
+        let header_len = u64::from_le_bytes(one[..8].try_into().unwrap()) as usize;
+        assert_eq!(header_len % 8, 0);
+        let header = std::str::from_utf8(&one[8..8 + header_len]).unwrap();
+        let at: Vec<usize> = pairs.iter().map(|(k, _)| header.find(k).unwrap()).collect();
+        assert!(at.windows(2).all(|w| w[0] < w[1]), "{header}");
+        let (read, meta) = parse("t.safetensors", &one).unwrap();
+        assert_eq!(meta, forward);
+        assert_eq!(read.keys().collect::<Vec<_>>(), ["a", "b"]);
+        assert_eq!(read["b"].to_vec1::<f32>().unwrap(), [1.0, -2.5, 3.25]);
+    }
 }
