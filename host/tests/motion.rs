@@ -43,20 +43,31 @@ fn train_quantize_and_evaluate() {
     generate(&data, "train", "2");
     generate(&data, "val", "1");
     let model = dir.path().join("motion.safetensors");
-    let text = ok(drivelm(&[
-        "train-motion".as_ref(),
-        "--data".as_ref(),
-        data.as_os_str(),
-        "--out".as_ref(),
-        model.as_os_str(),
-        "--steps".as_ref(),
-        "40".as_ref(),
-        "--batch".as_ref(),
-        "16".as_ref(),
-        "--eval-every".as_ref(),
-        "20".as_ref(),
-        "--quiet".as_ref(),
-    ]));
+    let train = |out: &Path| {
+        ok(drivelm(&[
+            "train-motion".as_ref(),
+            "--data".as_ref(),
+            data.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--steps".as_ref(),
+            "40".as_ref(),
+            "--batch".as_ref(),
+            "16".as_ref(),
+            "--eval-every".as_ref(),
+            "20".as_ref(),
+            "--quiet".as_ref(),
+        ]))
+    };
+    let text = train(&model);
+    // Training is seeded and its checkpoint's header ordered: a second run gives the
+    // same bytes.
+    let again = dir.path().join("again.safetensors");
+    train(&again);
+    assert!(
+        std::fs::read(&model).unwrap() == std::fs::read(&again).unwrap(),
+        "two runs of the same training wrote different checkpoints"
+    );
     assert!(
         text.contains("step 20: loss") && text.contains("step 40: loss"),
         "{text}"
