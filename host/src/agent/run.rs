@@ -9,10 +9,11 @@
 //! Two schedules give the same records ([`Pipeline`]). For a backend that gains from large
 //! batches (a remote server keeps many requests in flight), one call answers a wave across
 //! the whole chunk, and each phase runs across the chunk in turn. A backend that answers in
-//! microseconds gains nothing from that, and there each phase found the frames' data
-//! evicted by the phases between (a third of the runner's time, measured with the
-//! `agent_speed` bench): such frames go through every phase one at a time, side by side on
-//! the pool.
+//! microseconds gains nothing from that, and there the phases that run on one thread
+//! (gathering a wave's prompts) left the other threads idle: such frames go through every
+//! phase one at a time, side by side on the pool (the runner's share of the work is a third
+//! lower in `none` and a quarter lower in `graph` than phase by phase, two threads, the
+//! `agent_speed` bench).
 
 use super::backend::{Backend, BackendError, Image, Query, Reply};
 use super::behavior;
@@ -763,72 +764,65 @@ fn finish(w: Work<'_>, read: Read) -> FrameRecord {
         issues.push(why.clone());
         complete &= !transient;
     }
+    let mut qas = Vec::with_capacity(frame.qas.len());
     let mut context = w.context;
-    // Built in place by `collect` from a run of known length (pushing each record built
-    // on the stack copied it: most of this phase's time, measured with `agent_speed`).
-    let qas = frame
-        .qas
-        .iter()
-        .zip(w.results)
-        .enumerate()
-        .map(|(i, (q, result))| {
-            let stage = Stage::ALL.iter().position(|s| *s == q.stage).unwrap_or(0);
-            // Positions become the parents' challenge indices, in the same buffer.
-            let mut parents = std::mem::take(&mut context[i]);
-            for p in &mut parents {
-                *p = frame.qas[*p].index;
+    for (i, (q, result)) in frame.qas.iter().zip(w.results).enumerate() {
+        let stage = Stage::ALL.iter().position(|s| *s == q.stage).unwrap_or(0);
+        // Positions become the parents' challenge indices, in the same buffer.
+        let mut parents = std::mem::take(&mut context[i]);
+        for p in &mut parents {
+            *p = frame.qas[*p].index;
+        }
+        let mut rec = QaRecord {
+            id: q.id.clone(),
+            stage: q.stage,
+            node: q.node,
+            question: q.question.clone(),
+            truth: q.truth.clone(),
+            tags: q.tags.clone(),
+            context: parents,
+            answer: None,
+            error: None,
+            seconds: 0.0,
+            prompt_tokens: 0,
+            completion_tokens: 0,
+            cached: false,
+        };
+        match result {
+            Some(Ok(r)) => {
+                seconds.qa[stage] += r.seconds;
+                tokens.prompt[stage] += r.prompt_tokens;
+                tokens.completion[stage] += r.completion_tokens;
+                rec.answer = Some(r.text);
+                rec.seconds = r.seconds;
+                rec.prompt_tokens = r.prompt_tokens;
+                rec.completion_tokens = r.completion_tokens;
+                rec.cached = r.cached;
             }
-            let mut rec = QaRecord {
-                id: q.id.clone(),
-                stage: q.stage,
-                node: q.node,
-                question: q.question.clone(),
-                truth: q.truth.clone(),
-                tags: q.tags.clone(),
-                context: parents,
-                answer: None,
-                error: None,
-                seconds: 0.0,
-                prompt_tokens: 0,
-                completion_tokens: 0,
-                cached: false,
-            };
-            match result {
-                Some(Ok(r)) => {
-                    seconds.qa[stage] += r.seconds;
-                    tokens.prompt[stage] += r.prompt_tokens;
-                    tokens.completion[stage] += r.completion_tokens;
-                    rec.answer = Some(r.text);
-                    rec.seconds = r.seconds;
-                    rec.prompt_tokens = r.prompt_tokens;
-                    rec.completion_tokens = r.completion_tokens;
-                    rec.cached = r.cached;
-                }
-                Some(Err(e)) => {
-                    complete &= !e.is_transient();
-                    rec.error = Some(QaError {
-                        kind: ErrorKind::Backend,
-                        transient: e.is_transient(),
-                        message: e.to_string(),
-                    });
-                }
-                None => {
-                    let (message, transient) = match (&w.blocked, &w.not_asked[i]) {
-                        (Some((why, t)), _) => (why.clone(), *t),
-                        (None, Some(why)) => (why.clone(), true),
-                        (None, None) => ("not asked".to_string(), true),
-                    };
-                    complete &= !transient;
-                    rec.error = Some(QaError {
-                        kind: ErrorKind::NotAsked,
-                        message,
-                        transient,
-                    });
-                }
+            Some(Err(e)) => {
+                complete &= !e.is_transient();
+                rec.error = Some(QaError {
+                    kind: ErrorKind::Backend,
+                    transient: e.is_transient(),
+                    message: e.to_string(),
+                });
             }
-            rec
-        })
-        .collect();
+            None => {
+                let (message, transient) = match (&w.blocked, &w.not_asked[i]) {
+                    (Some((why, t)), _) => (why.clone(), *t),
+                    (None, Some(why)) => (why.clone(), true),
+                    (None, None) => ("not asked".to_string(), true),
+                };
+                complete &= !transient;
+                rec.error = Some(QaError {
+                    kind: ErrorKind::NotAsked,
+                    message,
+                    transient,
+                });
+            }
+        }
+        qas.push(rec);
+    }
     FrameRecord {
         scene: frame.scene.clone(),
         frame: frame.frame.clone(),
