@@ -398,14 +398,15 @@ fn the_openai_backend_through_drivelm_serve_gives_the_priors_answers_and_resumes
     assert_eq!(a, b);
 }
 
-/// A backend whose answer is a digest of the QA's id and prompt (so a child's prompt holds
-/// its parents' answers, and any mix-up of frames or order shows in the answers), except
-/// that about a third of the behaviour QAs get their true sentence (so some are read).
-struct Digest;
+/// A blind test backend that answers each query with what its function says.
+struct Answering<F>(F);
 
-impl drivelm::agent::backend::Backend for Digest {
+impl<F> drivelm::agent::backend::Backend for Answering<F>
+where
+    F: Fn(&drivelm::agent::backend::Query<'_>) -> String + Send + Sync,
+{
     fn name(&self) -> String {
-        "digest".into()
+        "answering".into()
     }
 
     fn needs_images(&self) -> bool {
@@ -416,28 +417,33 @@ impl drivelm::agent::backend::Backend for Digest {
         &self,
         queries: &[drivelm::agent::backend::Query<'_>],
     ) -> Vec<Result<drivelm::agent::backend::Reply, drivelm::agent::backend::BackendError>> {
-        use std::hash::{Hash, Hasher};
         queries
             .iter()
             .map(|q| {
-                let prompt = q.prompt.render();
-                let mut h = std::collections::hash_map::DefaultHasher::new();
-                (q.id, &prompt).hash(&mut h);
-                let truth = q.truth.unwrap_or_default();
-                let text = if h.finish().is_multiple_of(3) && truth.contains("The ego vehicle") {
-                    truth.to_string()
-                } else {
-                    format!("{:x}", h.finish())
-                };
                 Ok(drivelm::agent::backend::Reply {
-                    text,
-                    prompt_tokens: prompt.len() as u64,
-                    completion_tokens: 1,
+                    text: (self.0)(q),
+                    prompt_tokens: 0,
+                    completion_tokens: 0,
                     seconds: 0.0,
                     cached: false,
                 })
             })
             .collect()
+    }
+}
+
+/// A digest of the QA's id and prompt (so a child's prompt holds its parents' answers,
+/// and any mix-up of frames or order shows in the answers), except that about a third of
+/// the behaviour QAs get their true sentence (so some are read).
+fn digest(q: &drivelm::agent::backend::Query<'_>) -> String {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    (q.id, q.prompt.render()).hash(&mut h);
+    let truth = q.truth.unwrap_or_default();
+    if h.finish().is_multiple_of(3) && truth.contains("The ego vehicle") {
+        truth.to_string()
+    } else {
+        format!("{:x}", h.finish())
     }
 }
 
@@ -469,7 +475,8 @@ fn both_pipelines_give_the_same_records() {
                 },
             );
             options.pipeline = pipeline;
-            let (records, timing) = Runner::new(&Digest, Some(&stage), options).run_chunk(&refs);
+            let (records, timing) =
+                Runner::new(&Answering(digest), Some(&stage), options).run_chunk(&refs);
             assert!(timing.total > 0.0 && timing.wall > 0.0);
             untimed(records)
         };
@@ -485,40 +492,6 @@ fn both_pipelines_give_the_same_records() {
             "{mode:?}: {read} behaviours read"
         );
         assert!(phases == run(Pipeline::Frames), "{mode:?}");
-    }
-}
-
-/// A backend that answers "ok" and keeps every prompt it was sent, by QA id.
-#[derive(Default)]
-struct Prompts(std::sync::Mutex<Vec<(String, String)>>);
-
-impl drivelm::agent::backend::Backend for Prompts {
-    fn name(&self) -> String {
-        "prompts".into()
-    }
-
-    fn needs_images(&self) -> bool {
-        false
-    }
-
-    fn answer(
-        &self,
-        queries: &[drivelm::agent::backend::Query<'_>],
-    ) -> Vec<Result<drivelm::agent::backend::Reply, drivelm::agent::backend::BackendError>> {
-        let mut seen = self.0.lock().unwrap();
-        queries
-            .iter()
-            .map(|q| {
-                seen.push((q.id.to_string(), q.prompt.render()));
-                Ok(drivelm::agent::backend::Reply {
-                    text: "ok".into(),
-                    prompt_tokens: 0,
-                    completion_tokens: 0,
-                    seconds: 0.0,
-                    cached: false,
-                })
-            })
-            .collect()
     }
 }
 
@@ -539,7 +512,14 @@ fn the_ego_state_comes_first_in_every_prompt_when_asked_for() {
         (true, ContextMode::Graph),
         (false, ContextMode::None),
     ] {
-        let backend = Prompts::default();
+        // Every prompt sent, by QA id.
+        let sent = std::sync::Mutex::new(Vec::new());
+        let backend = Answering(|q: &drivelm::agent::backend::Query<'_>| {
+            sent.lock()
+                .unwrap()
+                .push((q.id.to_string(), q.prompt.render()));
+            "ok".to_string()
+        });
         let options = RunOptions {
             context: mode,
             system: None,
@@ -553,7 +533,7 @@ fn the_ego_state_comes_first_in_every_prompt_when_asked_for() {
         };
         let (records, _) = Runner::new(&backend, None, options).run_chunk(&[f]);
         assert!(records[0].complete && records[0].issues.is_empty());
-        let seen = backend.0.into_inner().unwrap();
+        let seen = sent.into_inner().unwrap();
         assert_eq!(seen.len(), f.qas.len());
         for (id, prompt) in &seen {
             let qa = f.qas.iter().find(|q| &*q.id == id).unwrap();
