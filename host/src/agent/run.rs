@@ -321,41 +321,37 @@ impl<'a> Runner<'a> {
 
     /// [`Pipeline::Chunk`]: each phase across the chunk in turn.
     fn run_phases(&self, frames: &[&AgentFrame]) -> (Vec<FrameRecord>, ChunkTiming) {
-        let started = Instant::now();
         let mut timing = ChunkTiming::default();
+        let mut clock = Laps::start();
         let mut work: Vec<Work<'_>> = frames.par_iter().map(|f| self.prepare(f)).collect();
-        timing.prepare = started.elapsed().as_secs_f64();
+        timing.prepare = clock.lap();
         let last_wave = work
             .iter()
             .flat_map(|w| w.waves.iter().copied())
             .max()
             .unwrap_or(0);
-        let asking = Instant::now();
         for wave in 0..=last_wave {
             timing.backend += self.ask_wave(&mut work, wave);
         }
-        timing.prompts = asking.elapsed().as_secs_f64() - timing.backend;
+        timing.prompts = clock.lap() - timing.backend;
         // Reading the B answers and building the planner's requests is the runner's own
         // work; the motion stage is the onboard planner alone (model and guard).
-        let reading = Instant::now();
         let mut read: Vec<Read> = work.par_iter().map(|w| self.read_behavior(w)).collect();
-        timing.reading = reading.elapsed().as_secs_f64();
+        timing.reading = clock.lap();
         if let Some(stage) = self.motion {
-            let motion_started = Instant::now();
             read.par_iter_mut().zip(&work).for_each_init(
                 || stage.scratch(),
                 |scratch, (r, w)| plan(stage, w.frame, r, scratch),
             );
-            timing.motion = motion_started.elapsed().as_secs_f64();
+            timing.motion = clock.lap();
         }
-        let finishing = Instant::now();
         let records = work
             .into_par_iter()
             .zip(read)
             .map(|(w, r)| finish(w, r))
             .collect();
-        timing.records = finishing.elapsed().as_secs_f64();
-        timing.total = started.elapsed().as_secs_f64();
+        timing.records = clock.lap();
+        timing.total = clock.total();
         timing.wall = timing.total;
         (records, timing)
     }
