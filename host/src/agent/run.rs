@@ -233,6 +233,9 @@ pub struct Runner<'a> {
     files: FileIndex,
     /// The options' image paths with the root made absolute once, not per image.
     images: ImageResolver,
+    /// Planning scratch memory, lent to each task of the pool and given back, so that it
+    /// is allocated once per task running at a time, not once per task of every chunk.
+    scratch: ScratchPool,
 }
 
 impl<'a> Runner<'a> {
@@ -250,6 +253,7 @@ impl<'a> Runner<'a> {
             options,
             files: FileIndex::new(),
             images,
+            scratch: ScratchPool::default(),
         }
     }
 
@@ -278,8 +282,11 @@ impl<'a> Runner<'a> {
         let answered: Vec<(FrameRecord, ChunkTiming)> = frames
             .par_iter()
             .map_init(
-                || self.motion.map(MotionStage::scratch),
-                |scratch, f| self.run_frame(f, scratch),
+                || {
+                    self.motion
+                        .map(|stage| self.scratch.lend(|| stage.scratch()))
+                },
+                |scratch, f| self.run_frame(f, scratch.as_mut().map(Lease::get)),
             )
             .collect();
         let mut timing = ChunkTiming::default();
@@ -296,7 +303,7 @@ impl<'a> Runner<'a> {
     fn run_frame(
         &self,
         frame: &AgentFrame,
-        scratch: &mut Option<Scratch>,
+        scratch: Option<&mut Scratch>,
     ) -> (FrameRecord, ChunkTiming) {
         let mut t = ChunkTiming::default();
         let mut clock = Laps::start();
@@ -309,7 +316,7 @@ impl<'a> Runner<'a> {
         t.prompts = clock.lap() - t.backend;
         let mut read = self.read_behavior(&work);
         t.reading = clock.lap();
-        if let (Some(stage), Some(scratch)) = (self.motion, scratch.as_mut()) {
+        if let (Some(stage), Some(scratch)) = (self.motion, scratch) {
             plan(stage, frame, &mut read, scratch);
             t.motion = clock.lap();
         }
@@ -340,8 +347,8 @@ impl<'a> Runner<'a> {
         timing.reading = clock.lap();
         if let Some(stage) = self.motion {
             read.par_iter_mut().zip(&work).for_each_init(
-                || stage.scratch(),
-                |scratch, (r, w)| plan(stage, w.frame, r, scratch),
+                || self.scratch.lend(|| stage.scratch()),
+                |scratch, (r, w)| plan(stage, w.frame, r, scratch.get()),
             );
             timing.motion = clock.lap();
         }
@@ -736,6 +743,46 @@ impl Laps {
 /// A planning thread's scratch memory ([`MotionStage::scratch`]).
 type Scratch = (Vec<f32>, Vec<u8>);
 
+/// Scratch memory given back by the tasks that used it. Rayon starts a task (and so calls
+/// its `map_init`) per split of a chunk, about ten per thread and chunk; allocating and
+/// zeroing the arenas there was runner work outside every frame's timing.
+#[derive(Default)]
+struct ScratchPool(std::sync::Mutex<Vec<Scratch>>);
+
+impl ScratchPool {
+    /// Scratch given back earlier, or `new()` when none is free.
+    fn lend(&self, new: impl FnOnce() -> Scratch) -> Lease<'_> {
+        let free = self.lock().pop();
+        Lease {
+            pool: self,
+            scratch: free.unwrap_or_else(new),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<Scratch>> {
+        // The pool holds plain buffers: one a panicking task left behind is still usable.
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// Scratch lent by a [`ScratchPool`], given back when dropped.
+struct Lease<'p> {
+    pool: &'p ScratchPool,
+    scratch: Scratch,
+}
+
+impl Lease<'_> {
+    fn get(&mut self) -> &mut Scratch {
+        &mut self.scratch
+    }
+}
+
+impl Drop for Lease<'_> {
+    fn drop(&mut self) {
+        self.pool.lock().push(std::mem::take(&mut self.scratch));
+    }
+}
+
 /// What follows the answers of a frame: the behaviour and the motion.
 struct Read {
     behavior: Option<BehaviorRecord>,
@@ -833,5 +880,28 @@ fn finish(w: Work<'_>, read: Read) -> FrameRecord {
         issues,
         seconds,
         tokens,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scratch_is_lent_again_once_given_back() {
+        let pool = ScratchPool::default();
+        let new = || (vec![0.0f32; 8], vec![0u8; 4]);
+        let (first, second) = {
+            let mut a = pool.lend(new);
+            let mut b = pool.lend(new);
+            // Two tasks at a time hold two buffers.
+            assert_ne!(a.get().0.as_ptr(), b.get().0.as_ptr());
+            (a.get().0.as_ptr(), b.get().0.as_ptr())
+        };
+        let mut again = pool.lend(|| panic!("a free buffer was there"));
+        let p = again.get().0.as_ptr();
+        assert!(p == first || p == second);
+        assert_eq!(again.get().0.len(), 8);
+        assert_eq!(pool.lock().len(), 1);
     }
 }
