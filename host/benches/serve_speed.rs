@@ -12,8 +12,8 @@
 //! rate of the same queries answered by calling the backend directly (1 thread, and the
 //! clients' number of threads), so the HTTP overhead shows as a ratio.
 //!
-//! `cargo bench -p drivelm --bench serve_speed`; env `CLIENTS` (client threads, default 4),
-//! `REQUESTS` (timed requests per client, default 2500), `WORKERS` (server workers, default
+//! `cargo bench -p drivelm --bench serve_speed`; env `CLIENTS` (client threads, default 8),
+//! `REQUESTS` (timed requests per client, default 1250), `WORKERS` (server workers, default
 //! the server's), `IMAGE_EVERY` (one request in this many carries an image, default 4; 0
 //! for none), `MIN_RPS` (the target, default 2000; 0 to only report).
 //!
@@ -44,14 +44,12 @@ const CHUNK: usize = drivelm::commands::agent::DEFAULT_CHUNK;
 /// The acceptance item's rate, requests per second: "`drivelm serve` answers at least 2,000
 /// requests per second on loopback with the `prior` backend".
 const TARGET_RPS: f64 = 2000.0;
-/// Default client threads: the connection threads tiny_http 0.12 keeps idle (`MIN_THREADS`
-/// of its task pool). More keep-alive connections opened in one burst can be left unserved
-/// until another closes: its pool counts a notified thread as still waiting and queues a
-/// connection for it (a known limitation of the server crate, see docs/agent.md).
-const DEFAULT_CLIENTS: usize = 4;
-/// Default timed requests per client: 10,000 in all with 4 clients, about 5 s at the
+/// Default client threads: the requests the `openai` backend keeps in flight by default
+/// (`openai::DEFAULT_CONCURRENCY`), each on a keep-alive connection of its own.
+const DEFAULT_CLIENTS: usize = drivelm::agent::backend::openai::DEFAULT_CONCURRENCY;
+/// Default timed requests per client: 10,000 in all with 8 clients, about 5 s at the
 /// target rate, long enough for the rate to settle.
-const DEFAULT_REQUESTS: usize = 2500;
+const DEFAULT_REQUESTS: usize = 1250;
 /// Untimed requests per client first, so that the timed ones find the connections open and
 /// the server's threads, the prior's template cache and the allocator warm (a few
 /// milliseconds of load in all).

@@ -1,6 +1,7 @@
 //! The OpenAI-compatible server over a test backend: our own OpenAI backend pointed at it
 //! gets exactly the backend's direct answers; the model list; each error status and its
-//! body; the streamed format; a full queue; the graceful shutdown.
+//! body; the streamed format; a full queue; a burst of keep-alive connections; the graceful
+//! shutdown.
 
 use drivelm::agent::backend::openai::{OpenAiBackend, OpenAiConfig};
 use drivelm::agent::backend::{Backend, BackendError, Image, Query, Reply};
@@ -446,6 +447,110 @@ fn shutdown_finishes_the_request_in_flight() {
         1,
         "the late request never reached the backend"
     );
+}
+
+/// How long a client of the burst below may wait for each answer; the server answers each
+/// in a millisecond or so.
+const BURST_LIMIT: Duration = Duration::from_secs(5);
+
+/// Bursts in a row: with tiny_http, the server's crate until 2026-12-25, this test failed
+/// in 4 runs of 4 (a connection of some burst unserved until its client gave up; 2 runs of 3
+/// with 10 bursts, none with one), a race a single burst seldom lost.
+const BURSTS: usize = 30;
+
+#[test]
+fn bursts_of_keep_alive_connections_are_served_at_once() {
+    let h = start(Arc::new(Echo::default()), |_| {});
+    let chat_url = url(&h, "/v1/chat/completions");
+    for _ in 0..BURSTS {
+        burst(&chat_url);
+    }
+    h.shutdown().unwrap();
+}
+
+/// Four times the server's workers, each client on a connection of its own that it keeps
+/// open until every client has its answers: no connection may wait for another to close.
+fn burst(chat_url: &str) {
+    const CLIENTS: usize = 16;
+    const QUESTIONS: usize = 3;
+    let start_line = Arc::new(std::sync::Barrier::new(CLIENTS));
+    let release = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let clients: Vec<_> = (0..CLIENTS)
+        .map(|i| {
+            let (chat_url, start_line, release, tx) = (
+                chat_url.to_string(),
+                start_line.clone(),
+                release.clone(),
+                tx.clone(),
+            );
+            std::thread::spawn(move || {
+                let agent: ureq::Agent = ureq::Agent::config_builder()
+                    .http_status_as_error(false)
+                    .timeout_global(Some(BURST_LIMIT))
+                    .build()
+                    .into();
+                start_line.wait();
+                let answers: Result<Vec<u16>, String> = (0..QUESTIONS)
+                    .map(|k| {
+                        let mut r = agent
+                            .post(&chat_url)
+                            .header("Content-Type", "application/json")
+                            .send(&chat(&format!("client {i}, question {k}")))
+                            .map_err(|e| e.to_string())?;
+                        // Read to the end, so that the connection is reused.
+                        r.body_mut().read_to_string().map_err(|e| e.to_string())?;
+                        Ok(r.status().as_u16())
+                    })
+                    .collect();
+                tx.send((i, answers)).unwrap();
+                let t = Instant::now();
+                while !release.load(Ordering::SeqCst) && t.elapsed() < 4 * BURST_LIMIT {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                drop(agent);
+            })
+        })
+        .collect();
+    drop(tx);
+    for _ in 0..CLIENTS {
+        let (i, answers) = rx
+            .recv_timeout(2 * BURST_LIMIT)
+            .expect("a client of the burst got no answers");
+        assert_eq!(answers, Ok(vec![200; QUESTIONS]), "client {i}");
+    }
+    release.store(true, Ordering::SeqCst);
+    for c in clients {
+        c.join().unwrap();
+    }
+}
+
+#[test]
+fn a_body_that_stops_arriving_gets_408() {
+    use std::io::{Read, Write};
+    let h = start(Arc::new(Echo::default()), |c| {
+        c.body_timeout = Duration::from_millis(200);
+    });
+    let mut s = std::net::TcpStream::connect(h.addr()).unwrap();
+    s.set_read_timeout(Some(BURST_LIMIT)).unwrap();
+    // Headers announce 100 bytes; 4 of them come, then nothing.
+    s.write_all(
+        b"POST /v1/chat/completions HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{\"mo",
+    )
+    .unwrap();
+    let t = Instant::now();
+    let mut reply = Vec::new();
+    let _ = s.read_to_end(&mut reply);
+    let reply = String::from_utf8_lossy(&reply);
+    assert!(reply.starts_with("HTTP/1.1 408"), "{reply}");
+    assert!(reply.contains("request_timeout"), "{reply}");
+    assert!(t.elapsed() < BURST_LIMIT, "the reply waited for the client");
+    // Other clients were served all along.
+    assert_eq!(
+        post(&url(&h, "/v1/chat/completions"), &chat("ok")).status,
+        200
+    );
+    h.shutdown().unwrap();
 }
 
 #[test]

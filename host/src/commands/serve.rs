@@ -28,6 +28,9 @@ pub struct ServeArgs {
     /// Largest request body, bytes (HTTP 413 beyond).
     #[arg(long, default_value_t = config::DEFAULT_MAX_BODY)]
     pub max_body: usize,
+    /// Seconds a request body may take to arrive (HTTP 408 beyond).
+    #[arg(long, default_value_t = config::DEFAULT_BODY_TIMEOUT.as_secs_f64())]
+    pub body_timeout: f64,
 }
 
 /// Runs `drivelm serve`.
@@ -36,6 +39,15 @@ pub fn run(a: &ServeArgs) -> Result<()> {
         bail!("the oracle answers from the data's ground truth, which a server request does not carry: serve the prior (or another model)");
     }
     let backend: Arc<dyn crate::agent::backend::Backend> = Arc::from(a.backend.build()?);
+    let body_timeout = std::time::Duration::try_from_secs_f64(a.body_timeout)
+        .ok()
+        .filter(|d| !d.is_zero())
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--body-timeout: {} is not a positive number of seconds",
+                a.body_timeout
+            )
+        })?;
     let name = backend.name();
     let handle = serve::start(
         backend,
@@ -45,6 +57,7 @@ pub fn run(a: &ServeArgs) -> Result<()> {
             workers: a.workers,
             queue: a.queue,
             max_body: a.max_body,
+            body_timeout,
         },
     )?;
     eprintln!(

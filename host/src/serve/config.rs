@@ -15,6 +15,10 @@ pub const DEFAULT_QUEUE: usize = 64;
 /// even re-encoded as PNG (4.3 MB of raw RGB, about half that compressed) six of them in
 /// base64 (a third more) stay under about 20 MB; 32 MiB leaves room to spare.
 pub const DEFAULT_MAX_BODY: usize = 32 << 20;
+/// Default time a request body may take to arrive: the largest body at about 1 MB/s, a
+/// slow link; past it the request gets HTTP 408 and the connection is closed, so that a
+/// client that stops sending cannot hold a connection for ever.
+pub const DEFAULT_BODY_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
 
 /// The server's settings.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -30,6 +34,8 @@ pub struct ServeConfig {
     pub queue: usize,
     /// Largest request body read, bytes; longer ones get HTTP 413.
     pub max_body: usize,
+    /// How long a request body may take to arrive; slower ones get HTTP 408.
+    pub body_timeout: std::time::Duration,
 }
 
 impl ServeConfig {
@@ -41,6 +47,7 @@ impl ServeConfig {
             workers: DEFAULT_WORKERS,
             queue: DEFAULT_QUEUE,
             max_body: DEFAULT_MAX_BODY,
+            body_timeout: DEFAULT_BODY_TIMEOUT,
         }
     }
 }

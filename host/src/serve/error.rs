@@ -93,6 +93,19 @@ impl ApiError {
         )
     }
 
+    /// 408: the body did not arrive within the server's time limit.
+    pub fn too_slow(limit: std::time::Duration) -> ApiError {
+        ApiError::new(
+            408,
+            INVALID,
+            "request_timeout",
+            format!(
+                "the request body did not arrive within this server's limit of {} s",
+                limit.as_secs_f64()
+            ),
+        )
+    }
+
     /// 429: the queue is full.
     pub fn queue_full() -> ApiError {
         ApiError {

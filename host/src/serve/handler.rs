@@ -8,7 +8,7 @@ use super::wire::{
     AssistantMessage, ChatCompletion, ChatCompletionRequest, Choice, ModelList, ModelObject, Usage,
 };
 use crate::agent::backend::{Backend, BackendError, Query, Reply};
-use std::io::Read;
+use hyper::Method;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -33,12 +33,11 @@ pub enum Route {
 }
 
 /// The endpoint of `method` and `url` (the query string is ignored).
-pub fn route(method: &tiny_http::Method, url: &str) -> Route {
-    use tiny_http::Method;
+pub fn route(method: &Method, url: &str) -> Route {
     let path = url.split(['?', '#']).next().unwrap_or(url);
     let (want, allow) = match path {
-        CHAT_PATH => (Method::Post, "POST"),
-        MODELS_PATH => (Method::Get, "GET"),
+        CHAT_PATH => (Method::POST, "POST"),
+        MODELS_PATH => (Method::GET, "GET"),
         _ => return Route::NotFound(ApiError::not_found(path)),
     };
     if *method != want {
@@ -55,7 +54,8 @@ pub fn route(method: &tiny_http::Method, url: &str) -> Route {
 pub struct Service {
     backend: Arc<dyn Backend>,
     model_name: String,
-    max_body: usize,
+    /// The largest request body read, bytes.
+    pub max_body: usize,
     next_id: AtomicU64,
 }
 
@@ -87,21 +87,9 @@ impl Service {
         )
     }
 
-    /// The `POST /v1/chat/completions` reply to `req`.
-    pub fn chat(&self, req: &mut tiny_http::Request) -> HttpResponse {
-        match self.try_chat(req) {
-            Ok(r) => r,
-            Err(e) => response::error(&e),
-        }
-    }
-
-    fn try_chat(&self, req: &mut tiny_http::Request) -> Result<HttpResponse, ApiError> {
-        let body = read_body(req, self.max_body)?;
-        self.chat_body(&body)
-    }
-
-    /// The chat reply to a request body already read: everything the endpoint does past
-    /// the socket (the fuzz target `chat_request` drives it with arbitrary bytes).
+    /// The `POST /v1/chat/completions` reply to a request body already read: everything the
+    /// endpoint does past the socket (the fuzz target `chat_request` drives it with
+    /// arbitrary bytes).
     pub fn chat_body(&self, body: &[u8]) -> Result<HttpResponse, ApiError> {
         let parsed = parse(body)?;
         let asked = read_request(parsed)?;
@@ -170,25 +158,6 @@ impl Service {
     }
 }
 
-/// The body of `req`, refused (413) past `max` bytes: by its declared length before
-/// anything is read, else while reading (a chunked body has no declared length).
-fn read_body(req: &mut tiny_http::Request, max: usize) -> Result<Vec<u8>, ApiError> {
-    let declared = req.body_length();
-    if declared.is_some_and(|n| n > max) {
-        return Err(ApiError::too_large(max));
-    }
-    let mut body = Vec::with_capacity(declared.unwrap_or(0));
-    let limit = u64::try_from(max).unwrap_or(u64::MAX).saturating_add(1);
-    req.as_reader()
-        .take(limit)
-        .read_to_end(&mut body)
-        .map_err(|e| ApiError::bad_request("body", format!("cannot read the request body: {e}")))?;
-    if body.len() > max {
-        return Err(ApiError::too_large(max));
-    }
-    Ok(body)
-}
-
 /// The chat request in `body`; the error names the JSON path at fault.
 fn parse(body: &[u8]) -> Result<ChatCompletionRequest, ApiError> {
     let de = &mut serde_json::Deserializer::from_slice(body);
@@ -211,22 +180,21 @@ fn parse(body: &[u8]) -> Result<ChatCompletionRequest, ApiError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tiny_http::Method;
 
     #[test]
     fn routes() {
         assert_eq!(
-            route(&Method::Post, "/v1/chat/completions?x=1"),
+            route(&Method::POST, "/v1/chat/completions?x=1"),
             Route::Chat
         );
-        assert_eq!(route(&Method::Get, "/v1/models"), Route::Models);
+        assert_eq!(route(&Method::GET, "/v1/models"), Route::Models);
         assert!(
-            matches!(route(&Method::Get, "/v1/chat/completions"), Route::WrongMethod(e, "POST") if e.status == 405)
+            matches!(route(&Method::GET, "/v1/chat/completions"), Route::WrongMethod(e, "POST") if e.status == 405)
         );
         assert!(
-            matches!(route(&Method::Post, "/v1/models"), Route::WrongMethod(e, "GET") if e.status == 405)
+            matches!(route(&Method::POST, "/v1/models"), Route::WrongMethod(e, "GET") if e.status == 405)
         );
-        assert!(matches!(route(&Method::Get, "/"), Route::NotFound(e) if e.status == 404));
+        assert!(matches!(route(&Method::GET, "/"), Route::NotFound(e) if e.status == 404));
     }
 
     /// A backend failing every query with the error it was given.

@@ -8,15 +8,17 @@
 //!   the reply is a `chat.completion`, or Server-Sent Events with `"stream": true`;
 //! - `GET /v1/models`: the served model;
 //! - errors in the shape of OpenAI's (`{"error": {"message", "type", "param", "code"}}`):
-//!   400 for a bad request (naming the field), 404, 405, 413 past the body limit, 429 when
-//!   the queue is full, 503 for a passing backend failure or during shutdown, 500 for a
-//!   backend that cannot answer.
+//!   400 for a bad request (naming the field), 404, 405, 408 for a body that does not
+//!   arrive in time, 413 past the body limit, 429 when the queue is full, 503 for a
+//!   passing backend failure or during shutdown, 500 for a backend that cannot answer.
 //!
-//! Synchronous threads on tiny_http: one acceptor, a bounded queue, W workers
-//! ([`server`]); graceful shutdown through [`ServerHandle`] or [`serve_until_signal`].
+//! HTTP/1.1 on hyper, the connections on one acceptor thread's tokio runtime, a bounded
+//! queue, W worker threads ([`server`]); graceful shutdown through [`ServerHandle`] or
+//! [`serve_until_signal`]. A body must arrive within [`ServeConfig::body_timeout`]
+//! (HTTP 408 beyond).
 //!
-//! The server has no authentication and tiny_http reads request bodies without a time
-//! limit: listen on loopback (the default) or behind a proxy that adds both.
+//! The server has no authentication: listen on loopback (the default) or behind a proxy
+//! that adds it.
 
 pub mod config;
 pub mod error;

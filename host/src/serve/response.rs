@@ -3,34 +3,42 @@
 
 use super::error::ApiError;
 use super::wire::{ChatCompletionChunk, ChunkChoice, Delta};
+use http_body_util::Full;
+use hyper::body::Bytes;
+use hyper::header::{HeaderName, HeaderValue};
+use hyper::{Response, StatusCode};
 use serde::Serialize;
-use std::io::Cursor;
-use tiny_http::{Header, Response};
 
 /// A reply with its body in memory.
-pub type HttpResponse = Response<Cursor<Vec<u8>>>;
+pub type HttpResponse = Response<Full<Bytes>>;
 
-/// A header from constant ASCII; `None` only for a non-ASCII value, which callers never pass.
-fn header(name: &str, value: &str) -> Option<Header> {
-    Header::from_bytes(name.as_bytes(), value.as_bytes()).ok()
+/// A reply of `status` carrying `body`.
+fn reply(status: u16, body: impl Into<Bytes>) -> HttpResponse {
+    let mut r = Response::new(Full::new(body.into()));
+    // Our statuses are constants between 200 and 503.
+    *r.status_mut() = StatusCode::from_u16(status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+    r
 }
 
-fn with_headers(mut r: HttpResponse, headers: &[(&str, &str)]) -> HttpResponse {
+fn with_headers(mut r: HttpResponse, headers: &[(&'static str, &str)]) -> HttpResponse {
     for (name, value) in headers {
-        if let Some(h) = header(name, value) {
-            r.add_header(h);
+        // Values are ASCII constants or numbers, so none is refused.
+        if let Ok(v) = HeaderValue::from_str(value) {
+            r.headers_mut().append(HeaderName::from_static(name), v);
         }
     }
     r
 }
 
+/// The status of a reply, as a number.
+pub fn status(r: &HttpResponse) -> u16 {
+    r.status().as_u16()
+}
+
 /// `value` as a JSON reply with `status`.
 pub fn json<T: Serialize>(status: u16, value: &T) -> HttpResponse {
     match serde_json::to_vec(value) {
-        Ok(body) => with_headers(
-            Response::from_data(body).with_status_code(status),
-            &[("Content-Type", "application/json")],
-        ),
+        Ok(body) => with_headers(reply(status, body), &[("content-type", "application/json")]),
         // Our reply types have string keys and no custom serialisation, so this is not
         // reached; answering 500 keeps a worker alive if it ever is.
         Err(e) => error(&ApiError::internal(format!("cannot encode the reply: {e}"))),
@@ -41,18 +49,18 @@ pub fn json<T: Serialize>(status: u16, value: &T) -> HttpResponse {
 pub fn error(e: &ApiError) -> HttpResponse {
     let body = serde_json::to_vec(&e.body()).unwrap_or_default();
     let mut r = with_headers(
-        Response::from_data(body).with_status_code(e.status),
-        &[("Content-Type", "application/json")],
+        reply(e.status, body),
+        &[("content-type", "application/json")],
     );
     if let Some(s) = e.retry_after {
-        r = with_headers(r, &[("Retry-After", &s.to_string())]);
+        r = with_headers(r, &[("retry-after", &s.to_string())]);
     }
     r
 }
 
 /// An error reply that also says which methods the endpoint takes (HTTP 405 needs it).
 pub fn error_allowing(e: &ApiError, allow: &str) -> HttpResponse {
-    with_headers(error(e), &[("Allow", allow)])
+    with_headers(error(e), &[("allow", allow)])
 }
 
 /// A streamed answer: one chunk with the role and the whole content, one with the finish
@@ -93,10 +101,10 @@ pub fn events(id: &str, created: u64, model: &str, content: String) -> HttpRespo
     }
     body.push_str("data: [DONE]\n\n");
     with_headers(
-        Response::from_string(body),
+        reply(200, body),
         &[
-            ("Content-Type", "text/event-stream"),
-            ("Cache-Control", "no-cache"),
+            ("content-type", "text/event-stream"),
+            ("cache-control", "no-cache"),
         ],
     )
 }
