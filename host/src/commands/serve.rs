@@ -38,7 +38,7 @@ pub fn run(a: &ServeArgs) -> Result<()> {
     if a.backend.backend == BackendKind::Oracle {
         bail!("the oracle answers from the data's ground truth, which a server request does not carry: serve the prior (or another model)");
     }
-    let backend: Arc<dyn crate::agent::backend::Backend> = Arc::from(a.backend.build()?);
+    // Checked before the backend loads (a model can take seconds).
     let body_timeout = std::time::Duration::try_from_secs_f64(a.body_timeout)
         .ok()
         .filter(|d| !d.is_zero())
@@ -48,6 +48,7 @@ pub fn run(a: &ServeArgs) -> Result<()> {
                 a.body_timeout
             )
         })?;
+    let backend: Arc<dyn crate::agent::backend::Backend> = Arc::from(a.backend.build()?);
     let name = backend.name();
     let handle = serve::start(
         backend,

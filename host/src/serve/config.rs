@@ -15,9 +15,9 @@ pub const DEFAULT_QUEUE: usize = 64;
 /// even re-encoded as PNG (4.3 MB of raw RGB, about half that compressed) six of them in
 /// base64 (a third more) stay under about 20 MB; 32 MiB leaves room to spare.
 pub const DEFAULT_MAX_BODY: usize = 32 << 20;
-/// Default time a request body may take to arrive: the largest body at about 1 MB/s, a
-/// slow link; past it the request gets HTTP 408 and the connection is closed, so that a
-/// client that stops sending cannot hold a connection for ever.
+/// Default time a request body may take to arrive: the largest body (32 MiB) at about
+/// half a megabyte per second, a slow link; past it the request gets HTTP 408 and the
+/// connection is closed, so that a client that stops sending cannot hold one for ever.
 pub const DEFAULT_BODY_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
 
 /// The server's settings.
