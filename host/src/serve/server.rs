@@ -348,7 +348,8 @@ async fn take(
         let shared = shared.clone();
         async move { Ok::<_, Infallible>(shared.answer(req).await) }
     });
-    // With a timer, hyper closes a connection whose request head takes over 30 s to arrive.
+    // With a timer, hyper closes a connection whose request head takes over 30 s to arrive,
+    // and so also one left idle for 30 s between requests.
     let connection = http1::Builder::new()
         .timer(TokioTimer::new())
         .serve_connection(TokioIo::new(stream), service);
