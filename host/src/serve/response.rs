@@ -30,11 +30,6 @@ fn with_headers(mut r: HttpResponse, headers: &[(&'static str, &str)]) -> HttpRe
     r
 }
 
-/// The status of a reply, as a number.
-pub fn status(r: &HttpResponse) -> u16 {
-    r.status().as_u16()
-}
-
 /// `value` as a JSON reply with `status`.
 pub fn json<T: Serialize>(status: u16, value: &T) -> HttpResponse {
     match serde_json::to_vec(value) {
