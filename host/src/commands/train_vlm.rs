@@ -7,7 +7,7 @@ use crate::agent::select::{self, Selection};
 use crate::vlm::config::VlmConfig;
 use crate::vlm::net::VlmNet;
 use crate::vlm::tokenizer::DriveTokenizer;
-use crate::vlm::train::{examples, save, train, Examples, TrainConfig, Validation};
+use crate::vlm::train::{examples, save, train, Examples, TrainConfig, TrainEngine, Validation};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
@@ -36,6 +36,10 @@ pub struct TrainVlmArgs {
     /// Seed of the weights and of the example order.
     #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
+    /// The gradient pass: `cpu` (hand-written, the texts of a step over the cores) or
+    /// `candle` (autograd over the padded batch; the reference, several times slower).
+    #[arg(long, value_enum, default_value_t = TrainEngine::default())]
+    pub engine: TrainEngine,
     /// A held-out split of the same folder (`DIR/<NAME>.json`, e.g. `val`) whose loss is
     /// measured now and then (its first frames; never the evaluation's seeds).
     #[arg(long)]
@@ -80,6 +84,7 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
         tokens: a.tokens,
         lr: a.lr,
         seed: a.seed,
+        engine: a.engine,
         warmup: TrainConfig::default().warmup.min(a.steps / 10),
         ..TrainConfig::default()
     };

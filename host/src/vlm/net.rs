@@ -153,6 +153,11 @@ impl VlmNet {
         self.vars.tensors()
     }
 
+    /// The trainable variables by name.
+    pub fn named_vars(&self) -> impl Iterator<Item = (&String, &Var)> {
+        self.vars.iter()
+    }
+
     /// Number of parameters.
     pub fn parameter_count(&self) -> usize {
         self.vars.parameter_count()

@@ -3,6 +3,8 @@
 //! drawn per example) followed by its answer and `<|end|>`; the loss is the cross-entropy
 //! of the answer tokens only. AdamW, linear warm-up then cosine decay, seeded.
 
+use super::adamw::AdamW;
+use super::backprop::{answer_positions, SequenceRef, TrainPass};
 use super::config::VlmConfig;
 use super::image::bev_tensor;
 use super::net::VlmNet;
@@ -118,6 +120,28 @@ pub fn examples(
     Ok(out)
 }
 
+/// The pass that computes a training step's gradients.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum TrainEngine {
+    /// The hand-written pass ([`super::backprop`]): each text at its own length, the texts
+    /// of a step spread over the cores.
+    #[default]
+    Cpu,
+    /// candle's autograd over the padded batch, cut in one part per core (the reference).
+    Candle,
+}
+
 /// How training runs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TrainConfig {
@@ -136,6 +160,13 @@ pub struct TrainConfig {
     pub weight_decay: f64,
     /// Seed of the initial weights and of the example order.
     pub seed: u64,
+    /// The pass that computes the gradients (records before it had candle's).
+    #[serde(default = "candle_engine")]
+    pub engine: TrainEngine,
+}
+
+fn candle_engine() -> TrainEngine {
+    TrainEngine::Candle
 }
 
 impl Default for TrainConfig {
@@ -148,6 +179,7 @@ impl Default for TrainConfig {
             warmup: 100,
             weight_decay: 0.01,
             seed: 29,
+            engine: TrainEngine::Cpu,
         }
     }
 }
@@ -219,15 +251,8 @@ fn batch_loss_sum(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Res
     Ok(((nll * &weights)?.sum_all()?, positions))
 }
 
-/// Answer positions (answer tokens and `<|end|>`) of a batch: what its loss averages over.
-fn answer_positions(seqs: &[SequenceRef<'_>]) -> usize {
-    seqs.iter()
-        .map(|(s, from)| (s.len() - 1) - from.saturating_sub(1))
-        .sum()
-}
-
 /// The mean answer-token cross-entropy of a batch about one image.
-fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Result<Tensor> {
+pub(crate) fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Result<Tensor> {
     let (sum, positions) = batch_loss_sum(net, image, seqs)?;
     Ok((sum / positions.max(1.0))?)
 }
@@ -274,9 +299,6 @@ fn step_gradients(
     }
     Ok((loss, grads))
 }
-
-/// A borrowed [`Sequence`]: tokens and where the answer starts.
-type SequenceRef<'d> = (&'d [u32], usize);
 
 /// A point of the training curve.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
@@ -329,8 +351,16 @@ impl<'d> Validation<'d> {
         }
     }
 
-    /// The mean answer-token loss of `net` over the batches.
+    /// The mean answer-token loss of `net` over the batches (candle's pass).
     pub fn loss(&mut self, net: &VlmNet) -> Result<f64> {
+        self.loss_by(|img, seqs| Ok(f64::from(batch_loss(net, img, seqs)?.to_scalar::<f32>()?)))
+    }
+
+    /// The mean over the batches of `batch_loss(image, sequences)`.
+    fn loss_by(
+        &mut self,
+        mut batch_loss: impl FnMut(&Tensor, &[SequenceRef<'_>]) -> Result<f64>,
+    ) -> Result<f64> {
         anyhow::ensure!(
             !self.batches.is_empty(),
             "the held-out split has no sequence that fits the model's context"
@@ -338,7 +368,7 @@ impl<'d> Validation<'d> {
         let mut sum = 0.0;
         for (image, seqs) in &self.batches {
             let img = self.cache.get(*image)?;
-            sum += f64::from(batch_loss(net, &img, seqs)?.to_scalar::<f32>()?);
+            sum += batch_loss(&img, seqs)?;
         }
         Ok(sum / self.batches.len() as f64)
     }
@@ -390,6 +420,41 @@ fn step_batch<'d>(
     seqs
 }
 
+/// A step's key frame (its examples) and sequences: the frame and the context mode drawn
+/// at random, then [`step_batch`].
+fn draw_step<'d, 'f>(
+    data: &'d Examples,
+    frames: &'f [Vec<usize>],
+    tc: &TrainConfig,
+    rng: &mut impl Rng,
+) -> (&'f [usize], Vec<SequenceRef<'d>>) {
+    let frame = &frames[(rng.next_u32() as usize) % frames.len()];
+    let mode = (rng.next_u32() as usize) % TRAINED_MODES.len();
+    (frame, step_batch(data, frame, mode, tc, rng))
+}
+
+/// The text a run of `tc` on `data` reads, summed over its steps: tokens (each sequence's
+/// inputs) and padded positions (sequences times the step's longest, what candle's pass
+/// computes). The same draws as [`train`]'s, so a benchmark can state its throughput.
+pub fn run_tokens(data: &Examples, tc: &TrainConfig) -> (usize, usize) {
+    let frames = frame_examples(data);
+    if frames.is_empty() {
+        return (0, 0);
+    }
+    let mut rng = trainer_rng(tc.seed ^ TRAIN_STREAM);
+    let (mut tokens, mut padded) = (0, 0);
+    for _ in 0..tc.steps {
+        let (_, seqs) = draw_step(data, &frames, tc, &mut rng);
+        let longest = seqs.iter().map(|(s, _)| s.len() - 1).max().unwrap_or(0);
+        tokens += seqs.iter().map(|(s, _)| s.len() - 1).sum::<usize>();
+        padded += longest * seqs.len();
+    }
+    (tokens, padded)
+}
+
+/// Mixed into the seed for the stream of training draws (apart from the weights' stream).
+const TRAIN_STREAM: u64 = 0xDA7A;
+
 /// Trains `net` on `data` (its weights are updated in place), measuring the held-out loss
 /// on `val` now and then; `on_step` sees each step's loss and each held-out measurement.
 /// Returns the loss curve ([`CURVE_POINTS`] points).
@@ -405,15 +470,8 @@ pub fn train(
         !frames.is_empty(),
         "no training sequence fits the model's context"
     );
-    let mut rng = trainer_rng(tc.seed ^ 0xDA7A);
-    let mut opt = candle_nn::AdamW::new(
-        net.vars(),
-        candle_nn::ParamsAdamW {
-            lr: tc.lr,
-            weight_decay: tc.weight_decay,
-            ..Default::default()
-        },
-    )?;
+    let mut rng = trainer_rng(tc.seed ^ TRAIN_STREAM);
+    let mut stepper = Stepper::new(net, tc)?;
     let mut cache = ImageCache {
         files: &data.images,
         size: net.config().image_size,
@@ -424,20 +482,16 @@ pub fn train(
     let every = (tc.steps / CURVE_POINTS).max(1);
     let validate_every = (tc.steps / VALIDATIONS).max(1);
     for step in 1..=tc.steps {
-        opt.set_learning_rate(learning_rate(tc, step));
-        let frame = &frames[(rng.next_u32() as usize) % frames.len()];
-        let mode = (rng.next_u32() as usize) % TRAINED_MODES.len();
-        let seqs = step_batch(data, frame, mode, tc, &mut rng);
+        let lr = learning_rate(tc, step);
+        let (frame, seqs) = draw_step(data, &frames, tc, &mut rng);
         let mut l = None;
         if !seqs.is_empty() {
             let image = cache.get(data.examples[frame[0]].image)?;
-            let (loss, grads) = step_gradients(net, &image, &seqs, rayon::current_num_threads())?;
-            opt.step(&grads)?;
-            l = Some(loss);
+            l = Some(stepper.step(net, &image, &seqs, lr)?);
         }
         let last = step == tc.steps;
         let val_loss = match val.as_deref_mut() {
-            Some(v) if step % validate_every == 0 || last => Some(v.loss(net)?),
+            Some(v) if step % validate_every == 0 || last => Some(stepper.held_out(net, v)?),
             _ => None,
         };
         if let Some(l) = l {
@@ -454,7 +508,81 @@ pub fn train(
             (sum, n) = (0.0, 0);
         }
     }
+    stepper.finish(net)?;
     Ok(curve)
+}
+
+/// A run's gradient pass and optimizer.
+enum Stepper {
+    /// candle's autograd and candle_nn's AdamW on the net's variables.
+    Candle(candle_nn::AdamW),
+    /// The hand-written pass on its own copy of the weights (written back to the net at
+    /// the end) and the same AdamW update.
+    Cpu { pass: TrainPass, opt: AdamW },
+}
+
+impl Stepper {
+    fn new(net: &VlmNet, tc: &TrainConfig) -> Result<Stepper> {
+        Ok(match tc.engine {
+            TrainEngine::Candle => Stepper::Candle(candle_nn::AdamW::new(
+                net.vars(),
+                candle_nn::ParamsAdamW {
+                    lr: tc.lr,
+                    weight_decay: tc.weight_decay,
+                    ..Default::default()
+                },
+            )?),
+            TrainEngine::Cpu => {
+                let pass = TrainPass::new(net)?;
+                let opt = AdamW::new(pass.layout(), tc.weight_decay);
+                Stepper::Cpu { pass, opt }
+            }
+        })
+    }
+
+    /// One optimizer step on `seqs` about `image` at learning rate `lr`: the step's loss.
+    fn step(
+        &mut self,
+        net: &VlmNet,
+        image: &Tensor,
+        seqs: &[SequenceRef<'_>],
+        lr: f64,
+    ) -> Result<f64> {
+        let threads = rayon::current_num_threads();
+        match self {
+            Stepper::Candle(opt) => {
+                opt.set_learning_rate(lr);
+                let (loss, grads) = step_gradients(net, image, seqs, threads)?;
+                opt.step(&grads)?;
+                Ok(loss)
+            }
+            Stepper::Cpu { pass, opt } => {
+                let pixels: Vec<f32> = image.flatten_all()?.to_vec1()?;
+                let (loss, grads) = pass.gradients(&pixels, seqs, threads)?;
+                opt.step(&mut pass.params, &grads, lr);
+                Ok(loss)
+            }
+        }
+    }
+
+    /// The held-out loss of the current weights.
+    fn held_out(&self, net: &VlmNet, val: &mut Validation<'_>) -> Result<f64> {
+        match self {
+            Stepper::Candle(_) => val.loss(net),
+            Stepper::Cpu { pass, .. } => val.loss_by(|img, seqs| {
+                let pixels: Vec<f32> = img.flatten_all()?.to_vec1()?;
+                pass.loss(&pixels, seqs)
+            }),
+        }
+    }
+
+    /// Leaves the trained weights in `net`.
+    fn finish(self, net: &VlmNet) -> Result<()> {
+        match self {
+            Stepper::Candle(_) => Ok(()),
+            Stepper::Cpu { pass, .. } => pass.params.write_to(net, pass.layout()),
+        }
+    }
 }
 
 /// Metadata key of the model configuration in a checkpoint (JSON).
@@ -615,25 +743,37 @@ mod tests {
             too_long: 0,
             prompt_issues: Vec::new(),
         };
-        let net = VlmNet::new(cfg, 1).unwrap();
-        let tc = TrainConfig {
-            steps: 200,
-            batch: 4,
-            tokens: 64,
-            lr: 1e-2,
-            warmup: 10,
-            weight_decay: 0.0,
-            seed: 2,
-        };
-        let mut val = Validation::new(&data, &tc, 16);
-        let before = val.loss(&net).unwrap();
-        let curve = train(&net, &data, Some(&mut val), &tc, |_, _, _| {}).unwrap();
-        let after = curve.last().unwrap().val_loss.unwrap();
-        assert!(after < before / 5.0, "{before} -> {after}");
-        let (first, last) = (curve[0].loss, curve.last().unwrap().loss);
-        // Without the image the two answers are equally likely: ln 2 over the three answer
-        // tokens (0.23) is the best a model blind to it can do.
-        assert!(last < 0.05 && last < first / 5.0, "{curve:?}");
+        let mut trained = None;
+        for engine in [TrainEngine::Candle, TrainEngine::Cpu] {
+            let net = VlmNet::new(cfg, 1).unwrap();
+            let tc = TrainConfig {
+                steps: 200,
+                batch: 4,
+                tokens: 64,
+                lr: 1e-2,
+                warmup: 10,
+                weight_decay: 0.0,
+                seed: 2,
+                engine,
+            };
+            let mut val = Validation::new(&data, &tc, 16);
+            let before = val.loss(&net).unwrap();
+            let curve = train(&net, &data, Some(&mut val), &tc, |_, _, _| {}).unwrap();
+            let after = curve.last().unwrap().val_loss.unwrap();
+            assert!(after < before / 5.0, "{engine:?}: {before} -> {after}");
+            let (first, last) = (curve[0].loss, curve.last().unwrap().loss);
+            // Without the image the two answers are equally likely: ln 2 over the three
+            // answer tokens (0.23) is the best a model blind to it can do.
+            assert!(last < 0.05 && last < first / 5.0, "{engine:?}: {curve:?}");
+            // The run leaves its weights in the net: candle's pass measures the same loss.
+            let again = val.loss(&net).unwrap();
+            assert!(
+                (again - after).abs() < 1e-5,
+                "{engine:?}: {again} vs {after}"
+            );
+            trained = Some(net);
+        }
+        let net = trained.unwrap();
         let file = dir.path().join("m.safetensors");
         save(&file, &net, &tok, &serde_json::json!({"steps": 80})).unwrap();
         let Checkpoint {
