@@ -468,3 +468,57 @@ fn expert_drives_a_few_routes_without_infractions() {
     assert!(sum.mean_completion >= 0.95, "{}", sum.mean_completion);
     assert!(sum.lights_passed + sum.stop_signs_passed > 0);
 }
+
+/// The RGB pixel at `(column, row)` of a generated image.
+fn pixel(out: &Path, rel: &str, (c, r): (usize, usize)) -> [u8; 3] {
+    let bytes = std::fs::read(out.join(rel)).unwrap();
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    reader.next_frame(&mut buf).unwrap();
+    let i = (r * 256 + c) * 3;
+    [buf[i], buf[i + 1], buf[i + 2]]
+}
+
+#[test]
+fn the_zero_shot_sensor_pictures_the_same_drives_in_its_own_geometry_and_palette() {
+    use drivelm::gvqa_gen::generate::generate_with;
+    use drivelm::gvqa_gen::sensor::Sensor;
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let mut sets = Vec::new();
+    for (dir, sensor) in [(&a, Sensor::DEFAULT), (&b, Sensor::ZERO_SHOT)] {
+        let stats = generate_with(Split::Val, sensor, 1, 11, dir.path(), |_| {}).unwrap();
+        assert_eq!(stats.sensor, sensor.name);
+        let data = read_dataset(&dir.path().join("val.json")).unwrap();
+        sets.push((dir.path().to_path_buf(), sensor, data));
+    }
+    let frames = |d: &DriveLmData| -> Vec<String> {
+        d.values()
+            .flat_map(|s| s.key_frames.keys().cloned())
+            .collect()
+    };
+    assert_eq!(frames(&sets[0].2), frames(&sets[1].2), "the same drives");
+    let mut checked = 0;
+    for (out, sensor, data) in &sets {
+        for kf in data.values().flat_map(|s| s.key_frames.values()) {
+            let rel = kf.image_paths.as_ref().unwrap()["CAM_FRONT"]
+                .clone()
+                .unwrap();
+            // A pixel 1 m ahead of the rear axle lies inside the ego's box: its fill.
+            let (c, r) = sensor.to_pixel([0.0, 1.0]);
+            let at = (c as usize, r as usize);
+            assert_eq!(pixel(out, &rel, at), sensor.palette.ego, "{rel} at {at:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 20, "{checked}");
+    // The behaviour (from the trajectory) does not depend on the picture.
+    let behaviours = |d: &DriveLmData| -> Vec<String> {
+        d.values()
+            .flat_map(|s| s.key_frames.values())
+            .flat_map(|kf| kf.qa.behavior.iter().map(|q| q.a.clone()))
+            .collect()
+    };
+    assert_eq!(behaviours(&sets[0].2), behaviours(&sets[1].2));
+}

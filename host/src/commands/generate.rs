@@ -1,6 +1,7 @@
 //! `drivelm generate --split train|val|ped --scenes N --seed S --out DIR`.
 
-use crate::gvqa_gen::generate::generate;
+use crate::gvqa_gen::generate::generate_with;
+use crate::gvqa_gen::sensor::Sensor;
 use crate::gvqa_gen::splits::Split;
 use anyhow::Result;
 use std::path::PathBuf;
@@ -19,6 +20,11 @@ pub struct GenerateArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// The bird's-eye camera setup: `default` (every training split) or `zero-shot` (a
+    /// coarser ground resolution, the ego further up the picture, another map palette: the
+    /// unseen setup of the zero-shot test). The same seed gives the same drives in both.
+    #[arg(long, default_value = "default", value_parser = sensor)]
+    pub sensor: Sensor,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -37,9 +43,14 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     bar.set_style(indicatif::ProgressStyle::with_template(
         "{bar:40} {pos}/{len} scenes {elapsed_precise} (eta {eta})",
     )?);
-    let stats = generate(args.split, args.scenes, args.seed, &args.out, |n| {
-        bar.inc(n)
-    })?;
+    let stats = generate_with(
+        args.split,
+        args.sensor,
+        args.scenes,
+        args.seed,
+        &args.out,
+        |n| bar.inc(n),
+    )?;
     bar.finish_and_clear();
     print!("{}", stats.render());
     println!(
@@ -49,4 +60,12 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
             .display()
     );
     Ok(())
+}
+
+/// A `--sensor` name.
+fn sensor(name: &str) -> Result<Sensor, String> {
+    Sensor::by_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Sensor::ALL.iter().map(|s| s.name).collect();
+        format!("unknown sensor `{name}` (one of: {})", names.join(", "))
+    })
 }

@@ -1,8 +1,10 @@
-//! The bird's-eye-view raster of a key frame: 256 x 256 pixels at 0.25 m per pixel, the
-//! ego's rear axle at column 128, row 192 (48 m visible ahead, 16 m behind), heading up.
-//! Roads, sidewalks, lane markings, stop lines, crosswalks, lights in their colour, stop
-//! signs, cones; agents as boxes filled with their paint and outlined by class.
+//! The bird's-eye-view raster of a key frame: 256 x 256 pixels, heading up, in the frame
+//! view's [`Sensor`] setup (by default 0.25 m per pixel, the ego's rear axle at column 128,
+//! row 192: 48 m visible ahead, 16 m behind). Roads, sidewalks, lane markings, stop lines,
+//! crosswalks, lights in their colour, stop signs, cones; agents as boxes filled with their
+//! paint and outlined by class.
 
+use super::sensor::{Palette, Sensor};
 use super::view::{light_position, FrameView};
 use crate::sim::actor::{ActorClass, ActorState, PAINTS};
 use crate::sim::geometry::{EgoFrame, P2};
@@ -12,26 +14,11 @@ use crate::sim::network::{
 
 /// Image side, pixels.
 pub const IMAGE_SIZE: usize = 256;
-/// Metres per pixel.
-pub const METRES_PER_PIXEL: f64 = 0.25;
-/// Pixel column of the ego's rear axle.
-pub const EGO_COLUMN: f64 = 128.0;
-/// Pixel row of the ego's rear axle.
-pub const EGO_ROW: f64 = 192.0;
 
-const GRASS: [u8; 3] = [38, 56, 38];
-const SIDEWALK: [u8; 3] = [140, 140, 140];
-const ASPHALT: [u8; 3] = [62, 62, 66];
-const WHITE: [u8; 3] = [235, 235, 235];
-const YELLOW_LINE: [u8; 3] = [225, 190, 40];
-const EGO_FILL: [u8; 3] = [0, 110, 255];
-
-/// Pixel `(column, row)` of an ego-frame point.
+/// Pixel `(column, row)` of an ego-frame point in the default setup (the one the report's
+/// overlays draw in).
 pub fn to_pixel(p: [f64; 2]) -> (f64, f64) {
-    (
-        EGO_COLUMN + p[0] / METRES_PER_PIXEL,
-        EGO_ROW - p[1] / METRES_PER_PIXEL,
-    )
+    Sensor::DEFAULT.to_pixel(p)
 }
 
 /// Outline colour of a class.
@@ -60,19 +47,20 @@ fn light_colour(s: LightState) -> [u8; 3] {
 pub struct Canvas {
     px: Vec<u8>,
     frame: EgoFrame,
+    sensor: Sensor,
 }
 
 impl Canvas {
-    fn new(frame: EgoFrame) -> Canvas {
+    fn new(frame: EgoFrame, sensor: Sensor) -> Canvas {
         let mut px = Vec::with_capacity(IMAGE_SIZE * IMAGE_SIZE * 3);
         for _ in 0..IMAGE_SIZE * IMAGE_SIZE {
-            px.extend_from_slice(&GRASS);
+            px.extend_from_slice(&sensor.palette.ground);
         }
-        Canvas { px, frame }
+        Canvas { px, frame, sensor }
     }
 
     fn pix(&self, p: P2) -> (f64, f64) {
-        to_pixel(self.frame.point(p))
+        self.sensor.to_pixel(self.frame.point(p))
     }
 
     /// Fills a convex polygon given in world coordinates (pixel centres inside are set).
@@ -125,7 +113,8 @@ impl Canvas {
         if d.norm() < 1e-6 {
             return;
         }
-        let n = d.unit().left() * (0.5 * width.max(METRES_PER_PIXEL * 1.1));
+        // At least a pixel wide, so thin markings never vanish between pixel centres.
+        let n = d.unit().left() * (0.5 * width.max(self.sensor.metres_per_pixel * 1.1));
         self.fill(&[a - n, b - n, b + n, a + n], rgb);
     }
 
@@ -148,7 +137,7 @@ impl Canvas {
         self.fill(&inner.corners(), fill);
         // The front edge in white shows the heading.
         let c = fp.corners();
-        self.line(c[1], c[2], 0.3, WHITE);
+        self.line(c[1], c[2], 0.3, self.sensor.palette.marking);
     }
 
     /// The raw RGB pixels, row-major.
@@ -165,6 +154,13 @@ fn near(frame: &EgoFrame, p: P2) -> bool {
 /// Draws the static map.
 fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
     let frame = cv.frame;
+    let Palette {
+        sidewalk,
+        asphalt,
+        marking,
+        centre_line,
+        ..
+    } = cv.sensor.palette;
     // Sidewalks, then asphalt, of every road near the view.
     for pass in 0..2 {
         for r in &net.roads {
@@ -188,7 +184,7 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
                         pts[j] + nb * (la + extra),
                         pts[i] + na * (la + extra),
                     ];
-                    cv.fill(&poly, if pass == 0 { SIDEWALK } else { ASPHALT });
+                    cv.fill(&poly, if pass == 0 { sidewalk } else { asphalt });
                 }
                 i = j;
             }
@@ -206,7 +202,7 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
                     c + P2::new(h, h),
                     c + P2::new(-h, h),
                 ],
-                if pass == 0 { SIDEWALK } else { ASPHALT },
+                if pass == 0 { sidewalk } else { asphalt },
             );
         }
     }
@@ -223,7 +219,7 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
             let nb = P2::from_angle(yaws[k + 1]).left();
             // Double solid yellow centre line.
             for off in [-0.18, 0.18] {
-                cv.line(w[0] + na * off, w[1] + nb * off, 0.15, YELLOW_LINE);
+                cv.line(w[0] + na * off, w[1] + nb * off, 0.15, centre_line);
             }
             let s = r.center.arc()[k];
             let dash_on = (s % 6.0) < 3.0;
@@ -231,11 +227,11 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
                 for lane in 1..n {
                     if dash_on {
                         let off = side * lane as f64 * LANE_WIDTH;
-                        cv.line(w[0] + na * off, w[1] + nb * off, 0.15, WHITE);
+                        cv.line(w[0] + na * off, w[1] + nb * off, 0.15, marking);
                     }
                 }
                 let off = side * n as f64 * LANE_WIDTH;
-                cv.line(w[0] + na * off, w[1] + nb * off, 0.15, WHITE);
+                cv.line(w[0] + na * off, w[1] + nb * off, 0.15, marking);
             }
         }
     }
@@ -256,7 +252,7 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
             while x < width + 1.0 {
                 let a = j.center + dir * d0 + side * x;
                 let b = j.center + dir * (d0 + CROSSWALK_WIDTH) + side * x;
-                cv.line(a, b, 0.5, WHITE);
+                cv.line(a, b, 0.5, marking);
                 x += 1.2;
             }
             // Stop line over the incoming half (on the right when driving in, i.e. the
@@ -264,7 +260,7 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
             let sd = j.stop_dist - 0.2;
             let a = j.center + dir * sd;
             let b = j.center + dir * sd + side * width;
-            cv.line(a, b, 0.4, WHITE);
+            cv.line(a, b, 0.4, marking);
             if let Some(lane) = arm.incoming.last() {
                 let pos = light_position(&net.lanes[*lane]);
                 match &j.control {
@@ -273,7 +269,7 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
                         cv.disc(pos, 0.8, light_colour(plan.state(arm_i, t)));
                     }
                     Control::Stop => {
-                        cv.disc(pos, 1.0, WHITE);
+                        cv.disc(pos, 1.0, marking);
                         cv.disc(pos, 0.8, [200, 20, 20]);
                     }
                 }
@@ -284,7 +280,7 @@ fn draw_map(cv: &mut Canvas, net: &Network, t: f64) {
 
 /// Renders the bird's-eye view of a key frame.
 pub fn render(v: &FrameView) -> Canvas {
-    let mut cv = Canvas::new(v.ego_frame);
+    let mut cv = Canvas::new(v.ego_frame, v.sensor);
     draw_map(&mut cv, &v.ep.world.net, v.frame.t);
     for a in &v.frame.actors {
         if !near(&v.ego_frame, a.pose.pos) {
@@ -302,7 +298,7 @@ pub fn render(v: &FrameView) -> Canvas {
         cv.agent(a, fill);
     }
     let ego = v.frame.ego.state();
-    cv.agent(&ego, EGO_FILL);
+    cv.agent(&ego, v.sensor.palette.ego);
     cv
 }
 

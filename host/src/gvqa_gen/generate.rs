@@ -8,6 +8,7 @@
 //! atomically last, so a reader never sees a JSON without its images.
 
 use super::scene::{generate_scene, SceneOutput};
+use super::sensor::Sensor;
 use super::splits::Split;
 use crate::sim::seeds::scene_seed;
 use drivelm_core::behavior::{Behavior, SpeedBin, SteerBin};
@@ -25,6 +26,8 @@ pub struct SplitStats {
     pub split: String,
     /// User seed.
     pub seed: u64,
+    /// The bird's-eye camera setup ([`Sensor::name`]).
+    pub sensor: String,
     /// Scenes.
     pub scenes: usize,
     /// Key frames.
@@ -130,10 +133,23 @@ impl SplitStats {
     }
 }
 
-/// Generates `scenes` scenes of `split` from `seed` into `out`; `progress` is called per
-/// scene. The output is byte-identical for the same arguments.
+/// Generates `scenes` scenes of `split` from `seed` into `out` in the default camera setup;
+/// `progress` is called per scene. The output is byte-identical for the same arguments.
 pub fn generate(
     split: Split,
+    scenes: u64,
+    seed: u64,
+    out: &Path,
+    progress: impl Fn(u64) + Sync,
+) -> anyhow::Result<SplitStats> {
+    generate_with(split, Sensor::DEFAULT, scenes, seed, out, progress)
+}
+
+/// [`generate`] pictured by `sensor`: the same drives, questions and answers, the images
+/// and the c-tags' pixel coordinates (and which objects are in view) in that setup.
+pub fn generate_with(
+    split: Split,
+    sensor: Sensor,
     scenes: u64,
     seed: u64,
     out: &Path,
@@ -148,6 +164,7 @@ pub fn generate(
     let mut stats = SplitStats {
         split: split.name().to_string(),
         seed,
+        sensor: sensor.name.to_string(),
         ..SplitStats::default()
     };
     let json_path = out.join(format!("{}.json", split.name()));
@@ -161,7 +178,7 @@ pub fn generate(
             let made: Vec<anyhow::Result<SceneOutput>> = (index..end)
                 .into_par_iter()
                 .map(|i| {
-                    let s = generate_scene(split, scene_seed(split.space(), seed, i))?;
+                    let s = generate_scene(split, scene_seed(split.space(), seed, i), sensor)?;
                     for (path, bytes) in &s.images {
                         let p: PathBuf = staging.path().join("images").join(path);
                         if let Some(dir) = p.parent() {

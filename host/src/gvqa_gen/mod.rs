@@ -7,7 +7,7 @@
 //! - [`view`]: the privileged view of a key frame and its motion extension;
 //! - [`objects`]: important objects and c-tags;
 //! - [`qa`], [`graph`]: the QA templates of the four stages and their graph links;
-//! - [`bev`]: the bird's-eye raster (PNG);
+//! - [`bev`]: the bird's-eye raster (PNG), in a camera setup of [`sensor`];
 //! - [`scene`], [`generate`]: a scene, and the streaming writer of a split.
 
 pub mod bev;
@@ -17,5 +17,6 @@ pub mod keyframes;
 pub mod objects;
 pub mod qa;
 pub mod scene;
+pub mod sensor;
 pub mod splits;
 pub mod view;

@@ -3,7 +3,7 @@
 //! light and stop sign that affect the ego, construction warnings on its road; each with a
 //! c-tag `<cN,CAM_FRONT,x,y>` at its projected centre in the bird's-eye image.
 
-use super::bev::{to_pixel, IMAGE_SIZE};
+use super::bev::IMAGE_SIZE;
 use super::view::FrameView;
 use crate::sim::actor::{ActorClass, ActorState, PAINTS};
 use crate::sim::geometry::P2;
@@ -103,10 +103,8 @@ fn colour(a: &ActorState) -> &'static str {
 pub fn important_objects(v: &FrameView) -> Vec<Object> {
     let mut picked: Vec<(f64, ObjectKind, [f64; 2], [P2; 4])> = Vec::new();
     let ef = &v.ego_frame;
-    let inside = |p: [f64; 2]| {
-        let (c, r) = to_pixel(p);
-        c >= 0.0 && c < IMAGE_SIZE as f64 && r >= 0.0 && r < IMAGE_SIZE as f64
-    };
+    let sensor = v.sensor;
+    let inside = |p: [f64; 2]| sensor.sees(p);
     // The reason the expert slows down first (it is the most important object).
     let cause_id = v.frame.decision.reduced_by.map(|r| r.1).unwrap_or(u32::MAX);
     for a in &v.frame.actors {
@@ -181,7 +179,7 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
         .into_iter()
         .enumerate()
         .map(|(i, (_, kind, p, corners))| {
-            let (cx, cy) = to_pixel(p);
+            let (cx, cy) = sensor.to_pixel(p);
             let mut bbox = [
                 f64::INFINITY,
                 f64::INFINITY,
@@ -189,7 +187,7 @@ pub fn important_objects(v: &FrameView) -> Vec<Object> {
                 f64::NEG_INFINITY,
             ];
             for c in corners {
-                let (x, y) = to_pixel(ef.point(c));
+                let (x, y) = sensor.to_pixel(ef.point(c));
                 bbox = [
                     bbox[0].min(x),
                     bbox[1].min(y),

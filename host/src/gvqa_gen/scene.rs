@@ -6,6 +6,7 @@ use super::graph::link;
 use super::keyframes::{select, FUTURE_FRAMES, WARM_UP_FRAMES};
 use super::objects::important_objects;
 use super::qa::{nodes, STANDING_SPEED};
+use super::sensor::Sensor;
 use super::splits::Split;
 use super::view::FrameView;
 use crate::dataset::motion::MOTION_KEY;
@@ -84,8 +85,12 @@ pub fn is_ped_frame(ep: &Episode, i: usize) -> bool {
     crossing && stops
 }
 
-/// Generates scene `index` of a split from its scene seed.
-pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutput> {
+/// Generates scene `index` of a split from its scene seed, pictured by `sensor`.
+pub fn generate_scene(
+    split: Split,
+    scene_seed: u64,
+    sensor: Sensor,
+) -> anyhow::Result<SceneOutput> {
     let ep = run(build_world(
         scene_seed,
         SceneKind {
@@ -104,7 +109,10 @@ pub fn generate_scene(split: Split, scene_seed: u64) -> anyhow::Result<SceneOutp
     let mut images = Vec::new();
     let mut dropped = 0;
     for i in candidates {
-        let v = FrameView::new(&ep, i);
+        let v = FrameView {
+            sensor,
+            ..FrameView::new(&ep, i)
+        };
         if !in_official_list(v.behavior) {
             dropped += 1;
             continue;

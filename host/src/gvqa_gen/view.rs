@@ -2,6 +2,7 @@
 //! behaviour, every agent with its future boxes, and the road context the templates ask
 //! about. Everything comes from the simulation log, not from the expert's forecasts.
 
+use super::sensor::Sensor;
 use crate::dataset::motion::{AgentMotion, EgoMotion, Footprint, MotionFrame, MOTION_VERSION};
 use crate::sim::actor::{ActorClass, ActorState};
 use crate::sim::ego::{EGO_LENGTH, EGO_REAR_TO_CENTER, EGO_WIDTH};
@@ -86,6 +87,8 @@ pub struct FrameView<'a> {
     pub entering_road: Option<usize>,
     /// The junction the ego is in or right before (see `junction`).
     pub junction_at: Option<usize>,
+    /// The bird's-eye camera setup the frame is pictured in (its image and c-tags).
+    pub sensor: Sensor,
 }
 
 /// An ego-frame `[x, y]` pair as f32 for the core.
@@ -204,6 +207,7 @@ impl<'a> FrameView<'a> {
             _ => None,
         };
         FrameView {
+            sensor: Sensor::DEFAULT,
             ep,
             index,
             frame,
