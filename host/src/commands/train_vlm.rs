@@ -36,6 +36,9 @@ pub struct TrainVlmArgs {
     /// Seed of the weights and of the example order.
     #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
+    /// Loss weight of the behaviour answer's tokens (every other answer's is 1).
+    #[arg(long, default_value_t = TrainConfig::default().behavior_weight)]
+    pub behavior_weight: f32,
     /// The gradient pass: `cpu` (hand-written, the texts of a step over the cores) or
     /// `candle` (autograd over the padded batch; the reference, several times slower).
     #[arg(long, value_enum, default_value_t = TrainEngine::default())]
@@ -85,9 +88,15 @@ pub fn run(a: &TrainVlmArgs) -> Result<()> {
         lr: a.lr,
         seed: a.seed,
         engine: a.engine,
+        behavior_weight: a.behavior_weight,
         warmup: TrainConfig::default().warmup.min(a.steps / 10),
         ..TrainConfig::default()
     };
+    anyhow::ensure!(
+        a.behavior_weight.is_finite() && a.behavior_weight >= 0.0,
+        "--behavior-weight {} is not a finite non-negative number",
+        a.behavior_weight
+    );
     let net = VlmNet::new(cfg, tc.seed)?;
     super::warn_all(&set.prompt_issues);
     println!(

@@ -21,9 +21,38 @@ use super::params::{Layout, Params};
 use anyhow::{bail, Result};
 use rayon::prelude::*;
 
-/// A borrowed training sequence: its tokens (prompt, answer, `<|end|>`) and where the
-/// answer starts.
-pub type SequenceRef<'d> = (&'d [u32], usize);
+/// A borrowed training sequence: its tokens (prompt, answer, `<|end|>`), where the answer
+/// starts, and the weight of its answer tokens in the loss.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SequenceRef<'d> {
+    /// Prompt tokens, then answer tokens and `<|end|>`.
+    pub tokens: &'d [u32],
+    /// Index of the answer's first token.
+    pub answer: usize,
+    /// Weight of each of its answer positions in the loss (1 for most questions).
+    pub weight: f32,
+}
+
+impl<'d> SequenceRef<'d> {
+    /// A sequence of weight 1.
+    pub fn new(tokens: &'d [u32], answer: usize) -> SequenceRef<'d> {
+        SequenceRef {
+            tokens,
+            answer,
+            weight: 1.0,
+        }
+    }
+
+    /// Input positions (every token but the last, which is only a target).
+    pub fn inputs(&self) -> usize {
+        self.tokens.len().saturating_sub(1)
+    }
+
+    /// Positions whose target is an answer token or `<|end|>`.
+    pub fn answer_positions(&self) -> usize {
+        self.inputs() - self.answer.saturating_sub(1).min(self.inputs())
+    }
+}
 
 /// Keys and values `(keys, d)` of one layer.
 type Kv = (Vec<f32>, Vec<f32>);
@@ -216,7 +245,7 @@ impl TrainPass {
     ) -> Result<(f64, Params)> {
         self.check(seqs)?;
         let vis = self.visual_forward(image)?;
-        let total = answer_positions(seqs).max(1) as f64;
+        let total = loss_denominator(seqs);
         let parts: Vec<Result<(f64, Params, PrefixGrads)>> = self
             .balance(seqs, threads)
             .into_par_iter()
@@ -250,7 +279,7 @@ impl TrainPass {
     pub fn loss(&self, image: &[f32], seqs: &[SequenceRef<'_>]) -> Result<f64> {
         self.check(seqs)?;
         let vis = self.visual_forward(image)?;
-        let total = answer_positions(seqs).max(1) as f64;
+        let total = loss_denominator(seqs);
         let sums: Vec<Result<f64>> = seqs
             .par_iter()
             .map(|&s| self.text(&vis, s, total, None))
@@ -263,8 +292,15 @@ impl TrainPass {
         if seqs.is_empty() {
             bail!("a step without sequences");
         }
-        for (i, (s, from)) in seqs.iter().enumerate() {
-            if s.len() < 2 || *from >= s.len() {
+        for (i, seq) in seqs.iter().enumerate() {
+            let (s, from) = (seq.tokens, seq.answer);
+            if !(seq.weight.is_finite() && seq.weight >= 0.0) {
+                bail!(
+                    "sequence {i}: weight {} is not a finite non-negative number",
+                    seq.weight
+                );
+            }
+            if s.len() < 2 || from >= s.len() {
                 bail!(
                     "sequence {i}: {} tokens with the answer at {from}: no answer token to predict",
                     s.len()
@@ -293,7 +329,7 @@ impl TrainPass {
         let p = self.cfg.visual_tokens();
         let dense = DENSE_KEYS_PER_D * self.cfg.d_model;
         let cost = |i: usize| {
-            let n = seqs[i].0.len() - 1;
+            let n = seqs[i].inputs();
             n * (p + n + dense)
         };
         let mut order: Vec<usize> = (0..seqs.len()).collect();
@@ -377,17 +413,19 @@ impl TrainPass {
         back_weight(&dfeat, &vis.patches, n, d, pv, &mut grads.bufs[lay.patch_w]);
     }
 
-    /// One text after the image: its summed answer-token cross-entropy divided by `total`;
+    /// One text after the image: its summed answer-token cross-entropy times its weight,
+    /// divided by `total`;
     /// with `grads`, its gradients are added to the weights' and to the visual prefix's.
     fn text(
         &self,
         vis: &VisualTape,
-        (seq, from): SequenceRef<'_>,
+        seq: SequenceRef<'_>,
         total: f64,
         grads: Option<(&mut Params, &mut PrefixGrads)>,
     ) -> Result<f64> {
         let cfg = &self.cfg;
         let (d, lay) = (cfg.d_model, &self.layout);
+        let (from, weight, seq) = (seq.answer, seq.weight, seq.tokens);
         let n = seq.len() - 1;
         let inputs = &seq[..n];
         let mut x = vec![0f32; n * d];
@@ -409,7 +447,8 @@ impl TrainPass {
         let first = from.saturating_sub(1);
         let rows = n - first;
         let targets = &seq[first + 1..];
-        let (loss, dlogits, head_in, norms) = self.head(&x[first * d..], rows, targets, total);
+        let scale = f64::from(weight) / total;
+        let (loss, dlogits, head_in, norms) = self.head(&x[first * d..], rows, targets, scale);
         let Some((grads, prefix)) = grads else {
             return Ok(loss);
         };
@@ -466,14 +505,14 @@ impl TrainPass {
     }
 
     /// The tied output head over `rows` final states `x`: the summed cross-entropy of
-    /// `targets` divided by `total`, the logits' gradient `(rows, vocab)`, and the final
-    /// norm's output and row norms.
+    /// `targets` times `scale`, the logits' gradient `(rows, vocab)`, and the final norm's
+    /// output and row norms.
     fn head(
         &self,
         x: &[f32],
         rows: usize,
         targets: &[u32],
-        total: f64,
+        scale: f64,
     ) -> (f64, Vec<f32>, Vec<f32>, Vec<f32>) {
         let (d, vocab, lay) = (self.cfg.d_model, self.cfg.vocab, &self.layout);
         let mut hn = vec![0f32; rows * d];
@@ -490,7 +529,7 @@ impl TrainPass {
             false,
         );
         let mut loss = 0.0;
-        let inv_total = (1.0 / total) as f32;
+        let per_position = scale as f32;
         for (row, &t) in logits.chunks_exact_mut(vocab).zip(targets) {
             let top = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             let target = row[t as usize] - top;
@@ -499,12 +538,12 @@ impl TrainPass {
             }
             let sum: f32 = row.iter().sum();
             loss += f64::from(sum.ln() - target);
-            // d loss / d logit = (softmax - one-hot) / total.
-            let scale = inv_total / sum;
-            row.iter_mut().for_each(|v| *v *= scale);
-            row[t as usize] -= inv_total;
+            // d loss / d logit = (softmax - one-hot) * scale.
+            let norm = per_position / sum;
+            row.iter_mut().for_each(|v| *v *= norm);
+            row[t as usize] -= per_position;
         }
-        (loss / total, logits, hn, norms)
+        (loss * scale, logits, hn, norms)
     }
 
     /// Decoder layer `l` over `x` `(n, d)`: its output and what its backward pass needs.
@@ -782,11 +821,22 @@ impl TrainPass {
     }
 }
 
-/// Answer positions (answer tokens and `<|end|>`) of a batch: what its loss averages over.
-pub fn answer_positions(seqs: &[SequenceRef<'_>]) -> usize {
+/// Answer positions (answer tokens and `<|end|>`) of a batch, each counted at its
+/// sequence's weight: what its loss averages over.
+pub fn answer_positions(seqs: &[SequenceRef<'_>]) -> f64 {
     seqs.iter()
-        .map(|(s, from)| (s.len() - 1) - from.saturating_sub(1))
+        .map(|s| f64::from(s.weight) * s.answer_positions() as f64)
         .sum()
+}
+
+/// The loss's denominator: the weighted answer positions, or 1 where there are none.
+pub fn loss_denominator(seqs: &[SequenceRef<'_>]) -> f64 {
+    let t = answer_positions(seqs);
+    if t > 0.0 {
+        t
+    } else {
+        1.0
+    }
 }
 
 #[cfg(test)]
@@ -810,7 +860,6 @@ mod tests {
         let mut cfg = fixtures::config(37, 16, 2, 24);
         cfg.d_ff = 48;
         let net = VlmNet::new(cfg, 5).unwrap();
-        // Larger weights than the initialisation's, so every path carries gradient.
         let pass = TrainPass::new(&net).unwrap();
         let pixels = image(cfg.image_size, 9);
         let img = Tensor::from_vec(pixels.clone(), (3, 16, 16), &Device::Cpu).unwrap();
@@ -819,7 +868,14 @@ mod tests {
             vec![4, 9, 30, 2],
             (0..24).map(|i| (i * 5 + 1) % 37).collect(),
         );
-        let seqs: Vec<SequenceRef<'_>> = vec![(&a, 5), (&b, 1), (&c, 20), (&a, 0)];
+        let mut seqs: Vec<SequenceRef<'_>> = vec![
+            SequenceRef::new(&a, 5),
+            SequenceRef::new(&b, 1),
+            SequenceRef::new(&c, 20),
+            SequenceRef::new(&a, 0),
+        ];
+        // A weighted one (a behaviour answer's weight).
+        seqs[1].weight = 2.5;
         let want = batch_loss(&net, &img, &seqs).unwrap();
         let want_loss = f64::from(want.to_scalar::<f32>().unwrap());
         let store = want.backward().unwrap();
@@ -855,7 +911,11 @@ mod tests {
         let pass = TrainPass::new(&VlmNet::new(cfg, 3).unwrap()).unwrap();
         let pixels = image(16, 1);
         let (a, b) = ([1u32, 2, 3, 4, 5], [6u32, 7, 8]);
-        let seqs: Vec<SequenceRef<'_>> = vec![(&a, 2), (&b, 1), (&a, 4)];
+        let seqs: Vec<SequenceRef<'_>> = vec![
+            SequenceRef::new(&a, 2),
+            SequenceRef::new(&b, 1),
+            SequenceRef::new(&a, 4),
+        ];
         let (l1, g1) = pass.gradients(&pixels, &seqs, 1).unwrap();
         let (l2, g2) = pass.gradients(&pixels, &seqs, 2).unwrap();
         assert!((l1 - l2).abs() < 1e-6);
@@ -876,9 +936,14 @@ mod tests {
         let err =
             |seqs: &[SequenceRef<'_>]| pass.gradients(&pixels, seqs, 1).unwrap_err().to_string();
         assert!(err(&[]).contains("without sequences"));
-        assert!(err(&[(&[1], 0)]).contains("no answer token"));
-        assert!(err(&[(&[1, 2, 3, 4, 5, 6], 1)]).contains("context of 4"));
-        assert!(err(&[(&[1, 30], 1)]).contains("outside the vocabulary"));
-        assert!(pass.gradients(&pixels[1..], &[(&[1, 2], 1)], 1).is_err());
+        assert!(err(&[SequenceRef::new(&[1], 0)]).contains("no answer token"));
+        assert!(err(&[SequenceRef::new(&[1, 2, 3, 4, 5, 6], 1)]).contains("context of 4"));
+        assert!(err(&[SequenceRef::new(&[1, 30], 1)]).contains("outside the vocabulary"));
+        let mut negative = SequenceRef::new(&[1, 2], 1);
+        negative.weight = -1.0;
+        assert!(err(&[negative]).contains("weight"));
+        assert!(pass
+            .gradients(&pixels[1..], &[SequenceRef::new(&[1, 2], 1)], 1)
+            .is_err());
     }
 }

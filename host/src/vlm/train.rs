@@ -4,7 +4,7 @@
 //! of the answer tokens only. AdamW, linear warm-up then cosine decay, seeded.
 
 use super::adamw::AdamW;
-use super::backprop::{answer_positions, SequenceRef, TrainPass};
+use super::backprop::{answer_positions, loss_denominator, SequenceRef, TrainPass};
 use super::config::VlmConfig;
 use super::image::bev_tensor;
 use super::net::VlmNet;
@@ -163,6 +163,14 @@ pub struct TrainConfig {
     /// The pass that computes the gradients (records before it had candle's).
     #[serde(default = "candle_engine")]
     pub engine: TrainEngine,
+    /// Loss weight of the behaviour answer's tokens (one QA in about 60 of a frame, and the
+    /// one the motion stage reads); every other answer's weight is 1.
+    #[serde(default = "unit_weight")]
+    pub behavior_weight: f32,
+}
+
+fn unit_weight() -> f32 {
+    1.0
 }
 
 fn candle_engine() -> TrainEngine {
@@ -180,6 +188,7 @@ impl Default for TrainConfig {
             weight_decay: 0.01,
             seed: 29,
             engine: TrainEngine::Cpu,
+            behavior_weight: 1.0,
         }
     }
 }
@@ -217,23 +226,24 @@ impl ImageCache<'_> {
 /// The summed answer-token cross-entropy of a batch of `(sequence, answer start)` about
 /// one image, and how many answer positions it sums.
 fn batch_loss_sum(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Result<(Tensor, f64)> {
-    let len = seqs.iter().map(|(s, _)| s.len() - 1).max().unwrap_or(0);
+    let len = seqs.iter().map(SequenceRef::inputs).max().unwrap_or(0);
     let b = seqs.len();
     // Inputs padded at the end (causal attention: padding never reaches earlier tokens),
     // targets weighted 1 on answer positions only.
     let mut inputs = vec![0u32; b * len];
     let mut targets = vec![0u32; b * len];
     let mut weights = vec![0f32; b * len];
-    for (k, (s, from)) in seqs.iter().enumerate() {
+    for (k, seq) in seqs.iter().enumerate() {
+        let (s, from) = (seq.tokens, seq.answer);
         let n = s.len() - 1;
         inputs[k * len..k * len + n].copy_from_slice(&s[..n]);
         targets[k * len..k * len + n].copy_from_slice(&s[1..]);
         // The token at `from` (the answer's first) is predicted at position `from - 1`.
         for w in &mut weights[k * len + from.saturating_sub(1)..k * len + n] {
-            *w = 1.0;
+            *w = seq.weight;
         }
     }
-    let positions = answer_positions(seqs) as f64;
+    let positions = answer_positions(seqs);
     let dev = Device::Cpu;
     let inputs = Tensor::from_vec(inputs, (b, len), &dev)?;
     let targets = Tensor::from_vec(targets, (b, len, 1), &dev)?;
@@ -253,8 +263,8 @@ fn batch_loss_sum(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Res
 
 /// The mean answer-token cross-entropy of a batch about one image.
 pub(crate) fn batch_loss(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Result<Tensor> {
-    let (sum, positions) = batch_loss_sum(net, image, seqs)?;
-    Ok((sum / positions.max(1.0))?)
+    let (sum, _) = batch_loss_sum(net, image, seqs)?;
+    Ok((sum / loss_denominator(seqs))?)
 }
 
 /// One step's mean loss and its gradients, the batch cut into `shards` parts of similar
@@ -269,9 +279,9 @@ fn step_gradients(
     shards: usize,
 ) -> Result<(f64, GradStore)> {
     use rayon::prelude::*;
-    let total = answer_positions(seqs).max(1) as f64;
+    let total = loss_denominator(seqs);
     let mut sorted = seqs.to_vec();
-    sorted.sort_by_key(|(s, _)| s.len());
+    sorted.sort_by_key(|s| s.tokens.len());
     let size = sorted.len().div_ceil(shards.max(1)).max(1);
     let parts: Vec<Result<(f64, GradStore)>> = sorted
         .par_chunks(size)
@@ -332,10 +342,15 @@ impl<'d> Validation<'d> {
     /// The batches of `data` (a held-out split) under the step budgets of `tc`.
     pub fn new(data: &'d Examples, tc: &TrainConfig, image_size: usize) -> Validation<'d> {
         let mut rng = trainer_rng(0x5A11D);
+        // Every answer at weight 1, so runs of different weights measure the same loss.
+        let unweighted = TrainConfig {
+            behavior_weight: 1.0,
+            ..*tc
+        };
         let mut batches = Vec::new();
         for frame in frame_examples(data).iter().take(VAL_FRAMES) {
             for mode in 0..TRAINED_MODES.len() {
-                let seqs = step_batch(data, frame, mode, tc, &mut rng);
+                let seqs = step_batch(data, frame, mode, &unweighted, &mut rng);
                 if !seqs.is_empty() {
                     batches.push((data.examples[frame[0]].image, seqs));
                 }
@@ -397,14 +412,14 @@ fn step_batch<'d>(
     mode: usize,
     tc: &TrainConfig,
     rng: &mut impl Rng,
-) -> Vec<(&'d [u32], usize)> {
+) -> Vec<SequenceRef<'d>> {
     let mut order: Vec<usize> = frame.to_vec();
     // Fisher-Yates with the trainer's generator, so the order is the seed's.
     for i in (1..order.len()).rev() {
         order.swap(i, (rng.next_u32() as usize) % (i + 1));
     }
     order.sort_by_key(|&e| data.examples[e].stage != Stage::Behavior);
-    let mut seqs: Vec<(&[u32], usize)> = Vec::new();
+    let mut seqs: Vec<SequenceRef<'d>> = Vec::new();
     let mut longest = 0;
     for e in order {
         let Some(Some((ids, from))) = data.examples[e].sequences.get(mode) else {
@@ -415,7 +430,12 @@ fn step_batch<'d>(
             continue;
         }
         longest = len;
-        seqs.push((ids.as_slice(), *from));
+        let behavior = data.examples[e].stage == Stage::Behavior;
+        seqs.push(SequenceRef {
+            tokens: ids,
+            answer: *from,
+            weight: if behavior { tc.behavior_weight } else { 1.0 },
+        });
     }
     seqs
 }
@@ -445,8 +465,8 @@ pub fn run_tokens(data: &Examples, tc: &TrainConfig) -> (usize, usize) {
     let (mut tokens, mut padded) = (0, 0);
     for _ in 0..tc.steps {
         let (_, seqs) = draw_step(data, &frames, tc, &mut rng);
-        let longest = seqs.iter().map(|(s, _)| s.len() - 1).max().unwrap_or(0);
-        tokens += seqs.iter().map(|(s, _)| s.len() - 1).sum::<usize>();
+        let longest = seqs.iter().map(SequenceRef::inputs).max().unwrap_or(0);
+        tokens += seqs.iter().map(SequenceRef::inputs).sum::<usize>();
         padded += longest * seqs.len();
     }
     (tokens, padded)
@@ -692,7 +712,12 @@ mod tests {
             [6u32, 7, 8],
             [9u32, 10, 11, 12, 13, 14, 15],
         );
-        let seqs: Vec<SequenceRef<'_>> = vec![(&a, 2), (&b, 1), (&c, 4)];
+        let mut seqs: Vec<SequenceRef<'_>> = vec![
+            SequenceRef::new(&a, 2),
+            SequenceRef::new(&b, 1),
+            SequenceRef::new(&c, 4),
+        ];
+        seqs[2].weight = 3.0;
         let (l1, g1) = step_gradients(&net, &img, &seqs, 1).unwrap();
         let (l3, g3) = step_gradients(&net, &img, &seqs, 3).unwrap();
         let whole = batch_loss(&net, &img, &seqs)
@@ -755,6 +780,7 @@ mod tests {
                 weight_decay: 0.0,
                 seed: 2,
                 engine,
+                behavior_weight: 1.0,
             };
             let mut val = Validation::new(&data, &tc, 16);
             let before = val.loss(&net).unwrap();
