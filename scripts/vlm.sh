@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The local vision-language model's recipe and evaluation (docs/vlm.md).
 #
-#   bash scripts/vlm.sh train [DIR]   data, tokenizer and the model, into DIR (default
-#                                     target/vlm): what models/vlm-ego.safetensors came from
+#   bash scripts/vlm.sh train [DIR]   data, tokenizer, the model and the prior into DIR
+#                                     (default target/vlm): the recipe of the model whose
+#                                     figures docs/vlm.md gives (not shipped)
 #   bash scripts/vlm.sh eval MODEL [DIR]
 #                                     the evaluation on splits of seed 31 (never used for
 #                                     training or tuning): the context ablation on val and
@@ -52,7 +53,7 @@ case "${1:-}" in
     done
     ;;
   *)
-    sed -n '2,14p' "$0" >&2
+    sed -n '2,15p' "$0" >&2
     exit 2
     ;;
 esac
