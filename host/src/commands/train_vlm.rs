@@ -36,6 +36,11 @@ pub struct TrainVlmArgs {
     /// Seed of the weights and of the example order.
     #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
+    /// Text tokens a sequence may hold after the image (the model's context; longer
+    /// sequences are left out of training and refused when answering). A behaviour
+    /// question's `graph` context runs to about 2,900 tokens on generated data.
+    #[arg(long, default_value_t = VlmConfig::small(0).max_text)]
+    pub max_text: usize,
     /// Loss weight of the behaviour answer's tokens (every other answer's is 1).
     #[arg(long, default_value_t = TrainConfig::default().behavior_weight)]
     pub behavior_weight: f32,
@@ -63,7 +68,11 @@ pub struct TrainVlmArgs {
 pub fn run(a: &TrainVlmArgs) -> Result<()> {
     let file = a.data.file("train")?;
     let tokenizer = DriveTokenizer::load(&a.tokenizer)?;
-    let cfg = VlmConfig::small(tokenizer.vocab_size());
+    let cfg = VlmConfig {
+        max_text: a.max_text,
+        ..VlmConfig::small(tokenizer.vocab_size())
+    };
+    cfg.validate()?;
     let (frames, set) = split_examples(&file, None, &tokenizer, &cfg, a.ego_state)?;
     let held_out = match &a.val_split {
         Some(name) => {
