@@ -14,7 +14,8 @@
 
 use super::config::{VlmConfig, RMS_EPS};
 use super::kernels::{
-    exp, gelu, gemm_into, matmul_t, patches, softmax_prefix, Strided, GELU_CUBIC, SQRT_TWO_OVER_PI,
+    exp, gelu, gemm_into, matmul_t, patches, row_major as rm, softmax_prefix, transposed as tr,
+    GELU_CUBIC, SQRT_TWO_OVER_PI,
 };
 use super::net::VlmNet;
 use super::params::{Layout, Params};
@@ -61,24 +62,6 @@ type Kv = (Vec<f32>, Vec<f32>);
 /// `2 (4 d^2 + 2 d d_ff)` multiply-adds, `6 d` keys at this model's `d_ff = 4 d`) beside
 /// one key's `4 d`. Only used to balance the texts of a step over the cores.
 const DENSE_KEYS_PER_D: usize = 6;
-
-/// A row-major operand with rows `stride` apart.
-fn rm(data: &[f32], stride: usize) -> Strided<'_> {
-    Strided {
-        data,
-        row: stride,
-        col: 1,
-    }
-}
-
-/// The transpose of a row-major matrix with rows `stride` apart.
-fn tr(data: &[f32], stride: usize) -> Strided<'_> {
-    Strided {
-        data,
-        row: 1,
-        col: stride,
-    }
-}
 
 /// `dx (rows, n_in) [+]= dy (rows, n_out) . w` for a weight `w` `(n_out, n_in)`: the input's
 /// gradient of `y = x . w^T`.
@@ -846,14 +829,7 @@ mod tests {
     use crate::vlm::train::batch_loss;
     use candle_core::{Device, Tensor};
 
-    fn image(side: usize, seed: u32) -> Vec<f32> {
-        (0..3 * side * side)
-            .map(|i| {
-                let h = (i as u32 ^ seed).wrapping_mul(2_654_435_761);
-                (h >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-            })
-            .collect()
-    }
+    use crate::vlm::fixtures::pixels as image;
 
     #[test]
     fn gradients_equal_candles_autograd() {

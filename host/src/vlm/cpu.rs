@@ -13,7 +13,9 @@
 //! the checkpoint, so a product is `x . W^T`.
 
 use super::config::VlmConfig;
-use super::kernels::{gelu, gemm_into, matmul_t, patches, rms_norm, softmax_prefix, Strided};
+use super::kernels::{
+    gelu, gemm_into, matmul_t, patches, rms_norm, row_major, softmax_prefix, transposed,
+};
 use super::net::{tensor_shapes, VlmNet};
 use anyhow::{bail, Context, Result};
 use drivelm_core::motion::config::{layer_tensor_name, LayerTensor};
@@ -233,17 +235,9 @@ fn scores_block(
     total: usize,
     scale: f32,
 ) {
-    let q = Strided {
-        data: qh,
-        row: d,
-        col: 1,
-    };
+    let q = row_major(qh, d);
     // k_h^T (dh, keys): element (c, j) is the head's c-th value of key row j.
-    let kt = Strided {
-        data: kh.data,
-        row: 1,
-        col: d,
-    };
+    let kt = transposed(kh.data, d);
     gemm_into((bt, kh.keys, dh), scores, total, false, q, kt, scale);
 }
 
@@ -266,16 +260,8 @@ fn values_block(
         }
         return;
     }
-    let weights = Strided {
-        data: p,
-        row: total,
-        col: 1,
-    };
-    let v = Strided {
-        data: vh.data,
-        row: d,
-        col: 1,
-    };
+    let weights = row_major(p, total);
+    let v = row_major(vh.data, d);
     gemm_into((bt, dh, vh.keys), oh, d, add, weights, v, 1.0);
 }
 
@@ -503,13 +489,7 @@ mod tests {
     use candle_core::{Device, Tensor};
 
     fn image(cfg: &VlmConfig, seed: u32) -> Vec<f32> {
-        let n = 3 * cfg.image_size * cfg.image_size;
-        (0..n)
-            .map(|i| {
-                let h = (i as u32 ^ seed).wrapping_mul(2_654_435_761);
-                (h >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-            })
-            .collect()
+        fixtures::pixels(cfg.image_size, seed)
     }
 
     #[test]

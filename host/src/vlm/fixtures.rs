@@ -31,6 +31,17 @@ pub(crate) fn config(vocab: usize, d_model: usize, n_layers: usize, max_text: us
     }
 }
 
+/// A deterministic pseudo-random image `(3, side, side)` with values in [-0.5, 0.5).
+pub(crate) fn pixels(side: usize, seed: u32) -> Vec<f32> {
+    (0..3 * side * side)
+        .map(|i| {
+            // Knuth's multiplicative hash of the index: cheap, well spread bits.
+            let h = (i as u32 ^ seed).wrapping_mul(2_654_435_761);
+            (h >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        })
+        .collect()
+}
+
 /// An 8-bit RGB PNG of `side` x `side` pixels, pixel `i`'s colour `rgb(i)`.
 pub(crate) fn png(side: u32, rgb: impl Fn(u32) -> [u8; 3]) -> Vec<u8> {
     let mut out = Vec::new();

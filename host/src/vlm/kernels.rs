@@ -34,6 +34,25 @@ pub(super) struct Strided<'a> {
     pub(super) col: usize,
 }
 
+/// A row-major matrix whose rows are `stride` apart.
+pub(super) fn row_major(data: &[f32], stride: usize) -> Strided<'_> {
+    Strided {
+        data,
+        row: stride,
+        col: 1,
+    }
+}
+
+/// The transpose of a row-major matrix whose rows are `stride` apart: element `(r, c)` is
+/// the matrix's `(c, r)`.
+pub(super) fn transposed(data: &[f32], stride: usize) -> Strided<'_> {
+    Strided {
+        data,
+        row: 1,
+        col: stride,
+    }
+}
+
 impl Strided<'_> {
     /// Whether every element of a `(rows, cols)` matrix lies inside `data`.
     fn holds(&self, rows: usize, cols: usize) -> bool {
@@ -55,11 +74,7 @@ pub(super) fn gemm_into(
     if m == 0 || n == 0 {
         return;
     }
-    let out = Strided {
-        data: dst,
-        row: dst_row,
-        col: 1,
-    };
+    let out = row_major(dst, dst_row);
     assert!(out.holds(m, n) && lhs.holds(m, k) && rhs.holds(k, n));
     // SAFETY: every element gemm reads or writes lies inside its slice (asserted above);
     // `dst` is borrowed mutably, so nothing else aliases it.
@@ -98,17 +113,9 @@ pub(super) fn matmul_t(
     out: &mut [f32],
     add: bool,
 ) {
-    let lhs = Strided {
-        data: x,
-        row: k,
-        col: 1,
-    };
+    let lhs = row_major(x, k);
     // w^T (k, n): element (c, j) is w[j k + c].
-    let rhs = Strided {
-        data: w,
-        row: 1,
-        col: k,
-    };
+    let rhs = transposed(w, k);
     gemm_into((rows, n, k), out, n, add, lhs, rhs, 1.0);
 }
 
