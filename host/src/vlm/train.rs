@@ -223,13 +223,13 @@ impl ImageCache<'_> {
     }
 }
 
-/// The summed answer-token cross-entropy of a batch of `(sequence, answer start)` about
-/// one image, and how many answer positions it sums.
+/// The summed answer-token cross-entropy of a batch of sequences about one image, each
+/// position at its sequence's weight, and the weighted count of answer positions it sums.
 fn batch_loss_sum(net: &VlmNet, image: &Tensor, seqs: &[SequenceRef<'_>]) -> Result<(Tensor, f64)> {
     let len = seqs.iter().map(SequenceRef::inputs).max().unwrap_or(0);
     let b = seqs.len();
     // Inputs padded at the end (causal attention: padding never reaches earlier tokens),
-    // targets weighted 1 on answer positions only.
+    // targets weighted on answer positions only (the sequence's weight).
     let mut inputs = vec![0u32; b * len];
     let mut targets = vec![0u32; b * len];
     let mut weights = vec![0f32; b * len];
